@@ -1,0 +1,183 @@
+"""``hqpbench bench solver``: both backends against a naive cascade and DAQP's own.
+
+The stack has the size of the paper's HRP-2 problem: n = 34 (28 joints and a 6-D
+free-flyer); level 1 holds 12 equalities (feet, CoM) and 89 inequalities (56 joint
+limits, 33 collision rows); level 2 three equalities (reach), level 3 two (gaze); then
+the min-norm step. Every row has unit norm so DAQP's row normalisation changes nothing
+in the problem it solves.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+
+from ..hqp import HierarchicalSolver, Level
+
+
+def _unit_rows(rng, m, n):
+    rows = rng.standard_normal((m, n))
+    return rows / np.linalg.norm(rows, axis=1, keepdims=True)
+
+
+def hrp2_sized_stack(seed: int = 0, step: int = 0) -> list[Level]:
+    """A feasible level 1 with active bounds, conflicting levels 2 and 3, and a time index
+    ``step`` that moves the numbers slightly as a control loop would."""
+    rng = np.random.default_rng(seed)
+    n, n_joints = 34, 28
+    A1 = _unit_rows(rng, 12, n)
+    joint_rows = np.zeros((2 * n_joints, n))
+    for i in range(n_joints):
+        joint_rows[2 * i, 6 + i] = 1.0
+        joint_rows[2 * i + 1, 6 + i] = -1.0
+    C1 = np.vstack([joint_rows, _unit_rows(rng, 33, n)])
+    A2, A3 = _unit_rows(rng, 3, n), _unit_rows(rng, 2, n)
+    drift = 0.01 * np.sin(0.1 * step)
+    b1 = 0.01 * rng.standard_normal(12) + drift
+    d1 = np.concatenate([rng.uniform(0.02, 0.3, 2 * n_joints), rng.uniform(-0.02, 0.2, 33)])
+    b2 = 0.2 * np.ones(3) + drift
+    b3 = 0.1 * np.ones(2) - drift
+    return [
+        Level(A=A1, b=b1, C=C1, d=d1, name="feet+CoM, limits, collisions", rho=0.0),
+        Level(A=A2, b=b2, name="reach", rho=0.1),
+        Level(A=A3, b=b3, name="gaze", rho=0.1),
+    ]
+
+
+def naive_cascade(levels, solver: str) -> np.ndarray:
+    """The same cascade with every cvxpy problem rebuilt from constants at every call."""
+    import cvxpy as cp
+
+    from ..hqp.backends.cvxpy_backend import SOLVER_SETTINGS
+
+    n = levels[0].n
+    x_star = np.zeros(n)
+    E, G, g = np.zeros((0, n)), np.zeros((0, n)), np.zeros(0)
+    settings = SOLVER_SETTINGS.get(solver, {})
+    for lv in [*levels, None]:
+        x = cp.Variable(n)
+        cons = []
+        if E.shape[0]:
+            cons.append(E @ x == E @ x_star)
+        if G.shape[0]:
+            cons.append(G @ x <= np.maximum(g, G @ x_star))
+        if lv is None:
+            cost = cp.sum_squares(x)
+        else:
+            cost = cp.sum_squares(lv.rho * x)
+            if lv.m_eq:
+                cost = cost + cp.sum_squares(lv.A @ x - lv.b)
+            w = cp.Variable(lv.m_in, nonneg=True) if lv.m_in else None
+            if w is not None:
+                cons.append(lv.C @ x - w <= lv.d)
+                cost = cost + cp.sum_squares(w)
+        cp.Problem(cp.Minimize(cost), cons).solve(solver=solver, **settings)
+        x_star = x.value
+        if lv is not None:
+            E = np.vstack([E, lv.A])
+            G = np.vstack([G, lv.C])
+            g = np.concatenate([g, lv.d + (np.maximum(w.value, 0) if w is not None else [])])
+    return x_star
+
+
+def daqp_hierarchical(levels) -> np.ndarray:
+    """DAQP's own hierarchical solve; equalities as two-sided rows (hqp_numerics.md item 6)."""
+    import daqp
+
+    n = levels[0].n
+    rows, lo, hi, breaks = [], [], [], []
+    for lv in levels:
+        rows += [lv.A, lv.C]
+        lo += [lv.b, np.full(lv.m_in, -1e30)]
+        hi += [lv.b, lv.d]
+        breaks.append(sum(r.shape[0] for r in rows))
+    A = np.vstack(rows)
+    x, _, flag, _ = daqp.solve(np.eye(n), np.zeros(n), A, np.concatenate(hi), np.concatenate(lo),
+                               np.zeros(A.shape[0], dtype=np.int32),
+                               break_points=np.array(breaks, dtype=np.int32))
+    if flag not in (1, 2):
+        raise RuntimeError(f"DAQP hierarchical exit flag {flag}")
+    return np.asarray(x)
+
+
+def _median_ms(samples):
+    return 1e3 * statistics.median(samples)
+
+
+def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | None = None) -> dict:
+    """Time every method on the same sequence of stacks; returns medians in ms."""
+    stacks = [hrp2_sized_stack(seed, step) for step in range(repeats)]
+    results = {}
+    reference_x = None
+    for label, backend, solver in (("cvxpy", "cvxpy", cvxpy_solver), ("direct", "direct", None)):
+        hqp = HierarchicalSolver(backend=backend, solver=solver)
+        sol = hqp.solve(stacks[0])  # compile
+        per_level = [[] for _ in stacks[0]]
+        min_norm, total, xs = [], [], []
+        for st in stacks:
+            t0 = time.perf_counter()
+            sol = hqp.solve(st)
+            total.append(time.perf_counter() - t0)
+            for k, r in enumerate(sol.levels):
+                per_level[k].append(r.build_time + r.solve_time)
+            min_norm.append(sol.min_norm_time)
+            xs.append(sol.x)
+        results[label] = {
+            "solver": sol.solver,
+            "levels_ms": [_median_ms(s) for s in per_level],
+            "min_norm_ms": _median_ms(min_norm),
+            "total_ms": _median_ms(total),
+            "x": np.array(xs),
+        }
+        if reference_x is None:
+            reference_x = np.array(xs)
+    cv_solver = results["cvxpy"]["solver"]
+    n_naive = max(10, repeats // 10)
+    naive_t, naive_x = [], []
+    for st in stacks[:n_naive]:
+        t0 = time.perf_counter()
+        naive_x.append(naive_cascade(st, cv_solver))
+        naive_t.append(time.perf_counter() - t0)
+    results["naive cvxpy"] = {"solver": cv_solver, "total_ms": _median_ms(naive_t), "x": np.array(naive_x)}
+    daqp_t, daqp_x = [], []
+    for st in stacks:
+        t0 = time.perf_counter()
+        daqp_x.append(daqp_hierarchical(st))
+        daqp_t.append(time.perf_counter() - t0)
+    results["DAQP hierarchical"] = {"solver": "daqp", "total_ms": _median_ms(daqp_t), "x": np.array(daqp_x)}
+    for res in results.values():
+        k = res["x"].shape[0]
+        res["max_dx"] = float(np.max(np.abs(res["x"] - reference_x[:k])))
+    results["_meta"] = {"repeats": repeats, "naive_repeats": n_naive, "seed": seed}
+    return results
+
+
+def format_report(results: dict) -> str:
+    meta = results["_meta"]
+    cv, di = results["cvxpy"], results["direct"]
+    naive, hier = results["naive cvxpy"], results["DAQP hierarchical"]
+    lines = [
+        f"HRP-2-sized stack: n=34; L1 12 eq + 89 ineq, L2 3 eq, L3 2 eq, min-norm; "
+        f"{meta['repeats']} control steps (naive: {meta['naive_repeats']}), medians in ms",
+        "",
+        f"{'method':<22}{'solver':<10}{'L1':>8}{'L2':>8}{'L3':>8}{'min-norm':>10}{'total':>9}{'max|dx| vs cvxpy':>19}",
+    ]
+    for label in ("cvxpy", "direct"):
+        r = results[label]
+        lv = "".join(f"{t:>8.3f}" for t in r["levels_ms"])
+        lines.append(f"{label:<22}{r['solver']:<10}{lv}{r['min_norm_ms']:>10.3f}{r['total_ms']:>9.3f}"
+                     f"{r['max_dx']:>19.2e}")
+    for label in ("naive cvxpy", "DAQP hierarchical"):
+        r = results[label]
+        lines.append(f"{label:<22}{r['solver']:<10}{'':>34}{r['total_ms']:>9.3f}{r['max_dx']:>19.2e}")
+    lines += [
+        "",
+        f"naive rebuild / cvxpy backend (same solver): {naive['total_ms'] / cv['total_ms']:.1f}x",
+        f"cvxpy backend / direct backend:              {cv['total_ms'] / di['total_ms']:.1f}x",
+        f"direct backend / DAQP hierarchical:          {di['total_ms'] / hier['total_ms']:.2f}x",
+        "(DAQP hierarchical normalises rows and is not regularised like eq. 49: its max|dx| is a "
+        "difference of problem, not of accuracy)",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,105 @@
+"""The ``hqpbench`` command line: parses, calls one library function, prints."""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+
+import click
+
+from . import __version__
+from .exceptions import HQPBenchError, InputFileError, InvalidStackError, LevelSolveError
+
+#: exit codes: 2 bad input (also click's usage errors), 3 a solve failed, 4 missing dependency
+EXIT_BAD_INPUT, EXIT_SOLVE_FAILED, EXIT_UNAVAILABLE = 2, 3, 4
+
+
+def _exit_code(exc: HQPBenchError) -> int:
+    if isinstance(exc, (InputFileError, InvalidStackError)):
+        return EXIT_BAD_INPUT
+    if isinstance(exc, LevelSolveError):
+        return EXIT_SOLVE_FAILED
+    return EXIT_UNAVAILABLE
+
+
+@click.group()
+@click.version_option(__version__, prog_name="hqpbench")
+@click.option("-v", "--verbose", count=True, help="Log more (-v info, -vv debug).")
+def cli(verbose: int) -> None:
+    """Reproducible experiments for prioritized whole-body control."""
+    level = logging.WARNING - 10 * min(verbose, 2)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+
+
+def _solution_table(sol) -> str:
+    lines = [f"backend {sol.backend}, solver {sol.solver}", "x = [" + ", ".join(f"{v:.6g}" for v in sol.x) + "]", ""]
+    header = f"{'level':<16}{'value':>14}{'|A x - b|':>12}{'viol/ineq':>11}{'status':>20}{'solve ms':>10}"
+    lines += [header, "-" * len(header)]
+    for r in sol.levels:
+        res = float((r.equality_residual @ r.equality_residual) ** 0.5)
+        n_in = len(r.satisfied) + len(r.violated)
+        lines.append(f"{r.name[:15]:<16}{r.value:>14.6g}{res:>12.3g}{f'{len(r.violated)}/{n_in}':>11}"
+                     f"{r.status:>20}{1e3 * (r.build_time + r.solve_time):>10.3f}")
+        if len(r.violated):
+            lines.append(f"{'':<16}violated rows: {r.violated.tolist()}")
+    lines.append(f"total {1e3 * sol.total_time:.3f} ms (min-norm step {1e3 * sol.min_norm_time:.3f} ms)")
+    return "\n".join(lines)
+
+
+@cli.command()
+@click.argument("stack", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+@click.option("--backend", type=click.Choice(["cvxpy", "direct"]), default="cvxpy", show_default=True)
+@click.option("--solver", default=None, help="QP solver (cvxpy: CLARABEL, OSQP, ...; direct: daqp, osqp).")
+@click.option("--no-min-norm", is_flag=True, help="Skip the final minimal-norm step.")
+def solve(stack: str, as_json: bool, backend: str, solver: str | None, no_min_norm: bool) -> None:
+    """Solve the stack of levels in STACK (JSON or YAML) and report every level."""
+    from .hqp import HierarchicalSolver
+    from .stackfile import load_stack
+
+    spec = load_stack(stack)
+    min_norm = spec.min_norm and not no_min_norm
+    sol = HierarchicalSolver(backend=backend, solver=solver, min_norm=min_norm).solve(spec.levels)
+    if as_json:
+        click.echo(json.dumps({"stack": spec.path, "min_norm": min_norm, **sol.as_dict()}, indent=2))
+    else:
+        click.echo(_solution_table(sol))
+
+
+@cli.group()
+def bench() -> None:
+    """Benchmarks that print numbers (medians and ratios)."""
+
+
+@bench.command("solver")
+@click.option("--repeats", default=200, show_default=True, help="Timed solves per method.")
+@click.option("--seed", default=0, show_default=True)
+@click.option("--solver", "cvxpy_solver", default=None, help="cvxpy solver for the cvxpy and naive rows.")
+def bench_solver(repeats: int, seed: int, cvxpy_solver: str | None) -> None:
+    """Time both backends on an HRP-2-sized stack against a naive cascade and DAQP's own."""
+    from .bench.solver_bench import format_report, run_solver_benchmark
+
+    click.echo(format_report(run_solver_benchmark(repeats=repeats, seed=seed, cvxpy_solver=cvxpy_solver)))
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point: one clear line and a non-zero exit for every expected error."""
+    try:
+        cli.main(args=argv, prog_name="hqpbench", standalone_mode=False)
+    except click.exceptions.Abort:
+        click.echo("interrupted", err=True)
+        sys.exit(130)
+    except click.ClickException as exc:
+        exc.show()
+        sys.exit(exc.exit_code)
+    except HQPBenchError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(_exit_code(exc))
+    except KeyboardInterrupt:
+        click.echo("interrupted", err=True)
+        sys.exit(130)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,64 @@
+"""One exception tree for hqpbench.
+
+Every class also inherits the standard exception a caller would catch anyway
+(``ValueError`` for bad input, ``RuntimeError`` for a failed solve), so code that
+does not know hqpbench still handles them sensibly.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class HQPBenchError(Exception):
+    """Base class of every error raised on purpose by hqpbench."""
+
+
+class InvalidStackError(HQPBenchError, ValueError):
+    """A level or a stack is malformed: shapes, NaN/inf, negative rho, empty stack."""
+
+
+class SolverNotAvailableError(HQPBenchError, ImportError):
+    """The requested backend or QP solver is not installed or not known."""
+
+
+class LevelSolveError(HQPBenchError, RuntimeError):
+    """A level QP could not be solved.
+
+    Attributes:
+        level_index: Index of the failing level in the stack (0 = highest priority).
+        level_name: Name of that level.
+        status: The solver's own status, translated to a short string.
+        data: The QP of the failing level (dict of numpy arrays), for reproduction.
+    """
+
+    def __init__(
+        self,
+        level_index: int,
+        level_name: str,
+        status: str,
+        solver: str,
+        data: dict[str, Any] | None = None,
+    ) -> None:
+        self.level_index = level_index
+        self.level_name = level_name
+        self.status = status
+        self.solver = solver
+        self.data = data or {}
+        super().__init__(
+            f"level {level_index} ({level_name!r}) could not be solved by {solver}: "
+            f"status {status!r}"
+        )
+
+
+class InputFileError(HQPBenchError, ValueError):
+    """A file given by the user is unreadable or does not follow its schema.
+
+    The message names the file, the key path inside it and what would be valid.
+    """
+
+    def __init__(self, path: str, key: str | None, message: str) -> None:
+        self.path = path
+        self.key = key
+        where = f"{path}: {key}: " if key else f"{path}: "
+        super().__init__(where + message)

@@ -1,0 +1,182 @@
+"""The design's formulation: every level a DPP-parametrised cvxpy problem.
+
+Each level QP is compiled once per stack shape; every control step only writes new
+numbers into its parameters and calls ``Problem.solve``, which reuses the compiled
+problem (and the solver's warm start where cvxpy passes it on).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import cvxpy as cp
+import numpy as np
+
+from ...exceptions import LevelSolveError, SolverNotAvailableError
+from ..level import Level
+from .base import CascadeBackend, LevelOutcome, PriorSet
+
+log = logging.getLogger(__name__)
+
+#: cvxpy QP solvers and settings chosen so that a cascade respects its hierarchy to 1e-6
+#: relative on the test stacks (see README, "Choice of solver"). Users may override any key.
+SOLVER_SETTINGS: dict[str, dict] = {
+    "CLARABEL": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12},
+    "OSQP": {
+        "eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True, "max_iter": 200000,
+        "warm_start": True, "eps_prim_inf": 1e-12, "eps_dual_inf": 1e-12,
+    },
+    "PROXQP": {"eps_abs": 1e-10, "eps_rel": 0.0, "backend": "dense"},
+    "DAQP": {"primal_tol": 1e-10},
+    "SCS": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200000},
+    "HIGHS": {},
+}
+#: Measured (README, "Choice of solver"): Clarabel solves the HRP-2-sized stack to 1e-10 in
+#: milliseconds; OSQP at 1e-9 is more accurate on degenerate random stacks but needs up to
+#: 200k iterations (over 1 s) on the HRP-2-sized one, so it is the fallback, not the default.
+DEFAULT_SOLVER = "CLARABEL"
+DEFAULT_FALLBACK = "OSQP"
+_ACCEPTED = {cp.OPTIMAL: "optimal", cp.OPTIMAL_INACCURATE: "optimal_inaccurate"}
+
+
+def _qp_solvers() -> list[str]:
+    return [s for s in cp.installed_solvers() if s in SOLVER_SETTINGS]
+
+
+class _LevelProblem:
+    """One compiled level QP: parameters for the prior set and for the level's rows."""
+
+    def __init__(self, n: int, m_prior_eq: int, m_prior_in: int, m_eq: int, m_in: int,
+                 banded: bool, objective: str):
+        self.x = cp.Variable(n, name="x")
+        self.params: dict[str, cp.Parameter] = {}
+        cons = []
+        if m_prior_eq:
+            E = self._param("E", (m_prior_eq, n))
+            e = self._param("e", m_prior_eq)
+            if banded:
+                tol = self._param("e_tol", m_prior_eq, nonneg=True)
+                cons += [E @ self.x - e <= tol, e - E @ self.x <= tol]
+            else:
+                cons.append(E @ self.x == e)
+        if m_prior_in:
+            cons.append(self._param("G", (m_prior_in, n)) @ self.x <= self._param("g", m_prior_in))
+        if objective == "min_norm":
+            self.w = None
+            cost = cp.sum_squares(self.x)
+        else:
+            terms = [cp.sum_squares(self._param("rho", (), nonneg=True) * self.x)]
+            if m_eq:
+                terms.append(cp.sum_squares(self._param("A", (m_eq, n)) @ self.x - self._param("b", m_eq)))
+            if m_in:
+                self.w = cp.Variable(m_in, name="w", nonneg=True)
+                cons.append(self._param("C", (m_in, n)) @ self.x - self.w <= self._param("d", m_in))
+                terms.append(cp.sum_squares(self.w))
+            else:
+                self.w = None
+            cost = cp.sum(terms) if len(terms) > 1 else terms[0]
+        self.problem = cp.Problem(cp.Minimize(cost), cons)
+        if not self.problem.is_dcp(dpp=True):  # pragma: no cover - a formulation bug
+            raise AssertionError("level problem is not DPP")
+
+    def _param(self, name, shape, **kw) -> cp.Parameter:
+        p = cp.Parameter(shape, name=name, **kw)
+        self.params[name] = p
+        return p
+
+    def assign_prior(self, prior) -> None:
+        self.assign(E=prior.E, e=prior.e, e_tol=prior.e_tol, G=prior.G, g=prior.g)
+
+    def assign(self, **values) -> None:
+        for name, value in values.items():
+            if name in self.params:
+                self.params[name].value = value
+
+
+class CvxpyBackend(CascadeBackend):
+    """Level QPs formulated with cvxpy, compiled once per shape (DPP).
+
+    Options:
+        band: Relative band on propagated right-hand sides (default 0: exact equalities);
+            with a band, equalities are compiled as two-sided inequalities.
+        fallback: Second cvxpy solver tried when the first one fails (default OSQP behind
+            CLARABEL, else none); None disables it.
+        accept_inaccurate: Accept cvxpy's ``optimal_inaccurate`` (logged) instead of raising.
+        solver_settings: Keyword arguments passed to the solver, over the defaults.
+    """
+
+    name = "cvxpy"
+
+    def __init__(self, shape, min_norm, solver, options):
+        super().__init__(shape, min_norm, solver, options)
+        self._solver = (solver or DEFAULT_SOLVER).upper()
+        installed = _qp_solvers()
+        if self._solver not in installed:
+            raise SolverNotAvailableError(
+                f"cvxpy QP solver {self._solver!r} is not installed; installed: {', '.join(installed)}"
+            )
+        default_fallback = DEFAULT_FALLBACK if self._solver == DEFAULT_SOLVER else None
+        self.fallback = options.get("fallback", default_fallback)
+        if self.fallback is not None:
+            self.fallback = self.fallback.upper()
+            if self.fallback not in installed:
+                raise SolverNotAvailableError(
+                    f"fallback solver {self.fallback!r} is not installed; installed: {', '.join(installed)}"
+                )
+        self.accept_inaccurate = bool(options.get("accept_inaccurate", True))
+        banded = self.band > 0
+        n, sizes = shape
+        self._problems: list[_LevelProblem] = []
+        m_peq = m_pin = 0
+        for m_eq, m_in in sizes:
+            self._problems.append(_LevelProblem(n, m_peq, m_pin, m_eq, m_in, banded, "level"))
+            m_peq += m_eq
+            m_pin += m_in
+        self._min_norm = _LevelProblem(n, m_peq, m_pin, 0, 0, banded, "min_norm") if min_norm else None
+        self._settings = {
+            s: {**SOLVER_SETTINGS.get(s, {}), **options.get("solver_settings", {})}
+            for s in {self._solver, self.fallback} - {None}
+        }
+
+    @property
+    def solver(self) -> str:
+        return self._solver
+
+    def solve_level(self, k: int, level: Level, prior: PriorSet) -> LevelOutcome:
+        t0 = time.perf_counter()
+        prob = self._problems[k]
+        prob.assign_prior(prior)
+        prob.assign(A=level.A, b=level.b, C=level.C, d=level.d, rho=level.rho)
+        return self._solve(prob, k, level.name, t0, level)
+
+    def solve_min_norm(self, prior: PriorSet) -> LevelOutcome:
+        t0 = time.perf_counter()
+        self._min_norm.assign_prior(prior)
+        return self._solve(self._min_norm, len(self._problems), "min-norm", t0, None)
+
+    def _solve(self, prob: _LevelProblem, k: int, name: str, t0: float, level) -> LevelOutcome:
+        t1 = time.perf_counter()
+        status = None
+        for solver in [self._solver, self.fallback]:
+            if solver is None:
+                continue
+            try:
+                prob.problem.solve(solver=solver, **self._settings[solver])
+                status = prob.problem.status
+            except cp.error.SolverError as exc:
+                status = f"solver_error: {exc}"
+            if status == cp.OPTIMAL or (status == cp.OPTIMAL_INACCURATE and self.accept_inaccurate):
+                if solver != self._solver:
+                    log.warning("level %d (%s): %s failed, fallback %s succeeded", k, name,
+                                self._solver, solver)
+                break
+        t2 = time.perf_counter()
+        if status not in _ACCEPTED or (status == cp.OPTIMAL_INACCURATE and not self.accept_inaccurate):
+            data = {key: np.array(p.value) for key, p in prob.params.items()}
+            raise LevelSolveError(k, name, str(status), self._solver, data)
+        if status == cp.OPTIMAL_INACCURATE:
+            log.warning("level %d (%s): %s says optimal_inaccurate", k, name, self._solver)
+        x = np.array(prob.x.value, dtype=float)
+        w = np.maximum(np.array(prob.w.value, dtype=float), 0.0) if prob.w is not None else np.zeros(0)
+        return LevelOutcome(x=x, w=w, status=_ACCEPTED[status], build_time=t1 - t0, solve_time=t2 - t1)

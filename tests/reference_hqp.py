@@ -1,0 +1,106 @@
+"""Independent computations of the lexicographic optimum, for the tests only.
+
+None of them reuses hqpbench's propagation, its backends or its cached problems:
+
+- :func:`pinv_cascade` is the classical recursive pseudo-inverse solution (eq. 7, 9, 13).
+- :func:`algorithm1_literal` is the paper's Algorithm 1 as printed: each level's rows are
+  classified at x* into satisfied (kept as ``c x <= d``) and violated (frozen to
+  ``c x = c x*``), equalities frozen to ``A x = A x*``, and every QP is a fresh
+  non-parametric cvxpy problem solved by Clarabel.
+"""
+
+from __future__ import annotations
+
+import cvxpy as cp
+import numpy as np
+
+_CLARABEL = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "tol_ktratio": 1e-8}
+
+
+def _pinv(M, tol):
+    """Pseudo-inverse with an absolute singular-value threshold (round-off in A P is not rank)."""
+    U, s, Vt = np.linalg.svd(M, full_matrices=False)
+    keep = s > tol
+    return (Vt[keep].T / s[keep]) @ U[:, keep].T
+
+
+def pinv_cascade(levels, tol=1e-9):
+    """Equality-only stacks, rho = 0: x_{k} = x_{k-1} + (A_k P_{k-1})^+ (b_k - A_k x_{k-1})."""
+    n = levels[0].A.shape[1]
+    x = np.zeros(n)
+    P = np.eye(n)
+    for lv in levels:
+        AP = lv.A @ P
+        AP_pinv = _pinv(AP, tol * max(1.0, np.linalg.norm(lv.A, 2)))
+        x = x + AP_pinv @ (lv.b - lv.A @ x)
+        P = P - AP_pinv @ AP
+    return x
+
+
+def level_cost(level, x):
+    r = level.A @ x - level.b
+    v = np.maximum(0.0, level.C @ x - level.d)
+    return float(r @ r + v @ v)
+
+
+def _affine_param(Abar, bbar, n, rank_tol=1e-9):
+    """x = x0 + Z z spanning {x : Abar x = bbar} (least squares for inconsistent round-off)."""
+    if not Abar:
+        return np.zeros(n), np.eye(n)
+    M = np.array(Abar)
+    x0 = np.linalg.lstsq(M, np.array(bbar), rcond=None)[0]
+    _, s, Vt = np.linalg.svd(M)
+    rank = int(np.sum(s > rank_tol * max(1.0, s[0])))
+    return x0, Vt[rank:].T
+
+
+def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost):
+    """Minimise make_cost(x) over {Abar x = bbar, Cbar x <= dbar} in null-space coordinates."""
+    x0, Z = _affine_param(Abar, bbar, n)
+    z = cp.Variable(Z.shape[1]) if Z.shape[1] else None
+    x = x0 + Z @ z if z is not None else cp.Constant(x0)
+    cost, cons = make_cost(x)
+    cons = cons + ([np.array(Cbar) @ x <= np.array(dbar)] if Cbar else [])
+    prob = cp.Problem(cp.Minimize(cost), cons)
+    prob.solve(solver="CLARABEL", **_CLARABEL)
+    assert prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE), prob.status
+    return np.asarray(x.value, dtype=float).reshape(n)
+
+
+def algorithm1_literal(levels, min_norm=True, threshold=1e-7):
+    """Algorithm 1 of the paper with eq. (49) regularisation; returns (x, values).
+
+    Frozen equalities are eliminated with an SVD null-space basis (hqp_numerics.md item 3),
+    so this reference shares neither the propagation nor the formulation of hqpbench.
+    """
+    n = levels[0].A.shape[1]
+    Abar, bbar, Cbar, dbar = [], [], [], []
+    values = []
+    x_star = None
+    for lv in levels:
+        def make_cost(x, lv=lv):
+            cost = lv.rho**2 * cp.sum_squares(x)
+            cons = []
+            if lv.A.shape[0]:
+                cost = cost + cp.sum_squares(lv.A @ x - lv.b)
+            if lv.C.shape[0]:
+                w = cp.Variable(lv.C.shape[0], nonneg=True)
+                cons.append(lv.C @ x - w <= lv.d)
+                cost = cost + cp.sum_squares(w)
+            return cost, cons
+
+        x_star = _solve_in(Abar, bbar, Cbar, dbar, n, make_cost)
+        values.append(level_cost(lv, x_star))
+        for row in lv.A:
+            Abar.append(row)
+            bbar.append(row @ x_star)
+        for row, rhs in zip(lv.C, lv.d):
+            if row @ x_star <= rhs + threshold * max(1.0, abs(rhs)):
+                Cbar.append(row)
+                dbar.append(rhs)
+            else:
+                Abar.append(row)
+                bbar.append(row @ x_star)
+    if min_norm:
+        x_star = _solve_in(Abar, bbar, Cbar, dbar, n, lambda x: (cp.sum_squares(x), []))
+    return np.asarray(x_star), np.array(values)

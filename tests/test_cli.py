@@ -1,0 +1,62 @@
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = sorted((ROOT / "experiments").glob("stack_*.*"))
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "hqpbench.cli", *args], capture_output=True, text=True,
+                          cwd=ROOT, timeout=300)
+
+
+def test_solve_json_reports_every_level():
+    out = run("solve", "experiments/stack_analytic.json", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    np.testing.assert_allclose(data["x"], [1.0, -2.0], atol=1e-5)
+    assert [lv["violated"] for lv in data["levels"]] == [[], [0]]
+    assert {"name", "value", "slack", "violated", "status"} <= set(data["levels"][1])
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
+@pytest.mark.parametrize("backend", ["cvxpy", "direct"])
+def test_shipped_examples_solve_with_both_backends(path, backend):
+    out = run("solve", str(path), "--json", "--backend", backend)
+    assert out.returncode == 0, out.stderr
+    assert all(lv["status"].startswith("optimal") for lv in json.loads(out.stdout)["levels"])
+
+
+def test_table_output_and_no_min_norm():
+    out = run("solve", "experiments/stack_analytic.json", "--no-min-norm")
+    assert out.returncode == 0
+    assert "violated rows: [0]" in out.stdout
+
+
+@pytest.mark.parametrize(
+    "args, code, fragment",
+    [
+        (["solve", "missing.json"], 2, "missing.json: cannot read file"),
+        (["solve", "experiments/stack_analytic.json", "--solver", "NOPE"], 4, "installed:"),
+        (["solve", "experiments/stack_analytic.json", "--backend", "nope"], 2, "Invalid value"),
+    ],
+)
+def test_bad_input_gives_one_line_and_exit_code(args, code, fragment):
+    out = run(*args)
+    assert out.returncode == code
+    assert fragment in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_infeasible_hard_level_is_impossible_by_design(tmp_path):
+    # inequalities are soft at their own level, so contradictory rows are reported, not fatal
+    p = tmp_path / "s.json"
+    p.write_text(json.dumps({"levels": [{"C": [[1, 0], [-1, 0]], "d": [-1, -1]}]}))
+    out = run("solve", str(p), "--json")
+    assert out.returncode == 0
+    assert json.loads(out.stdout)["levels"][0]["value"] == pytest.approx(2.0, rel=1e-6)

@@ -1,0 +1,204 @@
+"""The cascade against answers worked out by hand and against independent formulations."""
+
+import numpy as np
+import pytest
+from conftest import CONFIGS
+from reference_hqp import algorithm1_literal, level_cost, pinv_cascade
+from stacks import random_stack
+
+from hqpbench.exceptions import LevelSolveError, SolverNotAvailableError
+from hqpbench.hqp import HierarchicalSolver, Level
+
+CONFIG_IDS = [f"{b}-{s}" for b, s in CONFIGS]
+
+
+@pytest.fixture(params=list(CONFIGS), ids=CONFIG_IDS)
+def config(request):
+    backend, solver = request.param
+    value_tol, x_tol = CONFIGS[request.param]
+    return backend, solver, value_tol, x_tol
+
+
+def make(config, **kw):
+    backend, solver = config[:2]
+    return HierarchicalSolver(backend=backend, solver=solver, **kw)
+
+
+def test_analytic_equality_then_mixed_level(config):
+    # hqp_numerics.md item 7: x1 = 1; then x1 + x2 = 0 and x2 <= -3 -> (1, -2)
+    sol = make(config).solve([Level(A=[[1, 0]], b=[1]), Level(A=[[1, 1]], b=[0], C=[[0, 1]], d=[-3])])
+    np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=config[3])
+    assert sol.levels[1].value == pytest.approx(2.0, rel=1e-6)  # residual 1, violation 1
+    assert sol.levels[1].violated.tolist() == [0]
+    np.testing.assert_allclose(sol.levels[1].slack, [1.0], atol=config[3])
+
+
+def test_fig4a_common_solutions_priority_does_not_matter(config):
+    eq = Level(A=[[1, 1]], b=[1], name="x + y = 1")
+    ineq = Level(C=[[1, 0]], d=[0.25], name="x <= 1/4")
+    a = make(config).solve([eq, ineq])
+    b = make(config).solve([ineq, eq])
+    # both orders: min-norm point of {x + y = 1, x <= 1/4} is (1/4, 3/4)
+    np.testing.assert_allclose(a.x, [0.25, 0.75], atol=config[3])
+    np.testing.assert_allclose(b.x, [0.25, 0.75], atol=config[3])
+    assert a.values.max() < 1e-9 and b.values.max() < 1e-9
+
+
+def test_fig4b_equality_over_inequality(config):
+    # x = 0 first; then x >= 1 cannot hold (violated by 1), y >= 0 can
+    eq = Level(A=[[1, 0]], b=[0])
+    ineq = Level(C=[[-1, 0], [0, -1]], d=[-1, 0])
+    sol = make(config).solve([eq, ineq])
+    np.testing.assert_allclose(sol.x, [0.0, 0.0], atol=config[3])
+    assert sol.levels[1].value == pytest.approx(1.0, rel=1e-6)
+    assert sol.levels[1].violated.tolist() == [0]
+
+
+def test_fig4c_inequality_over_equality(config):
+    eq = Level(A=[[1, 0]], b=[0])
+    ineq = Level(C=[[-1, 0], [0, -1]], d=[-1, 0])
+    sol = make(config).solve([ineq, eq])
+    # inside the polytope {x >= 1, y >= 0}, closest to the line x = 0: x = 1
+    np.testing.assert_allclose(sol.x, [1.0, 0.0], atol=config[3])
+    assert sol.levels[0].value < 1e-9
+    assert sol.levels[1].value == pytest.approx(1.0, rel=1e-6)
+
+
+def test_fig3_prefers_the_point_satisfying_more_inequalities(config):
+    # P1: the line y = 0. P2: y >= 1, y >= 1 - x (unit rows), x <= 2. M = (0, 0) and
+    # P = (1, 0) are both at Euclidean distance 1 from P2's set; M violates two rows,
+    # every point of [1, 2] x {0} violates only y >= 1. Optimal set: x in [1, 2].
+    s = 1 / np.sqrt(2)
+    line = Level(A=[[0, 1]], b=[0])
+    p2 = Level(C=[[0, -1], [-s, -s], [1, 0]], d=[-1, -s, 2])
+    sol = make(config).solve([line, p2])
+    np.testing.assert_allclose(sol.x, [1.0, 0.0], atol=config[3])  # min-norm point of the set
+    assert sol.levels[1].violated.tolist() == [0]
+    assert sol.levels[1].value == pytest.approx(1.0, rel=1e-6)
+    assert p2.value(np.array([0.0, 0.0])) > sol.levels[1].value + 0.4  # M is worse
+    no_min = make(config, min_norm=False).solve([line, p2])
+    assert 1.0 - config[3] <= no_min.x[0] <= 2.0 + config[3]
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_equality_only_equals_recursive_pseudo_inverse(config, seed):
+    levels = random_stack(1000 + seed, equality_only=True)
+    sol = make(config).solve(levels)
+    x_ref = pinv_cascade(levels)
+    scale = max(1.0, np.abs(x_ref).max())
+    assert np.abs(sol.x - x_ref).max() <= 1e-4 * scale
+    for lv, r in zip(levels, sol.levels):
+        ref = level_cost(lv, x_ref)
+        assert abs(r.value - ref) <= config[2] * max(1.0, ref)
+
+
+def test_damped_equality_levels_equal_closed_form(config):
+    # eq. (49) with rho > 0 and equalities only: each level is a damped least squares in
+    # the null space of the levels above (Nakamura & Hanafusa), in closed form
+    rng = np.random.default_rng(7)
+    n, rho = 6, 0.3
+    levels = [Level(A=rng.standard_normal((2, n)), b=rng.standard_normal(2), rho=rho) for _ in range(3)]
+    x, P = np.zeros(n), np.eye(n)
+    for lv in levels:
+        H = P @ (lv.A.T @ lv.A + rho**2 * np.eye(n)) @ P
+        u = P @ np.linalg.pinv(H, rcond=1e-12) @ P @ (lv.A.T @ (lv.b - lv.A @ x) - rho**2 * x)
+        x = x + u
+        P = P - np.linalg.pinv(lv.A @ P, rcond=1e-12) @ (lv.A @ P)
+    sol = make(config, min_norm=False).solve(levels)
+    np.testing.assert_allclose(sol.x, x, atol=1e-5)
+
+
+SEEDS = range(200)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_random_stack_values_equal_lexicographic_optimum(config, seed):
+    levels = random_stack(seed)
+    _, ref_values = algorithm1_literal(levels)
+    sol = make(config).solve(levels)
+    tol = config[2]
+    for k, (v, ref) in enumerate(zip(sol.values, ref_values)):
+        assert abs(v - ref) <= tol * max(1.0, ref), f"level {k}: {v} vs {ref}"
+
+
+@pytest.mark.parametrize("seed", range(0, 200, 5))
+def test_adding_a_lower_level_never_changes_a_higher_one(config, seed):
+    levels = random_stack(seed)
+    extra = Level(A=np.ones((1, levels[0].n)), b=[10.0], C=-np.eye(levels[0].n), d=-np.ones(levels[0].n))
+    short = make(config).solve(levels)
+    longer = make(config).solve([*levels, extra])
+    tol = config[2]
+    for a, b in zip(short.values, longer.values):
+        assert abs(a - b) <= tol * max(1.0, a)
+
+
+@pytest.mark.parametrize("seed", range(0, 200, 4))
+def test_final_point_keeps_every_level_optimal(config, seed):
+    # the min-norm step must stay inside the last optimal set: every level's cost at the
+    # final x equals its value at its own optimum
+    levels = random_stack(seed)
+    sol = make(config).solve(levels)
+    for lv, r in zip(levels, sol.levels):
+        assert lv.value(sol.x) <= r.value + config[2] * max(1.0, r.value) + 1e-7
+
+
+def test_compiled_once_per_shape_and_reused():
+    hqp = HierarchicalSolver(backend="cvxpy")
+    a = random_stack(3)
+    hqp.solve(a)
+    backend = hqp.backend_for((a[0].n, tuple((lv.m_eq, lv.m_in) for lv in a)))
+    moved = [Level(A=lv.A * 1.1, b=lv.b, C=lv.C, d=lv.d, rho=lv.rho) for lv in a]
+    hqp.solve(moved)
+    assert len(hqp._compiled) == 1
+    assert hqp.backend_for((a[0].n, tuple((lv.m_eq, lv.m_in) for lv in a))) is backend
+
+
+@pytest.mark.parametrize("backend, solver", [("cvxpy", "OSQP"), ("direct", "osqp")])
+def test_other_solvers_are_selectable_and_solve_the_hand_case(backend, solver):
+    sol = HierarchicalSolver(backend=backend, solver=solver, fallback=None).solve(
+        [Level(A=[[1, 0]], b=[1]), Level(A=[[1, 1]], b=[0], C=[[0, 1]], d=[-3])])
+    assert sol.solver.lower() == solver.lower()
+    np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=1e-5)
+
+
+def test_both_backends_same_answer_on_hand_cases():
+    stacks = [
+        [Level(A=[[1, 0]], b=[1]), Level(A=[[1, 1]], b=[0], C=[[0, 1]], d=[-3])],
+        [Level(C=[[-1, 0], [0, -1]], d=[-1, 0]), Level(A=[[1, 0]], b=[0])],
+    ]
+    for st in stacks:
+        a = HierarchicalSolver(backend="cvxpy").solve(st)
+        b = HierarchicalSolver(backend="direct").solve(st)
+        np.testing.assert_allclose(a.x, b.x, atol=1e-5)
+
+
+def test_unknown_backend_and_solver_list_the_valid_ones():
+    with pytest.raises(SolverNotAvailableError, match="valid backends: cvxpy, direct"):
+        HierarchicalSolver(backend="nope")
+    with pytest.raises(SolverNotAvailableError, match="installed: .*CLARABEL"):
+        HierarchicalSolver(backend="cvxpy", solver="NOPE").solve([Level(A=[[1.0]], b=[1.0])])
+    with pytest.raises(SolverNotAvailableError, match="valid: daqp, osqp"):
+        HierarchicalSolver(backend="direct", solver="nope").solve([Level(A=[[1.0]], b=[1.0])])
+
+
+@pytest.mark.parametrize("backend, solver", [("cvxpy", "OSQP"), ("direct", "daqp")])
+def test_failed_level_raises_with_level_status_and_data(backend, solver, monkeypatch):
+    hqp = HierarchicalSolver(backend=backend, solver=solver, fallback=None)
+    levels = [Level(A=[[1.0, 0.0]], b=[1.0], name="top")]
+    compiled = hqp.backend_for((2, ((1, 0),)))
+    if backend == "cvxpy":
+        # an iteration limit of 1 is a real failure of OSQP, not a mock
+        compiled._settings["OSQP"] = {"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12}
+        compiled.accept_inaccurate = False
+    else:
+        compiled._impl.settings["iter_limit"] = 0
+        levels = [Level(C=[[1.0, 0.0], [-1.0, 0.0], [0, 1], [0, -1]], d=[-1, -1, -1, -1], name="top")]
+        hqp = HierarchicalSolver(backend=backend, solver=solver, fallback=None)
+        compiled = hqp.backend_for((2, ((0, 4),)))
+        compiled._impl.settings["iter_limit"] = 1
+    with pytest.raises(LevelSolveError) as err:
+        hqp.solve(levels)
+    e = err.value
+    assert e.level_index == 0 and e.level_name == "top"
+    assert e.status and e.data
+    assert "level 0 ('top')" in str(e)
