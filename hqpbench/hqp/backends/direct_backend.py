@@ -47,14 +47,13 @@ class _Daqp:
 
     def __init__(self, settings):
         self.daqp = importlib.import_module("daqp")
-        self.settings = {"primal_tol": 1e-10, "eps_prox": 0.0, **settings}
+        # eps_prox < 0 (DAQP's default) regularises only when the Hessian is singular (rho = 0)
+        self.settings = {"primal_tol": 1e-10, **settings}
         self.dual: dict[int, np.ndarray] = {}
 
     def solve(self, key, qp: _QP, warm: bool):
         sense = np.zeros(qp.lo.shape[0], dtype=np.int32)
         kwargs = dict(self.settings)
-        if qp.H.shape[0] and np.linalg.eigvalsh(qp.H)[0] < 1e-12 and kwargs["eps_prox"] == 0.0:
-            kwargs["eps_prox"] = -1e-6  # DAQP's automatic regularisation for a singular Hessian
         if warm and key in self.dual and self.dual[key].shape == qp.lo.shape:
             kwargs["dual_start"] = self.dual[key]
         y, _, flag, info = self.daqp.solve(qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, **kwargs)
