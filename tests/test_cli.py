@@ -32,6 +32,13 @@ def test_shipped_examples_solve_with_both_backends(path, backend):
     assert all(lv["status"].startswith("optimal") for lv in json.loads(out.stdout)["levels"])
 
 
+@pytest.mark.parametrize("backend, solver", [("direct", "osqp"), ("cvxpy", "OSQP")])
+def test_json_output_stays_parseable_with_chatty_solvers(backend, solver):
+    out = run("solve", "experiments/stack_analytic.json", "--json", "--backend", backend, "--solver", solver)
+    assert out.returncode == 0, out.stderr
+    np.testing.assert_allclose(json.loads(out.stdout)["x"], [1.0, -2.0], atol=1e-5)
+
+
 def test_table_output_and_no_min_norm():
     out = run("solve", "experiments/stack_analytic.json", "--no-min-norm")
     assert out.returncode == 0

@@ -11,8 +11,11 @@ warm-started from the previous control step's active set (DAQP) or iterate (OSQP
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import logging
+import os
+import sys
 import time
 
 import numpy as np
@@ -65,6 +68,22 @@ class _Daqp:
                       -5: "nonconvex", -6: "initial_active_set_infeasible"}.get(flag, f"exitflag {flag}")
 
 
+@contextlib.contextmanager
+def _c_stdout_silenced():
+    """OSQP's C code prints "Polishing not needed" even with verbose off; keep stdout clean
+    (``hqpbench solve --json`` writes there) by pointing fd 1 at /dev/null meanwhile."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
 class _Osqp:
     name = "osqp"
 
@@ -96,7 +115,8 @@ class _Osqp:
                 self.cache[key] = solver
         else:
             solver.update(q=qp.f, l=lo, u=hi, Px=P.data, Ax=Ac.data)
-        res = solver.solve()
+        with _c_stdout_silenced():
+            res = solver.solve()
         status = res.info.status
         if status == "solved":
             return np.asarray(res.x, dtype=float), "optimal"
