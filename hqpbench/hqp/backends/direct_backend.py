@@ -103,18 +103,16 @@ class _Osqp:
 
     def solve(self, key, qp: _QP, warm: bool):
         M = qp.full_rows()
-        lo = np.maximum(qp.lo, -np.inf)
-        hi = qp.hi
         P = self._csc(qp.H, upper=True)
         Ac = self._csc(M)
         solver = self.cache.get(key) if warm else None
         if solver is None:
             solver = self.osqp.OSQP()
-            solver.setup(P, qp.f, Ac, lo, hi, **self.settings)
+            solver.setup(P, qp.f, Ac, qp.lo, qp.hi, **self.settings)
             if warm:
                 self.cache[key] = solver
         else:
-            solver.update(q=qp.f, l=lo, u=hi, Px=P.data, Ax=Ac.data)
+            solver.update(q=qp.f, l=qp.lo, u=qp.hi, Px=P.data, Ax=Ac.data)
         with _c_stdout_silenced():
             res = solver.solve()
         status = res.info.status
