@@ -11,15 +11,13 @@ warm-started from the previous control step's active set (DAQP) or iterate (OSQP
 
 from __future__ import annotations
 
-import contextlib
 import importlib
 import logging
-import os
-import sys
 import time
 
 import numpy as np
 
+from ..._c_output import c_output_silenced
 from ...exceptions import LevelSolveError, SolverNotAvailableError
 from ..level import Level
 from .base import CascadeBackend, LevelOutcome, PriorSet
@@ -68,22 +66,6 @@ class _Daqp:
                       -5: "nonconvex", -6: "initial_active_set_infeasible"}.get(flag, f"exitflag {flag}")
 
 
-@contextlib.contextmanager
-def _c_stdout_silenced():
-    """OSQP's C code prints "Polishing not needed" even with verbose off; keep stdout clean
-    (``hqpbench solve --json`` writes there) by pointing fd 1 at /dev/null meanwhile."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
-
-
 class _Osqp:
     name = "osqp"
 
@@ -113,7 +95,7 @@ class _Osqp:
                 self.cache[key] = solver
         else:
             solver.update(q=qp.f, l=qp.lo, u=qp.hi, Px=P.data, Ax=Ac.data)
-        with _c_stdout_silenced():
+        with c_output_silenced():
             res = solver.solve()
         status = res.info.status
         if status == "solved":
