@@ -83,6 +83,16 @@ def bench_solver(repeats: int, seed: int, cvxpy_solver: str | None) -> None:
     click.echo(format_report(run_solver_benchmark(repeats=repeats, seed=seed, cvxpy_solver=cvxpy_solver)))
 
 
+@bench.command("kinematics")
+@click.option("--repeats", default=2000, show_default=True, help="Timed updates.")
+@click.option("--seed", default=0, show_default=True)
+def bench_kinematics(repeats: int, seed: int) -> None:
+    """Time one full kinematics update of the humanoid (FK, Jacobians, CoM, 33 pairs)."""
+    from .bench.kinematics_bench import format_report, run_kinematics_benchmark
+
+    click.echo(format_report(run_kinematics_benchmark(repeats=repeats, seed=seed)))
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point: one clear line and a non-zero exit for every expected error."""
     try:

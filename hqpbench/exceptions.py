@@ -62,3 +62,8 @@ class InputFileError(HQPBenchError, ValueError):
         self.key = key
         where = f"{path}: {key}: " if key else f"{path}: "
         super().__init__(where + message)
+
+
+class RobotModelError(HQPBenchError, ValueError):
+    """A robot query is invalid: an unknown frame, link or joint name (the message lists the
+    valid ones), or a configuration of the wrong size, not finite, or outside the limits."""

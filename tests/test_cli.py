@@ -67,3 +67,12 @@ def test_infeasible_hard_level_is_impossible_by_design(tmp_path):
     out = run("solve", str(p), "--json")
     assert out.returncode == 0
     assert json.loads(out.stdout)["levels"][0]["value"] == pytest.approx(2.0, rel=1e-6)
+
+
+def test_bench_kinematics_prints_medians_of_every_part():
+    out = run("bench", "kinematics", "--repeats", "20")
+    assert out.returncode == 0, out.stderr
+    assert "33 pairs" in out.stdout
+    for part in ("set q", "6 frame Jacobians", "CoM + Jacobian", "closest points", "total"):
+        line = next(line for line in out.stdout.splitlines() if line.strip().startswith(part))
+        assert float(line.split()[-2 if part != "total" else -7]) > 0

@@ -1,0 +1,20 @@
+"""The kinematic layer: a robot in headless PyBullet, its frames, Jacobians, CoM and closest points.
+
+Knows no tasks, levels or solver (ARCHITECTURE.md).
+"""
+
+from .collision import CollisionWorld, Obstacle, Proximities
+from .description import RobotDescription, load_description
+from .model import RobotModel
+from .shipped import SHIPPED_ROBOTS, load_robot
+
+__all__ = [
+    "SHIPPED_ROBOTS",
+    "CollisionWorld",
+    "Obstacle",
+    "Proximities",
+    "RobotDescription",
+    "RobotModel",
+    "load_description",
+    "load_robot",
+]

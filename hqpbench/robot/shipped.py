@@ -1,0 +1,43 @@
+"""Robots known by name: the stand-ins in ``robots/`` and manipulators from ``pybullet_data``."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from ..exceptions import RobotModelError
+from .model import RobotModel
+
+# name -> (where, relative path): "robots" is this repository's robots/ folder
+SHIPPED_ROBOTS = {
+    "hrp2_standin": ("robots", "hrp2_standin/hrp2_standin.yaml"),
+    "panda": ("pybullet_data", "franka_panda/panda.urdf"),
+    "kuka_iiwa": ("pybullet_data", "kuka_iiwa/model.urdf"),
+}
+
+
+def robots_dir() -> Path:
+    """``$HQPBENCH_ROBOTS`` if set, else the ``robots/`` folder of the source checkout."""
+    env = os.environ.get("HQPBENCH_ROBOTS")
+    return Path(env) if env else Path(__file__).resolve().parents[2] / "robots"
+
+
+def robot_path(name: str) -> Path:
+    if name not in SHIPPED_ROBOTS:
+        raise RobotModelError(f"unknown robot {name!r}; shipped robots: {', '.join(SHIPPED_ROBOTS)} "
+                              f"(or give the path of a description .yaml or an .urdf)")
+    where, rel = SHIPPED_ROBOTS[name]
+    if where == "pybullet_data":
+        import pybullet_data
+
+        return Path(pybullet_data.getDataPath()) / rel
+    return robots_dir() / rel
+
+
+def load_robot(name_or_path: str | os.PathLike, floating: bool | None = None) -> RobotModel:
+    """A shipped robot by name, or a description YAML / URDF by path."""
+    text = str(name_or_path)
+    path = robot_path(text) if text in SHIPPED_ROBOTS else Path(text)
+    if not path.is_file():
+        raise RobotModelError(f"no robot file {path}; shipped robots: {', '.join(SHIPPED_ROBOTS)}")
+    return RobotModel.from_file(path, floating=floating)
