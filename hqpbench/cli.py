@@ -9,14 +9,22 @@ import sys
 import click
 
 from . import __version__
-from .exceptions import HQPBenchError, InputFileError, InvalidStackError, LevelSolveError
+from .exceptions import (
+    HQPBenchError,
+    InputFileError,
+    InvalidStackError,
+    LevelSolveError,
+    RobotModelError,
+    TaskError,
+)
 
-#: exit codes: 2 bad input (also click's usage errors), 3 a solve failed, 4 missing dependency
-EXIT_BAD_INPUT, EXIT_SOLVE_FAILED, EXIT_UNAVAILABLE = 2, 3, 4
+#: exit codes: 2 bad input (also click's usage errors), 3 a solve or run failed, 4 missing
+#: dependency, 130 interrupted
+EXIT_BAD_INPUT, EXIT_SOLVE_FAILED, EXIT_UNAVAILABLE, EXIT_INTERRUPTED = 2, 3, 4, 130
 
 
 def _exit_code(exc: HQPBenchError) -> int:
-    if isinstance(exc, (InputFileError, InvalidStackError)):
+    if isinstance(exc, (InputFileError, InvalidStackError, RobotModelError, TaskError)):
         return EXIT_BAD_INPUT
     if isinstance(exc, LevelSolveError):
         return EXIT_SOLVE_FAILED
@@ -65,6 +73,76 @@ def solve(stack: str, as_json: bool, backend: str, solver: str | None, no_min_no
         click.echo(json.dumps({"stack": spec.path, "min_norm": min_norm, **sol.as_dict()}, indent=2))
     else:
         click.echo(_solution_table(sol))
+
+
+def _overrides(values: tuple[str, ...]):
+    from .experiment.overrides import parse_override
+
+    return [parse_override(v) for v in values]
+
+
+_SET_HELP = "Override a key of the experiment, e.g. --set dt=0.005 --set levels[1].tasks[0].gain=0.3."
+
+
+@cli.command()
+@click.argument("experiment", type=click.Path(dir_okay=False))
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help=_SET_HELP)
+def validate(experiment: str, sets: tuple[str, ...]) -> None:
+    """Check an experiment file (schema, robot names, initial posture) without running it."""
+    from .experiment import build_experiment, load_experiment
+
+    config = load_experiment(experiment, _overrides(sets))
+    exp = build_experiment(config)
+    try:
+        rows = [(lv.name, t.name, t.kind) for lv in exp.levels for t in lv.tasks]
+    finally:
+        exp.close()
+    click.echo(f"{experiment}: valid; {config.steps} steps of {config.dt} s, {len(exp.levels)} levels, "
+               f"{len(rows)} tasks, robot {config.robot}")
+    for level, task, kind in rows:
+        click.echo(f"  {level:<20} {task:<24} {kind}")
+
+
+@cli.command()
+@click.argument("experiment", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Parent folder of the run folder (default: the experiment's output.dir, runs/).")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help=_SET_HELP)
+@click.option("--backend", type=click.Choice(["direct", "cvxpy"]), default=None,
+              help="Override the experiment's solver backend.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: str | None, quiet: bool) -> None:
+    """Run EXPERIMENT (YAML) and write a new run folder."""
+    from .experiment import load_experiment, run_experiment
+
+    config = load_experiment(experiment, _overrides(sets))
+    with click.progressbar(length=config.steps, label=config.name, file=sys.stderr,
+                           item_show_func=_residual_text, hidden=quiet) as bar:
+        def on_step(info):
+            bar.update(1, info)
+
+        try:
+            result = run_experiment(config, out_dir=out_dir, command=sys.argv, on_step=on_step, backend=backend)
+        except KeyboardInterrupt:
+            click.echo("\ninterrupted; the run folder keeps every step computed so far", err=True)
+            sys.exit(EXIT_INTERRUPTED)
+    click.echo(f"run folder: {result.path}")
+    click.echo(f"status: {result.status} after {result.steps} of {config.steps} steps")
+    for name, res in result.summary.get("tasks", {}).items():
+        click.echo(f"  {name:<24} residual {res['initial']:.4g} -> {res['final']:.4g} (max {res['max']:.4g})")
+    timing = result.summary.get("timing_ms", {})
+    if timing:
+        click.echo("  per step [ms], median (p95): " + ", ".join(
+            f"{k} {v['median']:.3f} ({v['p95']:.3f})" for k, v in timing.items()))
+    if result.status != "completed":
+        click.echo(f"error: {result.error.splitlines()[0] if result.error else result.status}", err=True)
+        sys.exit(EXIT_SOLVE_FAILED)
+
+
+def _residual_text(info) -> str:
+    if info is None:
+        return ""
+    return "  ".join(f"{name} {value:.3g}" for name, value in list(info.residuals.items())[-3:])
 
 
 @cli.group()

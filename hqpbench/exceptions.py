@@ -67,3 +67,7 @@ class InputFileError(HQPBenchError, ValueError):
 class RobotModelError(HQPBenchError, ValueError):
     """A robot query is invalid: an unknown frame, link or joint name (the message lists the
     valid ones), or a configuration of the wrong size, not finite, or outside the limits."""
+
+
+class TaskError(HQPBenchError, ValueError):
+    """A task is misconfigured: a gain out of range, a target of the wrong size, a name unknown."""

@@ -98,6 +98,7 @@ class RobotModel:
             self.close()
             raise
         self._q = np.zeros(self.nq)
+        self.revision = 0
         self.update(self.neutral(), check_limits=False)
 
     @classmethod
@@ -258,6 +259,7 @@ class RobotModel:
         pos[0] = (0, 0, 0, 0, 0, 0, 1)  # the base is fixed at the origin
         pos[1:] = [s[4] + s[5] for s in states]
         self._q = q.copy()
+        self.revision += 1  # lets callers cache per-configuration results
         self._link_pos = pos[:, :3]
         self._link_rot = quaternions_to_matrices(pos[:, 3:])
         self._joint_origin = self._link_pos[self._child_row]  # (nq, 3)

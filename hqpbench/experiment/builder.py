@@ -1,0 +1,129 @@
+"""An experiment configuration -> the robot, its obstacles and the levels of tasks.
+
+Names that only the robot knows (frames, links, joints, obstacles) are checked here; every
+problem is re-raised as an InputFileError naming the file and the task's key path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import HQPBenchError, InputFileError
+from ..robot import CollisionWorld, Obstacle, RobotModel, load_robot
+from ..tasks import (
+    AttractorTask,
+    CollisionTask,
+    ComPointTask,
+    ComPolygonTask,
+    GazeTask,
+    JointLimitTask,
+    OrientationTask,
+    PoseTask,
+    PositionTask,
+    PostureTask,
+    Task,
+    TaskLevel,
+    VisionFieldTask,
+)
+from .config import ExperimentConfig, TaskSpec
+
+
+@dataclass
+class Experiment:
+    config: ExperimentConfig
+    model: RobotModel
+    world: CollisionWorld
+    q0: np.ndarray
+    levels: list[TaskLevel]
+
+    @property
+    def tasks(self) -> list[tuple[str, Task]]:
+        return [(level.name, task) for level in self.levels for task in level.tasks]
+
+    def close(self) -> None:
+        self.world.close()
+        self.model.close()
+
+
+def posture(model: RobotModel, spec) -> np.ndarray:
+    if isinstance(spec, str):
+        return model.half_sitting() if spec == "half_sitting" else model.neutral()
+    base = model.half_sitting() if spec["base"] == "half_sitting" else model.neutral()
+    return model.configuration(spec["joints"], base=base)
+
+
+def _collision_pairs(spec: TaskSpec, model: RobotModel, world: CollisionWorld) -> list[tuple[str, str]]:
+    p = spec.params
+    pairs = [tuple(pair) for pair in p["pairs"]]
+    if p["self_pairs"]:
+        pairs = list(model.description.collision_pairs) + pairs
+    pairs += [(link, name) for name in world.obstacle_names for link in p["obstacle_links"]]
+    return pairs
+
+
+def make_task(spec: TaskSpec, model: RobotModel, world: CollisionWorld) -> Task:
+    p, name = spec.params, spec.name
+    if spec.type == "position":
+        return PositionTask(model, p["frame"], p["target"], p["gain"], p["max_speed"], name=name)
+    if spec.type == "orientation":
+        return OrientationTask(model, p["frame"], p["target"], p["gain"], p["max_rate"], name=name)
+    if spec.type == "pose":
+        return PoseTask(model, p["frame"], p["position"], p["orientation"], p["gain"], name=name)
+    if spec.type == "gaze":
+        return GazeTask(model, p["target"], p["gain"], p["max_rate"], p["axis_length"], name=name)
+    if spec.type == "attractor":
+        return AttractorTask(model, p["frame"], p["target"], p["gain"], p["stiffness"], p["lower"], p["upper"],
+                             name=name)
+    if spec.type == "vision_field":
+        return VisionFieldTask(model, p["frame"], p["radius"], p["gain"], p["epsilon"], p["length"], name=name)
+    if spec.type == "collision":
+        return CollisionTask(world, _collision_pairs(spec, model, world), p["gain"], p["d_min"], name=name)
+    if spec.type == "joint_limits":
+        return JointLimitTask(model, p["gain"], p["margin"], name=name)
+    if spec.type == "com":
+        if p["mode"] == "polygon":
+            return ComPolygonTask(model, p["gain"], p["margin"], name=name)
+        return ComPointTask(model, p["gain"], p["target"], name=name)
+    if spec.type == "posture":
+        return PostureTask(model, posture(model, p["reference"]), p["gain"], p["joints"], name=name)
+    raise AssertionError(spec.type)
+
+
+def build_experiment(config: ExperimentConfig) -> Experiment:
+    """Load the robot at the initial posture, place the obstacles, build every task."""
+    path = config.path
+    try:
+        model = load_robot(config.robot)
+    except InputFileError:
+        raise
+    except HQPBenchError as exc:
+        raise InputFileError(path, "robot", str(exc)) from None
+    try:
+        try:
+            q0 = posture(model, config.posture)
+            model.update(q0)
+        except HQPBenchError as exc:
+            raise InputFileError(path, "initial_posture", str(exc)) from None
+        world = CollisionWorld(model)
+        for i, obstacle in enumerate(config.obstacles):
+            try:
+                world.add_obstacle(Obstacle(**obstacle))
+            except HQPBenchError as exc:
+                raise InputFileError(path, f"obstacles[{i}]", str(exc)) from None
+        levels = []
+        for level in config.levels:
+            tasks = []
+            for spec in level.tasks:
+                try:
+                    tasks.append(make_task(spec, model, world))
+                except InputFileError:
+                    raise
+                except HQPBenchError as exc:
+                    raise InputFileError(path, spec.key, str(exc)) from None
+            levels.append(TaskLevel(level.name, tasks, level.rho))
+    except BaseException:
+        model.close()
+        raise
+    return Experiment(config, model, world, q0, levels)

@@ -1,0 +1,237 @@
+"""The experiment file: YAML schema, validation with key paths, the resolved configuration.
+
+Structure checks happen here (types, ranges, unknown keys); names that need the robot (frames,
+links, joints) are checked when the experiment is built (``builder.py``), with the same key
+paths. Nothing read from the file is ever executed: ``yaml.safe_load`` and plain data only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..yamlio import Node, read_yaml
+from .overrides import apply_overrides
+
+TOP_KEYS = ("name", "description", "robot", "initial_posture", "dt", "steps", "duration", "obstacles",
+            "constraints", "levels", "solver", "output", "can")
+REQUIRED = object()
+
+# per task type: key -> (kind, default); REQUIRED marks a required key
+TASK_SCHEMAS: dict[str, dict[str, tuple[str, Any]]] = {
+    "position": {"frame": ("string", REQUIRED), "target": ("vec3", REQUIRED), "gain": ("gain", REQUIRED),
+                 "max_speed": ("positive", None)},
+    "orientation": {"frame": ("string", REQUIRED), "target": ("vec3", None), "gain": ("gain", REQUIRED),
+                    "max_rate": ("positive", None)},
+    "pose": {"frame": ("string", REQUIRED), "position": ("vec3", None), "orientation": ("vec3", None),
+             "gain": ("gain", REQUIRED)},
+    "gaze": {"target": ("vec3", REQUIRED), "gain": ("gain", REQUIRED), "max_rate": ("positive", None),
+             "axis_length": ("positive", 1.0)},
+    "attractor": {"frame": ("string", REQUIRED), "target": ("vec3", REQUIRED), "gain": ("gain", REQUIRED),
+                  "stiffness": ("positive", 2e-2), "lower": ("nonnegative", None), "upper": ("positive", None)},
+    "vision_field": {"frame": ("string", REQUIRED), "radius": ("positive", REQUIRED), "gain": ("gain", REQUIRED),
+                     "epsilon": ("nonnegative", 5e-5), "length": ("positive", 2.0)},
+    "collision": {"gain": ("gain", REQUIRED), "d_min": ("nonnegative", 0.02), "self_pairs": ("boolean", True),
+                  "pairs": ("pairs", []), "obstacle_links": ("strings", [])},
+    "joint_limits": {"gain": ("gain", REQUIRED), "margin": ("nonnegative", 0.0)},
+    "com": {"gain": ("gain", REQUIRED), "mode": ("com_mode", "polygon"), "margin": ("nonnegative", 0.0),
+            "target": ("vec2", None)},
+    "posture": {"gain": ("gain", REQUIRED), "reference": ("posture", "half_sitting"), "joints": ("strings", None)},
+}
+SHAPE_KEYS = ("name", "shape", "position", "rpy", "radius", "length", "half_extents")
+BACKENDS = ("direct", "cvxpy")
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    type: str
+    name: str
+    params: dict[str, Any]
+    key: str  # key path in the file, e.g. levels[1].tasks[0]
+
+
+@dataclass(frozen=True)
+class LevelSpec:
+    name: str
+    rho: float
+    tasks: tuple[TaskSpec, ...]
+    key: str
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    path: str
+    data: dict  # the resolved document (after overrides), written to the run folder
+    overrides: tuple[tuple[str, Any], ...]
+    name: str
+    description: str
+    robot: str  # a shipped name or a path, resolved relative to the experiment file
+    posture: Any  # "half_sitting", "neutral" or {"base": ..., "joints": {...}}
+    dt: float
+    steps: int
+    obstacles: tuple[dict, ...]
+    levels: tuple[LevelSpec, ...]  # the permanent constraints first, as level "constraints"
+    solver: dict = field(default_factory=dict)
+    output: dict = field(default_factory=dict)
+    can: dict = field(default_factory=dict)
+
+
+def _value(node: Node, kind: str, dt: float):
+    if kind == "string":
+        return node.string()
+    if kind == "vec3":
+        return node.vector(3)
+    if kind == "vec2":
+        return node.vector(2)
+    if kind == "gain":
+        return node.number(0.0, 1.0 / dt, lo_open=True)  # lambda dt <= 1 keeps the discrete ODI stable
+    if kind == "positive":
+        return node.number(0.0, lo_open=True)
+    if kind == "nonnegative":
+        return node.number(0.0)
+    if kind == "boolean":
+        return node.boolean()
+    if kind == "strings":
+        return [item.string() for item in node.items()]
+    if kind == "com_mode":
+        return node.string(("polygon", "point"))
+    if kind == "pairs":
+        pairs = []
+        for item in node.items():
+            names = item.items()
+            if len(names) != 2:
+                raise item.error(f"expected a pair [link, link_or_obstacle], got {item.value!r}")
+            pairs.append([names[0].string(), names[1].string()])
+        return pairs
+    if kind == "posture":
+        return _posture(node)
+    raise AssertionError(kind)
+
+
+def _posture(node: Node):
+    if isinstance(node.value, str):
+        return node.string(("half_sitting", "neutral"))
+    node.mapping(("base", "joints"))
+    base = node.get("base", "half_sitting").string(("half_sitting", "neutral"))
+    joints = {name: value.number() for name, value in node.get("joints", {}).entries()}
+    return {"base": base, "joints": joints}
+
+
+def _task(node: Node, dt: float) -> TaskSpec:
+    if not isinstance(node.value, dict):
+        raise node.error("expected a task mapping with a type, e.g. {type: position, frame: r_hand, ...}")
+    kind = node.get("type").string(sorted(TASK_SCHEMAS)) if node.has("type") else None
+    if kind is None:
+        valid = ", ".join(sorted(TASK_SCHEMAS))
+        raise node.error(f"missing required key; valid types: {valid}", node.child_key("type"))
+    schema = TASK_SCHEMAS[kind]
+    node.mapping(("type", "name", *schema), required=[k for k, (_, default) in schema.items() if default is REQUIRED])
+    params = {}
+    for key, (value_kind, default) in schema.items():
+        params[key] = _value(node[key], value_kind, dt) if node.has(key) and node.value[key] is not None else (
+            None if default is REQUIRED else default)
+    if kind == "attractor" and params["lower"] is not None and params["upper"] is not None \
+            and params["lower"] > params["upper"]:
+        raise node.error(f"lower ({params['lower']}) must not exceed upper ({params['upper']})",
+                         node.child_key("lower"))
+    name = node.get("name", f"{kind} {params.get('frame') or ''}".strip()).string()
+    return TaskSpec(kind, name, params, node.key)
+
+
+def _obstacle(node: Node) -> dict:
+    node.mapping(SHAPE_KEYS, required=("name", "shape"))
+    out = {"name": node["name"].string(),
+           "shape": node["shape"].string(("sphere", "capsule", "cylinder", "box", "plane"))}
+    if node.has("position"):
+        out["position"] = tuple(node["position"].vector(3))
+    if node.has("rpy"):
+        out["rpy"] = tuple(node["rpy"].vector(3))
+    for key in ("radius", "length"):
+        if node.has(key):
+            out[key] = node[key].number(0.0, lo_open=True)
+    if node.has("half_extents"):
+        he = node["half_extents"]
+        out["half_extents"] = tuple(he.vector(3))
+        if min(out["half_extents"]) <= 0:
+            raise he.error("half extents must be > 0")
+    needs = {"sphere": ("radius",), "capsule": ("radius", "length"), "cylinder": ("radius", "length"),
+             "box": ("half_extents",), "plane": ()}[out["shape"]]
+    for key in needs:
+        if key not in out:
+            raise node.error(f"a {out['shape']} needs {', '.join(needs)}", node.child_key(key))
+    return out
+
+
+def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
+    """Read, override and validate an experiment file; every problem is one InputFileError."""
+    path = Path(path)
+    raw = read_yaml(path)
+    overrides = tuple(overrides)
+    if not isinstance(raw, dict):
+        raise Node(raw, str(path)).error(f"expected a mapping with keys {', '.join(TOP_KEYS)}")
+    data = apply_overrides(raw, list(overrides), str(path)) if overrides else raw
+    root = Node(data, str(path)).mapping(TOP_KEYS, required=("robot", "dt", "levels"))
+    dt = root["dt"].number(0.0, 1.0, lo_open=True)
+    if root.has("steps") == root.has("duration"):
+        raise root.error("give exactly one of steps (an integer) or duration [s]", "steps")
+    if root.has("steps"):
+        steps = int(root["steps"].number(1, 10_000_000, integer=True))
+    else:
+        steps = max(1, int(math.ceil(root["duration"].number(0.0, lo_open=True) / dt - 1e-9)))
+    robot = root["robot"].string()
+    if robot.endswith((".yaml", ".yml", ".urdf")) and not Path(robot).is_absolute():
+        robot = str((path.parent / robot).resolve())
+    posture = _posture(root.get("initial_posture", "half_sitting"))
+    obstacles = tuple(_obstacle(n) for n in root.get("obstacles", []).items())
+    names = [o["name"] for o in obstacles]
+    if len(set(names)) != len(names):
+        raise root["obstacles"].error(f"obstacle names must be unique, got {names}")
+
+    levels = []
+    if root.has("constraints"):
+        tasks = tuple(_task(n, dt) for n in root["constraints"].items())
+        if tasks:
+            levels.append(LevelSpec("constraints", 0.0, tasks, "constraints"))
+    level_nodes = root["levels"].items()
+    if not level_nodes:
+        raise root["levels"].error("expected at least one level")
+    for i, node in enumerate(level_nodes):
+        node.mapping(("name", "rho", "tasks"), required=("tasks",))
+        tasks = tuple(_task(n, dt) for n in node["tasks"].items())
+        if not tasks:
+            raise node["tasks"].error("a level needs at least one task")
+        rho = node.get("rho", 0.0).number(0.0)
+        levels.append(LevelSpec(node.get("name", f"level {i + 1}").string(), rho, tasks, node.key))
+    task_names = [t.name for lv in levels for t in lv.tasks]
+    for lv in levels:
+        for t in lv.tasks:
+            if task_names.count(t.name) > 1:
+                raise root.error(f"task name {t.name!r} is used twice; give the tasks distinct names", f"{t.key}.name")
+
+    solver = {"backend": "direct", "solver": None, "min_norm": True}
+    if root.has("solver"):
+        node = root["solver"].mapping(("backend", "solver", "min_norm"))
+        if node.has("backend"):
+            solver["backend"] = node["backend"].string(BACKENDS)
+        if node.has("solver") and node.value["solver"] is not None:
+            solver["solver"] = node["solver"].string()
+        if node.has("min_norm"):
+            solver["min_norm"] = node["min_norm"].boolean()
+    output = {"dir": "runs"}
+    if root.has("output"):
+        node = root["output"].mapping(("dir",))
+        if node.has("dir"):
+            output["dir"] = node["dir"].string()
+    can = {}
+    if root.has("can"):
+        value = root["can"].value
+        if value is not None and not isinstance(value, dict):
+            raise root["can"].error("expected a mapping (the CAN streaming options)")
+        can = dict(value or {})
+    return ExperimentConfig(
+        path=str(path), data=data, overrides=overrides, name=root.get("name", path.stem).string(),
+        description=root.get("description", "").string(), robot=robot, posture=posture, dt=dt, steps=steps,
+        obstacles=obstacles, levels=tuple(levels), solver=solver, output=output, can=can,
+    )

@@ -1,0 +1,66 @@
+"""``--set key.path=value`` overrides, applied to the parsed YAML before validation."""
+
+from __future__ import annotations
+
+import copy
+import re
+
+import yaml
+
+from ..exceptions import InputFileError
+
+_TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    """``levels[1].tasks[0].gain=0.3`` -> (path, 0.3); the value is read as YAML (safely)."""
+    if "=" not in text:
+        raise InputFileError("--set", text, "expected KEY.PATH=VALUE, e.g. levels[1].tasks[0].gain=0.3")
+    path, raw = text.split("=", 1)
+    path = path.strip()
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError as exc:
+        raise InputFileError("--set", path, f"cannot read the value {raw!r}: {exc}") from None
+    return path, value
+
+
+def _tokens(path: str) -> list[str | int]:
+    tokens, pos = [], 0
+    for match in _TOKEN.finditer(path):
+        if match.start() != pos and path[pos:match.start()] != ".":
+            break
+        tokens.append(match.group(1) if match.group(1) is not None else int(match.group(2)))
+        pos = match.end()
+    if pos != len(path) or not tokens or not isinstance(tokens[0], str):
+        raise InputFileError("--set", path, "not a key path; write e.g. dt or levels[1].tasks[0].gain")
+    return tokens
+
+
+def apply_overrides(data: dict, overrides: list[tuple[str, object]], file: str) -> dict:
+    """A copy of ``data`` with each (path, value) set; intermediate keys must exist."""
+    data = copy.deepcopy(data)
+    for path, value in overrides:
+        tokens = _tokens(path)
+        node = data
+        for depth, token in enumerate(tokens[:-1]):
+            where = _join(tokens[: depth + 1])
+            try:
+                node = node[token]
+            except (KeyError, IndexError, TypeError):
+                raise InputFileError(file, where, f"--set {path}: no such key in the experiment") from None
+        last = tokens[-1]
+        if isinstance(last, int):
+            if not isinstance(node, list) or last >= len(node):
+                raise InputFileError(file, _join(tokens), f"--set {path}: index out of range")
+        elif not isinstance(node, dict):
+            raise InputFileError(file, _join(tokens[:-1]), f"--set {path}: not a mapping")
+        node[last] = value
+    return data
+
+
+def _join(tokens) -> str:
+    out = ""
+    for t in tokens:
+        out += f"[{t}]" if isinstance(t, int) else (f".{t}" if out else t)
+    return out

@@ -1,0 +1,75 @@
+"""The task abstraction: robot state -> rows of a level (Section III of the paper).
+
+An equality task f(q) = 0 gives the ODE rows ``J qdot = -lambda f`` (eq. 2); an inequality task
+g(q) <= 0 gives the ODI rows ``J qdot <= -lambda g`` (eq. 17). Each task reads the robot model
+at its current configuration (the control loop updates it first) and reports its residual:
+``||f(q)||`` for equalities, ``||max(0, g(q))||`` for inequalities (Section III-A).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import NamedTuple
+
+import numpy as np
+
+from ..exceptions import TaskError
+
+
+class TaskRows(NamedTuple):
+    A: np.ndarray  # (m_eq, nq) equality rows, A qdot = b
+    b: np.ndarray  # (m_eq,)
+    C: np.ndarray  # (m_in, nq) inequality rows, C qdot <= d
+    d: np.ndarray  # (m_in,)
+
+    @classmethod
+    def equality(cls, A: np.ndarray, b: np.ndarray) -> TaskRows:
+        n = A.shape[1]
+        return cls(A, b, np.zeros((0, n)), np.zeros(0))
+
+    @classmethod
+    def inequality(cls, C: np.ndarray, d: np.ndarray) -> TaskRows:
+        n = C.shape[1]
+        return cls(np.zeros((0, n)), np.zeros(0), C, d)
+
+
+def bounded(v: np.ndarray, max_norm: float | None) -> np.ndarray:
+    """v scaled down to norm ``max_norm`` if it is longer (the paper's bounded feedback)."""
+    if max_norm is None:
+        return v
+    norm = float(np.linalg.norm(v))
+    return v if norm <= max_norm else v * (max_norm / norm)
+
+
+def check_gain(name: str, gain: float) -> float:
+    gain = float(gain)
+    if not np.isfinite(gain) or gain <= 0:
+        raise TaskError(f"task {name!r}: gain must be a finite number > 0 [1/s], got {gain!r}")
+    return gain
+
+
+class Task(ABC):
+    """One task of a level.
+
+    Attributes:
+        name: Label in reports and run series.
+        gain: lambda of the ODE/ODI [1/s].
+    """
+
+    kind: str = "equality"  # or "inequality": which measure residual() uses
+
+    def __init__(self, name: str, gain: float):
+        self.name = name
+        self.gain = check_gain(name, gain)
+
+    @abstractmethod
+    def compute(self) -> TaskRows:
+        """Rows at the model's current configuration."""
+
+    @abstractmethod
+    def error(self) -> np.ndarray:
+        """f(q) for an equality task, g(q) for an inequality task."""
+
+    def residual(self) -> float:
+        e = self.error()
+        return float(np.linalg.norm(e if self.kind == "equality" else np.maximum(e, 0.0)))

@@ -1,0 +1,59 @@
+"""Gaze (eq. 51-52): the optical axis ov points at the target p_t, ov x op_t = 0 with ov . op_t >= 0."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import TaskError
+from ..robot import RobotModel
+from .base import Task, TaskRows, bounded
+from .position_task import as_point
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+class GazeTask(Task):
+    """``[op_t x (ov x J_w) - ov x J_o] qdot = -lambda (ov x op_t)`` (eq. 52), the feedback
+    bounded in norm by ``max_rate`` [m^2/s] (4e-4 in the paper).
+
+    ov is the camera's optical axis scaled to ``axis_length`` [m] (a vector "ahead of o"); the
+    error ov x op_t then has units of m^2, as the paper's bound does.
+    """
+
+    def __init__(self, model: RobotModel, target, gain: float, max_rate: float | None = None,
+                 axis_length: float = 1.0, camera: str | None = None, name: str | None = None):
+        super().__init__(name or "gaze", gain)
+        described = model.description.camera
+        if camera is None and described is None:
+            raise TaskError(f"task {self.name!r}: the robot description has no camera; add camera: "
+                            "{frame: ..., axis: [...]} to it")
+        self.model = model
+        self.frame = camera or described.frame
+        model.frame_spec(self.frame)
+        self.axis_local = described.axis if described is not None else np.array([1.0, 0.0, 0.0])
+        self.axis_length = float(axis_length)
+        self.target = as_point(self.name, target)
+        self.max_rate = max_rate
+
+    def _geometry(self):
+        o, rot = self.model.frame_pose(self.frame)
+        return o, self.axis_length * (rot @ self.axis_local), self.target - o
+
+    def error(self) -> np.ndarray:
+        _, ov, op = self._geometry()
+        return np.cross(ov, op)
+
+    def residual(self) -> float:
+        _, ov, op = self._geometry()
+        if ov @ op < 0:  # looking away: ov x op_t can vanish, the task is not met
+            return float(np.linalg.norm(ov) * np.linalg.norm(op))
+        return float(np.linalg.norm(np.cross(ov, op)))
+
+    def compute(self) -> TaskRows:
+        o, ov, op = self._geometry()
+        J = self.model.frame_jacobian(self.frame)
+        J_o, J_w = J[:3], J[3:]
+        A = skew(op) @ skew(ov) @ J_w - skew(ov) @ J_o
+        return TaskRows.equality(A, bounded(-self.gain * np.cross(ov, op), self.max_rate))

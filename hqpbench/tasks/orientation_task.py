@@ -1,0 +1,66 @@
+"""Orientation and full pose of a frame; with no target, the pose at the start is held
+(the paper's feet constraints)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..exceptions import TaskError
+from ..robot import RobotModel
+from .base import Task, TaskRows, bounded
+from .position_task import as_point
+
+
+def rotation_error(rotation: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """World-frame rotation vector of R R_t^T (zero at the target)."""
+    return Rotation.from_matrix(rotation @ target.T).as_rotvec()
+
+
+def as_rotation(name: str, value) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape == (3,):
+        from ..robot.description import rpy_matrix
+
+        return rpy_matrix(arr)
+    if arr.shape != (3, 3) or not np.allclose(arr @ arr.T, np.eye(3), atol=1e-6):
+        raise TaskError(f"task {name!r}: orientation target must be roll-pitch-yaw (3 numbers) or a rotation matrix")
+    return arr
+
+
+class OrientationTask(Task):
+    """``J_w qdot = -lambda log(R R_t^T)``, feedback bounded by ``max_rate`` [rad/s]."""
+
+    def __init__(self, model: RobotModel, frame: str, target=None, gain: float = 1.0, max_rate: float | None = None,
+                 name: str | None = None):
+        super().__init__(name or f"orientation {frame}", gain)
+        model.frame_spec(frame)
+        self.model, self.frame, self.max_rate = model, frame, max_rate
+        self.target = model.frame_pose(frame)[1] if target is None else as_rotation(self.name, target)
+
+    def error(self) -> np.ndarray:
+        return rotation_error(self.model.frame_pose(self.frame)[1], self.target)
+
+    def compute(self) -> TaskRows:
+        J = self.model.frame_jacobian(self.frame)[3:]
+        return TaskRows.equality(J, bounded(-self.gain * self.error(), self.max_rate))
+
+
+class PoseTask(Task):
+    """Position and orientation of a frame (six rows); no target holds the starting pose."""
+
+    def __init__(self, model: RobotModel, frame: str, position=None, orientation=None, gain: float = 1.0,
+                 name: str | None = None):
+        super().__init__(name or f"pose {frame}", gain)
+        model.frame_spec(frame)
+        self.model, self.frame = model, frame
+        pos, rot = model.frame_pose(frame)
+        self.position = pos if position is None else as_point(self.name, position)
+        self.rotation = rot if orientation is None else as_rotation(self.name, orientation)
+
+    def error(self) -> np.ndarray:
+        pos, rot = self.model.frame_pose(self.frame)
+        return np.concatenate([pos - self.position, rotation_error(rot, self.rotation)])
+
+    def compute(self) -> TaskRows:
+        return TaskRows.equality(self.model.frame_jacobian(self.frame), -self.gain * self.error())

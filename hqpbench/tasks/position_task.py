@@ -1,0 +1,35 @@
+"""Position of a point (the paper's reaching task): p(q) - p_t = 0."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import TaskError
+from ..robot import RobotModel
+from .base import Task, TaskRows, bounded
+
+
+def as_point(name: str, value, size: int = 3) -> np.ndarray:
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+        raise TaskError(f"task {name!r}: target must be {size} finite numbers, got {value!r}")
+    return arr
+
+
+class PositionTask(Task):
+    """``J_p qdot = -lambda (p - p_t)``, the feedback bounded in norm by ``max_speed`` [m/s]."""
+
+    def __init__(self, model: RobotModel, frame: str, target, gain: float, max_speed: float | None = None,
+                 name: str | None = None):
+        super().__init__(name or f"position {frame}", gain)
+        model.frame_spec(frame)  # unknown frames fail here, listing the valid ones
+        self.model, self.frame = model, frame
+        self.target = as_point(self.name, target)
+        self.max_speed = max_speed
+
+    def error(self) -> np.ndarray:
+        return self.model.frame_position(self.frame) - self.target
+
+    def compute(self) -> TaskRows:
+        J = self.model.frame_jacobian(self.frame)[:3]
+        return TaskRows.equality(J, bounded(-self.gain * self.error(), self.max_speed))
