@@ -171,6 +171,19 @@ def bench_kinematics(repeats: int, seed: int) -> None:
     click.echo(format_report(run_kinematics_benchmark(repeats=repeats, seed=seed)))
 
 
+@bench.command("run")
+@click.argument("experiment", type=click.Path(dir_okay=False), default="experiments/scenario1_prioritized.yaml")
+@click.option("--steps", default=300, show_default=True, help="Control steps per backend.")
+@click.option("--backend", "backends", multiple=True, type=click.Choice(["direct", "cvxpy"]),
+              help="Backends to time (default: both).")
+def bench_run(experiment: str, steps: int, backends: tuple[str, ...]) -> None:
+    """Per-step cost of EXPERIMENT (default Scenario 1) with both solver backends."""
+    from .bench.run_bench import format_report, run_step_benchmark
+
+    results = run_step_benchmark(experiment, steps, backends or ("direct", "cvxpy"))
+    click.echo(format_report(experiment, results))
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point: one clear line and a non-zero exit for every expected error."""
     try:

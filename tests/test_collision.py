@@ -6,11 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from finite_differences import FD_TOL, fd_jacobian, random_configuration
 from geometry import segment_point, segment_segment
 
 from hqpbench.exceptions import RobotModelError
 from hqpbench.robot import CollisionWorld, Obstacle, RobotModel, load_robot
-from robots import FD_TOL, fd_jacobian, random_configuration
 
 DATA = Path(__file__).parent / "data"
 GEOMETRY_TOL = 1e-6  # capsules and spheres are exact in PyBullet, up to float32 link poses

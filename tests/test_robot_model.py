@@ -4,11 +4,11 @@ pose against the published numbers, other robots, bad input."""
 import numpy as np
 import pybullet
 import pytest
+from finite_differences import FD_TOL, fd_angular_jacobian, fd_jacobian, random_configuration
 from scipy.spatial.transform import Rotation
 
 from hqpbench.exceptions import RobotModelError
 from hqpbench.robot import RobotModel, load_robot
-from robots import FD_TOL, fd_angular_jacobian, fd_jacobian, random_configuration
 
 
 @pytest.fixture(scope="module")

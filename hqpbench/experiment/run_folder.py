@@ -9,7 +9,9 @@ Layout (format_version 1)::
       config.yaml     the resolved experiment (after --set overrides)
       overrides.yaml  the --set overrides, in order
       series.npz      every series below as arrays, plus the column names
-      q.csv           t [s], then q per joint (free-flyer first) [m or rad]; steps + 1 rows
+      q.csv           t [s], then q per joint (free-flyer first) [m or rad]: steps + 1 rows
+                      (a failed run keeps the state it failed at; an interrupted one stops at
+                      the last state whose residuals were recorded)
       qdot.csv        t, qdot per joint [m/s or rad/s]; one row per solved step
       tasks.csv       t, residual of every task (||f|| or ||max(0, g)||); steps + 1 rows
       levels.csv      t, optimal value of every level, saturated inequalities per level, total

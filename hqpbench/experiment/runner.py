@@ -18,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import LevelSolveError
+from ..exceptions import InputFileError, LevelSolveError, SolverNotAvailableError
 from ..hqp import HierarchicalSolver
+from ..hqp.stack import stack_shape
 from ..tasks import build_levels
 from . import run_folder as rf
 from .builder import Experiment, build_experiment
@@ -82,8 +83,13 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
         solver_opts = dict(config.solver)
         if backend is not None:
             solver_opts.update(backend=backend, solver=None)
-        hqp = HierarchicalSolver(backend=solver_opts["backend"], solver=solver_opts["solver"],
-                                 min_norm=solver_opts["min_norm"])
+        try:
+            hqp = HierarchicalSolver(backend=solver_opts["backend"], solver=solver_opts["solver"],
+                                     min_norm=solver_opts["min_norm"])
+            # compile now (no solve), so that an unknown solver is refused before a folder exists
+            hqp.backend_for(stack_shape(build_levels(exp.levels, exp.model.nq)))
+        except SolverNotAvailableError as exc:
+            raise InputFileError(config.path, "solver", str(exc)) from None
         path = rf.new_run_dir(out_dir if out_dir is not None else config.output["dir"], config.name)
         manifest = base_manifest(command)
         manifest.update(experiment=str(Path(config.path).resolve()), name=config.name, dt=config.dt,

@@ -37,6 +37,8 @@ def robot_path(name: str) -> Path:
 def load_robot(name_or_path: str | os.PathLike, floating: bool | None = None) -> RobotModel:
     """A shipped robot by name, or a description YAML / URDF by path."""
     text = str(name_or_path)
+    if text not in SHIPPED_ROBOTS and Path(text).suffix.lower() not in (".yaml", ".yml", ".urdf"):
+        robot_path(text)  # raises: unknown robot, listing the shipped ones
     path = robot_path(text) if text in SHIPPED_ROBOTS else Path(text)
     if not path.is_file():
         raise RobotModelError(f"no robot file {path}; shipped robots: {', '.join(SHIPPED_ROBOTS)}")

@@ -26,6 +26,8 @@ log = logging.getLogger(__name__)
 
 DEFAULT_SOLVER = "daqp"
 _INF = 1e30  # DAQP's own infinity
+HARD_DUAL_TOL = 1e-9  # a C-row multiplier above this means the slack QP is needed
+HARD_RETRY = 10  # control steps between attempts of the hard QP after it failed
 
 
 class _QP:
@@ -53,17 +55,24 @@ class _Daqp:
         self.dual: dict[int, np.ndarray] = {}
 
     def solve(self, key, qp: _QP, warm: bool):
+        y, status, _ = self.solve_with_duals(key, qp, warm)
+        return y, status
+
+    def solve_with_duals(self, key, qp: _QP, warm: bool):
         sense = np.zeros(qp.lo.shape[0], dtype=np.int32)
         kwargs = dict(self.settings)
         if warm and key in self.dual and self.dual[key].shape == qp.lo.shape:
             kwargs["dual_start"] = self.dual[key]
         y, _, flag, info = self.daqp.solve(qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, **kwargs)
         if flag == 1:
-            self.dual[key] = np.asarray(info["lam"], dtype=float)
-            return np.asarray(y, dtype=float), "optimal"
+            self.dual[key] = lam = np.asarray(info["lam"], dtype=float)
+            return np.asarray(y, dtype=float), "optimal", lam
         self.dual.pop(key, None)
-        return None, {-1: "infeasible", -2: "cycling", -3: "unbounded", -4: "iteration_limit",
-                      -5: "nonconvex", -6: "initial_active_set_infeasible"}.get(flag, f"exitflag {flag}")
+        return None, _DAQP_STATUS.get(flag, f"exitflag {flag}"), None
+
+
+_DAQP_STATUS = {-1: "infeasible", -2: "cycling", -3: "unbounded", -4: "iteration_limit",
+                -5: "nonconvex", -6: "initial_active_set_infeasible"}
 
 
 class _Osqp:
@@ -139,6 +148,8 @@ class DirectBackend(CascadeBackend):
         except ImportError as exc:
             raise SolverNotAvailableError(f"solver {name!r} is not installed ({exc})") from None
         self.warm = bool(options.get("warm_start", True))
+        self._hard_misses: dict[int, int] = {}
+        self.hard_first = bool(options.get("hard_first", True)) and hasattr(self._impl, "solve_with_duals")
 
     @property
     def solver(self) -> str:
@@ -172,8 +183,40 @@ class DirectBackend(CascadeBackend):
         t0 = time.perf_counter()
         n = level.n
         H_x = level.A.T @ level.A + level.rho**2 * np.eye(n)
-        qp = self._assemble(prior, H_x, -level.A.T @ level.b, level.C, level.d)
+        f_x = -level.A.T @ level.b
+        if level.m_in and self.hard_first and self._hard_worth_trying(k):
+            outcome = self._try_hard(k, level, prior, H_x, f_x, t0)
+            self._hard_misses[k] = 0 if outcome is not None else self._hard_misses.get(k, 0) + 1
+            if outcome is not None:
+                return outcome
+        qp = self._assemble(prior, H_x, f_x, level.C, level.d)
         return self._run(k, level.name, qp, t0)
+
+    def _hard_worth_trying(self, k) -> bool:
+        # after a miss, retry only every HARD_RETRY steps: a level in conflict stays so for a while
+        misses = self._hard_misses.get(k, 0)
+        if misses and misses % HARD_RETRY:
+            self._hard_misses[k] = misses + 1
+            return False
+        return True
+
+    def _try_hard(self, k, level, prior, H_x, f_x, t0) -> LevelOutcome | None:
+        """The level without slack variables, C x <= d hard: n variables instead of n + m_in.
+
+        (x_h, w = 0) solves the slack QP exactly when every multiplier of the C rows is zero
+        (stationarity in w: w = lambda_C), which is the usual case of a constraint level whose
+        inequalities hold. Otherwise (infeasible, or a row that pushes) the slack QP is solved.
+        """
+        m = level.m_in
+        qp = self._assemble(prior, H_x, f_x, np.zeros((0, level.n)), np.zeros(0))
+        qp = _QP(qp.H, qp.f, np.vstack([qp.M, level.C]), np.concatenate([qp.lo, np.full(m, -_INF)]),
+                 np.concatenate([qp.hi, level.d]), 0)
+        t1 = time.perf_counter()
+        y, status, lam = self._impl.solve_with_duals(("hard", k), qp, self.warm)
+        t2 = time.perf_counter()
+        if y is None or lam is None or np.max(np.abs(lam[-m:])) > HARD_DUAL_TOL:
+            return None
+        return LevelOutcome(x=y, w=np.zeros(m), status=status, build_time=t1 - t0, solve_time=t2 - t1)
 
     def solve_min_norm(self, prior: PriorSet) -> LevelOutcome:
         t0 = time.perf_counter()

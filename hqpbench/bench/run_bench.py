@@ -1,0 +1,44 @@
+"""Per-step cost of an experiment (kinematics + build + solve) with both solver backends.
+
+Runs the same experiment once per backend into a temporary folder and reads the recorded
+per-step timings, so the numbers are exactly what ``hqpbench run`` measures.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..experiment import load_experiment, run_experiment
+from ..experiment.run_folder import read_csv
+
+PARTS = ("kinematics", "build", "solve", "total")
+
+
+def run_step_benchmark(experiment: str | Path, steps: int, backends=("direct", "cvxpy")) -> dict[str, dict]:
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="hqpbench-bench-") as tmp:
+        for backend in backends:
+            config = load_experiment(experiment, [("steps", steps)])
+            result = run_experiment(config, out_dir=tmp, backend=backend)
+            header, data = read_csv(result.path / "timing.csv")
+            cols = {name: data[:, header.index(name)] for name in PARTS}
+            out[backend] = {"status": result.status, "steps": result.steps, "timing": cols}
+    return out
+
+
+def format_report(experiment: str, results: dict[str, dict]) -> str:
+    lines = [f"per-step cost of {experiment}, medians and 95th percentiles [ms]",
+             f"  {'backend':<8}{'steps':>6}" + "".join(f"{p + ' med':>14}{'p95':>8}" for p in PARTS)]
+    for backend, r in results.items():
+        row = f"  {backend:<8}{r['steps']:>6}"
+        for part in PARTS:
+            values = r["timing"][part] * 1e3
+            row += f"{np.median(values):>14.3f}{np.percentile(values, 95):>8.3f}"
+        lines.append(row)
+    if {"direct", "cvxpy"} <= set(results):
+        ratio = np.median(results["cvxpy"]["timing"]["total"]) / np.median(results["direct"]["timing"]["total"])
+        lines.append(f"  cvxpy / direct total: {ratio:.1f}x   (target: direct median <= 2 ms)")
+    return "\n".join(lines)
