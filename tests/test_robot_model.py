@@ -168,3 +168,31 @@ def test_bare_urdf_can_be_loaded_with_a_free_flyer():
         np.testing.assert_allclose(jac[:3], fd_jacobian(model, q, lambda: model.frame_position(link)), atol=FD_TOL)
     finally:
         model.close()
+
+
+def test_link_states_are_float32_so_finite_differences_need_large_steps(humanoid):
+    """PyBullet returns poses rounded to float32: a 1e-6 step would be all rounding noise."""
+    rng = np.random.default_rng(6)
+    q = random_configuration(humanoid, rng)
+    humanoid.update(q)
+    pos = np.array(pybullet.getLinkState(humanoid.body, humanoid.pybullet_link("RARM_LINK5"),
+                                         computeForwardKinematics=1, physicsClientId=humanoid.client)[4])
+    np.testing.assert_array_equal(pos, pos.astype(np.float32).astype(float))
+    jac = humanoid.frame_jacobian("r_hand")[:3]
+    coarse = fd_jacobian(humanoid, q, lambda: humanoid.frame_position("r_hand"), step=1e-3)
+    fine = fd_jacobian(humanoid, q, lambda: humanoid.frame_position("r_hand"), step=1e-7)
+    assert np.abs(coarse - jac).max() < FD_TOL < np.abs(fine - jac).max()
+
+
+def test_humanoid_collision_shapes_are_plain_capsules(humanoid):
+    """No meshes (PyBullet's 1 mm convex margin), no hulls, no compound links."""
+    count = 0
+    for link in humanoid.link_names[1:]:
+        for shape in pybullet.getCollisionShapeData(humanoid.body, humanoid.pybullet_link(link),
+                                                    physicsClientId=humanoid.client):
+            count += 1
+            assert shape[2] == pybullet.GEOM_CAPSULE, link
+            assert link.endswith("_capsule")
+            np.testing.assert_array_equal(shape[5], [0, 0, 0])
+            np.testing.assert_array_equal(shape[6], [0, 0, 0, 1])
+    assert count == 15  # waist, chest, head + thigh, shank, foot, upper arm, forearm, hand per side

@@ -93,3 +93,34 @@ def test_cli_run_refuses_an_unknown_solver_before_running(tmp_path):
     assert out.stderr.strip() == (f"error: {SCENARIO}: solver: direct backend has no solver 'nosuchsolver'; "
                                   "valid: daqp, osqp")
     assert not tmp_path.exists() or not any(tmp_path.iterdir())
+
+
+def test_any_urdf_runs_the_same_way(tmp_path):
+    config = load_experiment(Path(__file__).parent / "data" / "panda_reach.yaml")
+    result = run_experiment(config, out_dir=tmp_path)
+    assert result.status == "completed"
+    reach = result.summary["tasks"]["reach"]
+    assert reach["initial"] > 0.1 and reach["final"] < 1e-3
+    assert result.summary["tasks"]["joint_limits"]["max"] <= 1e-6
+
+
+def test_real_sigint_exits_130_and_marks_the_folder_interrupted(tmp_path):
+    import signal
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "run", str(SCENARIO), "-o", str(tmp_path),
+                             "--set", "steps=100000", "--quiet"], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not list(tmp_path.glob("*/manifest.json")) and time.time() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.0)  # let it compute some steps
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err
+    (run,) = tmp_path.iterdir()
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["status"] == "interrupted" and manifest["steps_completed"] > 10
+    _, qdot = read_csv(run / "qdot.csv")
+    assert len(qdot) == manifest["steps_completed"]
