@@ -15,11 +15,10 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
 from .exceptions import InputFileError, InvalidStackError
 from .hqp.level import Level
 from .hqp.stack import validate_stack
+from .yamlio import parse_yaml
 
 _TOP_KEYS = {"n", "min_norm", "levels", "description"}
 _LEVEL_KEYS = {"name", "A", "b", "C", "d", "rho"}
@@ -39,12 +38,7 @@ def _parse_text(path: Path, text: str):
             return json.loads(text)
         except json.JSONDecodeError as exc:
             raise InputFileError(str(path), None, f"invalid JSON at line {exc.lineno}: {exc.msg}") from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark else ""
-        raise InputFileError(str(path), None, f"invalid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    return parse_yaml(path, text)
 
 
 def _check_matrix(value, key: str, path: str, vector: bool):

@@ -25,6 +25,11 @@ def read_yaml(path: str | Path) -> Any:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputFileError(str(path), None, f"cannot read file ({exc.strerror})") from None
+    return parse_yaml(path, text)
+
+
+def parse_yaml(path: str | Path, text: str) -> Any:
+    """``yaml.safe_load`` with the line of a syntax error in the message."""
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:

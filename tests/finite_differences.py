@@ -20,31 +20,24 @@ def random_configuration(model, rng, margin=0.05):
     return q
 
 
-def fd_jacobian(model, q, value, step=FD_STEP):
-    """Central differences of value() (an array) over the configuration; leaves model at q."""
+def _central(model, q, value, difference, step):
     cols = []
     for i in range(model.nq):
         dq = np.zeros(model.nq)
         dq[i] = step
         model.update(q + dq, check_limits=False)
-        plus = np.array(value(), dtype=float)
+        plus = value()
         model.update(q - dq, check_limits=False)
-        minus = np.array(value(), dtype=float)
-        cols.append((plus - minus) / (2 * step))
+        cols.append(difference(plus, value()) / (2 * step))
     model.update(q, check_limits=False)
     return np.stack(cols, axis=-1)
+
+
+def fd_jacobian(model, q, value, step=FD_STEP):
+    """Central differences of value() (an array) over the configuration; leaves model at q."""
+    return _central(model, q, lambda: np.array(value(), dtype=float), np.subtract, step)
 
 
 def fd_angular_jacobian(model, q, rotation, step=FD_ANGULAR_STEP):
     """Central differences of a world rotation: omega = log(R(q+h) R(q-h)^T) / 2h."""
-    cols = []
-    for i in range(model.nq):
-        dq = np.zeros(model.nq)
-        dq[i] = step
-        model.update(q + dq, check_limits=False)
-        plus = rotation()
-        model.update(q - dq, check_limits=False)
-        minus = rotation()
-        cols.append(Rotation.from_matrix(plus @ minus.T).as_rotvec() / (2 * step))
-    model.update(q, check_limits=False)
-    return np.stack(cols, axis=-1)
+    return _central(model, q, rotation, lambda plus, minus: Rotation.from_matrix(plus @ minus.T).as_rotvec(), step)
