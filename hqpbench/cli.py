@@ -15,6 +15,7 @@ from .exceptions import (
     InvalidStackError,
     LevelSolveError,
     RobotModelError,
+    RunFolderError,
     TaskError,
 )
 
@@ -24,7 +25,7 @@ EXIT_BAD_INPUT, EXIT_SOLVE_FAILED, EXIT_UNAVAILABLE, EXIT_INTERRUPTED = 2, 3, 4,
 
 
 def _exit_code(exc: HQPBenchError) -> int:
-    if isinstance(exc, (InputFileError, InvalidStackError, RobotModelError, TaskError)):
+    if isinstance(exc, (InputFileError, InvalidStackError, RobotModelError, TaskError, RunFolderError)):
         return EXIT_BAD_INPUT
     if isinstance(exc, LevelSolveError):
         return EXIT_SOLVE_FAILED
@@ -143,6 +144,47 @@ def _residual_text(info) -> str:
     if info is None:
         return ""
     return "  ".join(f"{name} {value:.3g}" for name, value in list(info.residuals.items())[-3:])
+
+
+def _formats(text: str) -> tuple[str, ...]:
+    formats = tuple(f.strip().lower() for f in text.split(",") if f.strip())
+    bad = [f for f in formats if f not in ("pdf", "png", "svg")]
+    if bad or not formats:
+        raise click.BadParameter(f"{text!r}: give a comma-separated list of pdf, png, svg", param_hint="--format")
+    return formats
+
+
+@cli.command()
+@click.argument("run_dirs", nargs=-1, required=True, type=click.Path())
+@click.option("-o", "--output", "out_dir", default="plots", show_default=True, type=click.Path(file_okay=False))
+@click.option("--format", "fmt", default="pdf,png", show_default=True, help="Comma-separated: pdf, png, svg.")
+@click.option("--illustrations", is_flag=True, help="Also draw Fig. 1, 3 and 4 from solved 2-D stacks.")
+def plot(run_dirs: tuple[str, ...], out_dir: str, fmt: str, illustrations: bool) -> None:
+    """Regenerate the figures of stored RUN_DIRS (never re-simulates)."""
+    from .plots.figures import plot_illustrations, plot_runs
+
+    formats = _formats(fmt)
+    written = plot_runs(run_dirs, out_dir, formats)
+    if illustrations:
+        written += plot_illustrations(out_dir, formats)
+    for path in written:
+        click.echo(str(path))
+
+
+@cli.command()
+@click.option("-o", "--output", "out_dir", default="plots", show_default=True, type=click.Path(file_okay=False))
+@click.option("--runs", "runs_dir", default="runs", show_default=True, type=click.Path(file_okay=False))
+@click.option("--experiments", "experiments_dir", default="experiments", show_default=True,
+              type=click.Path(file_okay=False))
+@click.option("--format", "fmt", default="pdf,png", show_default=True)
+@click.option("--rerun", is_flag=True, help="Run every experiment again instead of reusing matching runs.")
+def paper(out_dir: str, runs_dir: str, experiments_dir: str, fmt: str, rerun: bool) -> None:
+    """Run (or reuse) the paper's experiments and regenerate every figure into plots/."""
+    from .paper import make_paper
+
+    written = make_paper(experiments_dir, runs_dir, out_dir, _formats(fmt), rerun=rerun,
+                         report=lambda text: click.echo(text, err=True))
+    click.echo(f"{len(written)} files in {out_dir}")
 
 
 @cli.group()

@@ -71,3 +71,8 @@ class RobotModelError(HQPBenchError, ValueError):
 
 class TaskError(HQPBenchError, ValueError):
     """A task is misconfigured: a gain out of range, a target of the wrong size, a name unknown."""
+
+
+class RunFolderError(HQPBenchError, ValueError):
+    """A run folder is missing, incomplete or of an unknown format; the message says which file
+    is missing and which command makes it."""

@@ -1,0 +1,51 @@
+"""Which figures a set of run folders makes, and ``hqpbench paper``.
+
+Runs are recognised by their experiment name (manifest ``name``):
+
+| experiment name | figures |
+|---|---|
+| scenario1_prioritized | Fig. 5 (snapshots), Fig. 7 (cost, saturation) |
+| scenario1_prioritized + scenario1_single_level | Fig. 6 (single level against prioritized) |
+| scenario2 | Fig. 8 (snapshots), Fig. 9 (residuals) |
+| any run | overview_<name> (residuals, level values, timings) |
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+from . import illustrations, run_figures
+from .run_data import RunData
+from .snapshots import snapshots
+
+log = logging.getLogger(__name__)
+PAPER_EXPERIMENTS = ("scenario1_prioritized", "scenario1_single_level", "scenario2")
+
+
+def plot_runs(run_dirs, out_dir: str | Path, formats=("pdf", "png")) -> list[Path]:
+    """Every figure the runs make, from their folders only."""
+    out_dir = Path(out_dir)
+    runs = [RunData.load(path) for path in run_dirs]
+    by_name = {run.name: run for run in runs}  # the last folder given wins for a name
+    written = []
+    for run in runs:
+        written += run_figures.overview(run, out_dir, formats)
+    prioritized, single, scenario2 = (by_name.get(n) for n in PAPER_EXPERIMENTS)
+    if prioritized is not None:
+        written += snapshots(prioritized, out_dir, formats, "fig5_scenario1_snapshots",
+                             "Scenario 1: reaching behind bars (prioritized)")
+        written += run_figures.fig7(prioritized, out_dir, formats)
+        if single is not None:
+            written += run_figures.fig6(single, prioritized, out_dir, formats)
+    if scenario2 is not None:
+        written += snapshots(scenario2, out_dir, formats, "fig8_scenario2_snapshots",
+                             "Scenario 2: reaching while keeping the hand out of the vision field")
+        written += run_figures.fig9(scenario2, out_dir, formats)
+    return written
+
+
+def plot_illustrations(out_dir: str | Path, formats=("pdf", "png")) -> list[Path]:
+    out_dir = Path(out_dir)
+    return (illustrations.fig1(out_dir, formats) + illustrations.fig3(out_dir, formats)
+            + illustrations.fig4(out_dir, formats))

@@ -1,0 +1,120 @@
+"""Figures of stored runs: the paper's Fig. 6, 7 and 9, and a plain view of any run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import RunFolderError
+from .run_data import RunData
+from .style import COLUMN_WIDTH, pyplot, save
+
+
+def _positive(values: np.ndarray) -> np.ndarray:
+    # log axes cannot show exact zeros (a satisfied inequality): draw them as gaps
+    out = np.asarray(values, dtype=float).copy()
+    out[out <= 0] = np.nan
+    return out
+
+
+def _task(run: RunData, name: str) -> np.ndarray:
+    if name not in run.tasks.header:
+        raise RunFolderError(f"{run.path}: the run has no task {name!r} (tasks: {', '.join(run.tasks.header[1:])}); "
+                             f"is it the right experiment?")
+    return run.tasks[name]
+
+
+def fig6(single: RunData, prioritized: RunData, out_dir: Path, formats) -> list[Path]:
+    """Reaching and gaze errors over time, single level (top) against prioritized (bottom)."""
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(COLUMN_WIDTH, 3.4), sharex=True)
+    columns = {}
+    for ax, run, label in ((axes[0], single, "single"), (axes[1], prioritized, "prioritized")):
+        t = run.tasks["t"]
+        reach, gaze = _task(run, "reaching"), _task(run, "gaze")
+        ax.semilogy(t, _positive(reach), label=r"reaching $\|p_h - p_t\|$ [m]")
+        ax.semilogy(t, _positive(gaze), label=r"gaze $\|\vec{ov} \times \vec{op_t}\|$ [m$^2$]")
+        ax.set_title("reaching and gaze in one level" if label == "single" else "reaching (1) > gaze (2)")
+        ax.set_ylabel("task error")
+        columns.update({f"{label}:t": t, f"{label}:reaching": reach, f"{label}:gaze": gaze})
+    axes[0].legend(loc="lower left")
+    axes[1].set_xlabel("time [s]")
+    fig.tight_layout()
+    return save(fig, out_dir, "fig6_prioritization", formats, columns)
+
+
+def fig7(run: RunData, out_dir: Path, formats) -> list[Path]:
+    """Cost of preparing and solving the stack per step; saturated inequalities per step."""
+    plt = pyplot()
+    step = run.timing["step"]
+    prepare = (run.timing["kinematics"] + run.timing["build"]) * 1e3
+    solve = run.timing["solve"] * 1e3
+    level = next((h for h in run.levels.header if h.startswith("saturated:") and h != "saturated:total"), None)
+    if level is None:
+        raise RunFolderError(f"{run.path}: levels.csv has no saturated:<level> column")
+    saturated = run.levels[level]
+    rows = {t["task"]: t["inequality_rows"] for t in run.manifest.get("tasks", [])}
+    n_collision, n_limits = rows.get("collision", 0), rows.get("joint_limits", 0)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH, 3.4), sharex=True)
+    top.plot(step, prepare, label="prepare (kinematics + build)")
+    top.plot(step, solve, label="solve")
+    top.set_ylabel("time per step [ms]")
+    top.legend(loc="upper right")
+    bottom.plot(step, saturated, color="C2")
+    bottom.set_ylabel(r"saturated $N_c$")
+    bottom.set_xlabel("iteration")
+    bottom.set_title(f"of {n_collision} collision and {n_limits} joint-limit inequalities "
+                     f"({level.split(':', 1)[1]} level)")
+    fig.tight_layout()
+    columns = {"step": step, "prepare_ms": prepare, "solve_ms": solve, "saturated": saturated,
+               "collision_rows": np.array([n_collision]), "joint_limit_rows": np.array([n_limits])}
+    return save(fig, out_dir, "fig7_cost_and_saturation", formats, columns)
+
+
+def fig9(run: RunData, out_dir: Path, formats) -> list[Path]:
+    """Scenario 2: task residuals over the iterations."""
+    plt = pyplot()
+    names = ("attractor", "gaze", "vision field")
+    units = {"attractor": r"$P_a$ [m$^2$]", "gaze": r"gaze [m$^2$]", "vision field": r"$\max(0, r - d)$ [m]"}
+    iteration = np.arange(len(run.tasks["t"]))
+    fig, axes = plt.subplots(3, 1, figsize=(COLUMN_WIDTH, 3.8), sharex=True)
+    columns = {"iteration": iteration, "t": run.tasks["t"]}
+    for ax, name in zip(axes, names):
+        values = _task(run, name)
+        ax.plot(iteration, values)
+        ax.set_ylabel(units[name])
+        ax.set_title(f"level {names.index(name) + 1}: {name}")
+        columns[name] = values
+    axes[-1].set_xlabel("iteration")
+    fig.tight_layout()
+    return save(fig, out_dir, "fig9_scenario2_residuals", formats, columns)
+
+
+def overview(run: RunData, out_dir: Path, formats) -> list[Path]:
+    """Every task's residual, every level's optimal value, and the timings of one run."""
+    plt = pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(COLUMN_WIDTH, 4.6), sharex=True)
+    t = run.tasks["t"]
+    columns = {"t": t}
+    for name in run.tasks.header[1:]:
+        axes[0].semilogy(t, _positive(run.tasks[name]), label=name)
+        columns[f"residual:{name}"] = run.tasks[name]
+    axes[0].set_ylabel("residual")
+    axes[0].legend(fontsize=5, ncol=2, loc="best")
+    t_lv = run.levels["t"]
+    columns["t_step"] = t_lv
+    for name in (h for h in run.levels.header if h.startswith("value:")):
+        axes[1].semilogy(t_lv, _positive(run.levels[name]), label=name.split(":", 1)[1])
+        columns[name] = run.levels[name]
+    axes[1].set_ylabel("level optimal value")
+    axes[1].legend(fontsize=5, loc="best")
+    for part in ("kinematics", "build", "solve"):
+        axes[2].plot(t_lv[: len(run.timing[part])], run.timing[part] * 1e3, label=part)
+        columns[f"{part}_ms"] = run.timing[part] * 1e3
+    axes[2].set_ylabel("time per step [ms]")
+    axes[2].set_xlabel("time [s]")
+    axes[2].legend(fontsize=5, loc="upper right")
+    axes[0].set_title(f"{run.name} ({run.manifest.get('status')})")
+    fig.tight_layout()
+    return save(fig, out_dir, f"overview_{run.name}", formats, columns)

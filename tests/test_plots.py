@@ -1,0 +1,148 @@
+"""hqpbench plot: every figure from stored runs, its CSV equal to the run's series, identical
+when regenerated, and clear messages for missing or incomplete folders."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hqpbench.exceptions import RunFolderError
+from hqpbench.experiment import load_experiment, run_experiment
+from hqpbench.paper import reusable_run
+from hqpbench.plots import RunData, plot_illustrations, plot_runs
+from hqpbench.plots.illustrations import FIG1, optimal_set
+
+ROOT = Path(__file__).resolve().parents[1]
+NAMES = ("scenario1_prioritized", "scenario1_single_level", "scenario2")
+FIGURES = ("fig5_scenario1_snapshots", "fig6_prioritization", "fig7_cost_and_saturation", "fig8_scenario2_snapshots",
+           "fig9_scenario2_residuals", *(f"overview_{n}" for n in NAMES))
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    return {name: run_experiment(load_experiment(ROOT / "experiments" / f"{name}.yaml", [("steps", 40)]),
+                                 out_dir=out).path for name in NAMES}
+
+
+@pytest.fixture(scope="module")
+def plotted(runs, tmp_path_factory):
+    out = tmp_path_factory.mktemp("plots")
+    written = plot_runs(list(runs.values()), out)
+    return out, written
+
+
+def _cell(text):
+    if text == "":
+        return np.nan  # padding of a shorter column
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _columns(path):
+    """A figure CSV, read with the csv module only: columns may differ in length."""
+    import csv
+
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    out = {}
+    for j, name in enumerate(rows[0]):
+        values = [_cell(row[j]) for row in rows[1:]]
+        while values and isinstance(values[-1], float) and np.isnan(values[-1]):
+            values.pop()
+        out[name] = np.array(values) if all(isinstance(v, float) for v in values) else values
+    return out
+
+
+def test_every_figure_is_written_as_pdf_png_and_csv(plotted):
+    out, written = plotted
+    for name in FIGURES:
+        pdf, png, csv = (out / f"{name}.{ext}" for ext in ("pdf", "png", "csv"))
+        assert pdf.read_bytes()[:5] == b"%PDF-" and pdf.stat().st_size > 5000, name
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000, name
+        assert csv.stat().st_size > 0 and csv in written
+
+
+def test_csv_beside_each_figure_equals_the_stored_series(plotted, runs):
+    out, _ = plotted
+    tasks = {name: _columns(runs[name] / "tasks.csv") for name in NAMES}
+    fig6 = _columns(out / "fig6_prioritization.csv")
+    for label, name in (("single", "scenario1_single_level"), ("prioritized", "scenario1_prioritized")):
+        np.testing.assert_array_equal(fig6[f"{label}:reaching"], tasks[name]["reaching"])
+        np.testing.assert_array_equal(fig6[f"{label}:gaze"], tasks[name]["gaze"])
+    fig7 = _columns(out / "fig7_cost_and_saturation.csv")
+    levels = _columns(runs["scenario1_prioritized"] / "levels.csv")
+    timing = _columns(runs["scenario1_prioritized"] / "timing.csv")
+    np.testing.assert_array_equal(fig7["saturated"], levels["saturated:constraints"])
+    np.testing.assert_allclose(fig7["solve_ms"], timing["solve"] * 1e3, rtol=1e-15)
+    assert fig7["collision_rows"][0] == 33 and fig7["joint_limit_rows"][0] == 56
+    fig9 = _columns(out / "fig9_scenario2_residuals.csv")
+    for name in ("attractor", "gaze", "vision field"):
+        np.testing.assert_array_equal(fig9[name], tasks["scenario2"][name])
+    overview = _columns(out / "overview_scenario2.csv")
+    for name, values in tasks["scenario2"].items():
+        if name != "t":
+            np.testing.assert_array_equal(overview[f"residual:{name}"], values)
+    snapshots = _columns(out / "fig5_scenario1_snapshots.csv")
+    q = _columns(runs["scenario1_prioritized"] / "q.csv")
+    last = len(q["t"]) - 1
+    np.testing.assert_array_equal(snapshots["step"], [0, last // 2, last])
+    np.testing.assert_array_equal(snapshots["RARM_JOINT0"], q["RARM_JOINT0"][[0, last // 2, last]])
+
+
+def test_regenerating_gives_identical_csv(plotted, runs, tmp_path):
+    out, _ = plotted
+    plot_runs(list(runs.values()), tmp_path, formats=("png",))
+    for name in FIGURES:
+        assert (tmp_path / f"{name}.csv").read_bytes() == (out / f"{name}.csv").read_bytes(), name
+
+
+def test_missing_and_incomplete_run_folders_say_what_to_run(runs, tmp_path):
+    with pytest.raises(RunFolderError, match=r"no such run folder; `hqpbench run EXPERIMENT.yaml` makes one"):
+        RunData.load(tmp_path / "absent")
+    broken = tmp_path / "broken"
+    shutil.copytree(runs["scenario2"], broken)
+    (broken / "tasks.csv").unlink()
+    with pytest.raises(RunFolderError, match=r"broken: missing tasks.csv; .*`hqpbench run EXPERIMENT.yaml`"):
+        RunData.load(broken)
+    out = subprocess.run([sys.executable, "-m", "hqpbench.cli", "plot", str(broken), "-o", str(tmp_path / "p")],
+                         capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert out.stderr.strip() == f"error: {broken}: missing tasks.csv; the folder is incomplete. Rerun the " \
+                                 "experiment with `hqpbench run EXPERIMENT.yaml` to make a complete run folder"
+
+
+def test_illustrations_are_the_solved_optimal_sets(tmp_path):
+    plot_illustrations(tmp_path, formats=("png",))
+    fig1 = _columns(tmp_path / "fig1_polytope.csv")
+    assert np.all(fig1["x2"] >= np.abs(fig1["x1"]) - 1e-9)  # closed form: y >= |x|
+    assert len(fig1["x1"]) == len(optimal_set(FIG1.levels))
+    fig3 = _columns(tmp_path / "fig3_points_m_p.csv")
+    assert np.all(fig3["set_x2"] == 0) and fig3["set_x1"].min() == pytest.approx(1) \
+        and fig3["set_x1"].max() == pytest.approx(2)  # the segment x in [1, 2] of y = 0
+    np.testing.assert_allclose([fig3["point_x1"][2], fig3["point_x2"][2]], [1, 0], atol=1e-6)  # P
+    np.testing.assert_allclose(fig3["level2_cost"], [1.5, 1.0, 1.0], atol=1e-6)  # M worse than P
+    fig4 = _columns(tmp_path / "fig4_optimal_sets.csv")
+    for tag in ("a_equality_first", "a_inequalities_first"):  # common solutions: x = y >= 1 either way
+        x, y = fig4[f"{tag}:x1"], fig4[f"{tag}:x2"]
+        x, y = x[~np.isnan(x)], y[~np.isnan(y)]
+        np.testing.assert_allclose(x, y, atol=1e-9)
+        assert x.min() == pytest.approx(1.0)
+    b_x, b_y = fig4["b:x1"], fig4["b:x2"]
+    assert np.all(b_x[~np.isnan(b_x)] == 0) and np.nanmin(b_y) == pytest.approx(0)  # on the line, y >= 0
+    c_x, c_y = fig4["c:x1"], fig4["c:x2"]
+    np.testing.assert_allclose(c_x[~np.isnan(c_x)], 1.0, atol=1e-9)  # the polytope's face nearest the line
+    assert np.nanmin(c_y) == pytest.approx(0)
+
+
+def test_paper_reuses_only_completed_runs_of_the_same_configuration(runs):
+    runs_dir = runs["scenario2"].parent
+    same = load_experiment(ROOT / "experiments" / "scenario2.yaml", [("steps", 40)])
+    other = load_experiment(ROOT / "experiments" / "scenario2.yaml", [("steps", 41)])
+    assert reusable_run(runs_dir, same) == runs["scenario2"]
+    assert reusable_run(runs_dir, other) is None
