@@ -5,11 +5,14 @@ from __future__ import annotations
 import json
 import logging
 import sys
+from pathlib import Path
 
 import click
 
 from . import __version__
 from .exceptions import (
+    CanBusError,
+    CanProtocolError,
     HQPBenchError,
     InputFileError,
     InvalidStackError,
@@ -20,14 +23,18 @@ from .exceptions import (
 )
 
 #: exit codes: 2 bad input (also click's usage errors), 3 a solve or run failed, 4 missing
-#: dependency, 130 interrupted
-EXIT_BAD_INPUT, EXIT_SOLVE_FAILED, EXIT_UNAVAILABLE, EXIT_INTERRUPTED = 2, 3, 4, 130
+#: dependency, 5 CAN interface or bus error, 130 interrupted
+EXIT_BAD_INPUT, EXIT_SOLVE_FAILED, EXIT_UNAVAILABLE, EXIT_CAN, EXIT_INTERRUPTED = 2, 3, 4, 5, 130
 
 
 def _exit_code(exc: HQPBenchError) -> int:
     if isinstance(exc, (InputFileError, InvalidStackError, RobotModelError, TaskError, RunFolderError)):
         return EXIT_BAD_INPUT
     if isinstance(exc, LevelSolveError):
+        return EXIT_SOLVE_FAILED
+    if isinstance(exc, CanBusError):
+        return EXIT_CAN
+    if isinstance(exc, CanProtocolError):
         return EXIT_SOLVE_FAILED
     return EXIT_UNAVAILABLE
 
@@ -76,6 +83,41 @@ def solve(stack: str, as_json: bool, backend: str, solver: str | None, no_min_no
         click.echo(_solution_table(sol))
 
 
+def _can_options(func):
+    """--interface, --channel, --bitrate, --fd, --dbc, --log: over the experiment's can: section."""
+    options = [
+        click.option("--interface", default=None, help="python-can interface: virtual, socketcan, pcan, ..."),
+        click.option("--channel", default=None, help="Channel, e.g. vcan0 or can0 (virtual: any name)."),
+        click.option("--bitrate", type=int, default=None, help="Bit rate [bit/s], where the interface needs it."),
+        click.option("--fd/--no-fd", default=None, help="CAN FD."),
+        click.option("--dbc", type=click.Path(dir_okay=False), default=None,
+                     help="Your DBC instead of the default protocol (mapping in the can: section)."),
+        click.option("--log", "log_file", type=click.Path(dir_okay=False), default=None,
+                     help="Record every frame sent: .log (candump), .asc or .blf."),
+    ]
+    for option in reversed(options):
+        func = option(func)
+    return func
+
+
+def _can_settings(section: dict, **cli):
+    from .can.bus import BusConfig
+    from .can.session import CanSettings
+
+    bus = BusConfig(**{k: section[k] for k in ("interface", "channel", "bitrate", "fd") if k in section})
+    base = CanSettings(bus=bus, dbc=section.get("dbc"), mapping=section.get("mapping", {}), log=section.get("log"),
+                       speed=section.get("speed", 1.0), reply_every=section.get("reply_every"))
+    return base.overridden(**cli)
+
+
+def _print_stream_stats(title: str, summary: dict) -> None:
+    click.echo(title)
+    for key, value in summary.items():
+        if isinstance(value, dict):
+            value = ", ".join(f"{k} {v:.3f}" for k, v in value.items())
+        click.echo(f"  {key:<20} {value}")
+
+
 def _overrides(values: tuple[str, ...]):
     from .experiment.overrides import parse_override
 
@@ -112,21 +154,33 @@ def validate(experiment: str, sets: tuple[str, ...]) -> None:
 @click.option("--backend", type=click.Choice(["direct", "cvxpy"]), default=None,
               help="Override the experiment's solver backend.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: str | None, quiet: bool) -> None:
+@click.option("--can", "stream_can", is_flag=True, help="Stream every step's joint commands on CAN, live.")
+@_can_options
+def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: str | None, quiet: bool,
+        stream_can: bool, interface, channel, bitrate, fd, dbc, log_file) -> None:
     """Run EXPERIMENT (YAML) and write a new run folder."""
     from .experiment import load_experiment, run_experiment
 
     config = load_experiment(experiment, _overrides(sets))
-    with click.progressbar(length=config.steps, label=config.name, file=sys.stderr,
-                           item_show_func=_residual_text, hidden=quiet) as bar:
-        def on_step(info):
-            bar.update(1, info)
+    live = _live_stream(config, interface=interface, channel=channel, bitrate=bitrate, fd=fd, dbc=dbc,
+                        log=log_file) if stream_can else None
+    try:
+        with click.progressbar(length=config.steps, label=config.name, file=sys.stderr,
+                               item_show_func=_residual_text, hidden=quiet) as bar:
+            def on_step(info):
+                if live is not None:
+                    live(info)
+                bar.update(1, info)
 
-        try:
-            result = run_experiment(config, out_dir=out_dir, command=sys.argv, on_step=on_step, backend=backend)
-        except KeyboardInterrupt:
-            click.echo("\ninterrupted; the run folder keeps every step computed so far", err=True)
-            sys.exit(EXIT_INTERRUPTED)
+            try:
+                result = run_experiment(config, out_dir=out_dir, command=sys.argv, on_step=on_step, backend=backend)
+            except KeyboardInterrupt:
+                click.echo("\ninterrupted; the run folder keeps every step computed so far", err=True)
+                sys.exit(EXIT_INTERRUPTED)
+    finally:
+        if live is not None:
+            live.close()
+            _print_stream_stats("CAN stream", live.streamer.stats.summary())
     click.echo(f"run folder: {result.path}")
     click.echo(f"status: {result.status} after {result.steps} of {config.steps} steps")
     for name, res in result.summary.get("tasks", {}).items():
@@ -138,6 +192,39 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
     if result.status != "completed":
         click.echo(f"error: {result.error.splitlines()[0] if result.error else result.status}", err=True)
         sys.exit(EXIT_SOLVE_FAILED)
+
+
+class _LiveStream:
+    """The run's step callback: actuated joints of q_k+1 and qdot_k, paced at dt x speed."""
+
+    def __init__(self, streamer, pacer, first: int, count: int):
+        self.streamer, self.pacer, self.cols = streamer, pacer, slice(first, first + count)
+
+    def __call__(self, info) -> None:
+        self.streamer.send_step(info.step, info.q_next[self.cols], info.qdot[self.cols], self.pacer)
+
+    def close(self) -> None:
+        self.streamer.close()
+        self.streamer.bus.shutdown()
+
+
+def _live_stream(config, **cli):
+    """Open the bus before the run starts, so that a missing interface costs no computation."""
+    from .can.session import open_streamer, protocol_for
+    from .can.streamer import Pacer
+    from .experiment import build_experiment
+
+    exp = build_experiment(config)  # the joints and their limits; closed again right away
+    model = exp.model
+    k = model.n_virtual
+    joints = list(model.joint_names[k:])
+    lower, upper, velocity = model.lower[k:].copy(), model.upper[k:].copy(), model.velocity_limit[k:].copy()
+    exp.close()
+    settings = _can_settings(config.can, **cli)
+    protocol = protocol_for(joints, lower, upper, velocity, settings)
+    streamer = open_streamer(protocol, settings)
+    pacer = Pacer(None if settings.speed is None else config.dt / settings.speed)
+    return _LiveStream(streamer, pacer, k, len(joints))
 
 
 def _residual_text(info) -> str:
@@ -187,6 +274,114 @@ def paper(out_dir: str, runs_dir: str, experiments_dir: str, fmt: str, rerun: bo
     click.echo(f"{len(written)} files in {out_dir}")
 
 
+@cli.command()
+@click.argument("run_dir", type=click.Path())
+@_can_options
+@click.option("--speed", type=float, default=1.0, show_default=True, help="Real time x SPEED.")
+@click.option("--fast", is_flag=True, help="As fast as possible, no pacing.")
+@click.option("--with-joint-sim", is_flag=True, help="Answer on the same bus with the joint emulator "
+              "(in this process; for the virtual bus).")
+@click.option("--reply-every", type=int, default=1, show_default=True,
+              help="With --with-joint-sim: joint states every N steps.")
+def stream(run_dir, interface, channel, bitrate, fd, dbc, log_file, speed, fast, with_joint_sim, reply_every):
+    """Replay the joint commands of a stored run on CAN at the recorded control rate."""
+    from .can import JointTrajectory
+    from .can.session import open_streamer, protocol_for
+
+    traj = JointTrajectory.from_run(run_dir)
+    settings = _can_settings({}, interface=interface, channel=channel, bitrate=bitrate, fd=fd, dbc=dbc,
+                             log=log_file, reply_every=reply_every if with_joint_sim else None)
+    protocol = protocol_for(traj.joints, traj.lower, traj.upper, traj.velocity_limit, settings)
+    streamer = open_streamer(protocol, settings)
+    sim, stop, thread = _start_joint_sim(protocol, settings, reply_every) if with_joint_sim else (None, None, None)
+    try:
+        streamer.replay(traj, speed=None if fast else speed)
+        streamer.wait_for_replies()
+    finally:
+        streamer.close()
+        streamer.bus.shutdown()
+        if sim is not None:
+            stop.set()
+            thread.join()
+            sim.bus.shutdown()
+    _print_stream_stats(f"streamed {traj.steps} steps of {len(traj.joints)} joints from {run_dir}",
+                        streamer.stats.summary())
+    if sim is not None:
+        _print_stream_stats("joint emulator", sim.stats.summary())
+
+
+def _start_joint_sim(protocol, settings, reply_every):
+    import threading
+
+    from .can import JointSimulator, open_bus
+
+    sim = JointSimulator(open_bus(settings.bus), protocol, reply_every=reply_every)
+    stop = threading.Event()
+    thread = threading.Thread(target=sim.run, kwargs={"stop": stop}, daemon=True)
+    thread.start()
+    return sim, stop, thread
+
+
+@cli.command()
+@click.option("--robot", default="hrp2_standin", show_default=True)
+@click.option("-o", "--output", type=click.Path(dir_okay=False), default=None, help="Write here (default: stdout).")
+def dbc(robot: str, output: str | None) -> None:
+    """Write the default joint-command DBC of a robot (its joint limits as signal ranges)."""
+    from .can.protocol import robot_database
+    from .robot import load_robot
+
+    model = load_robot(robot)
+    try:
+        text = robot_database(model).as_dbc_string()
+    finally:
+        model.close()
+    if output is None:
+        click.echo(text, nl=False)
+    else:
+        Path(output).write_bytes(text.encode())  # cantools writes CRLF line ends, kept as they are
+        click.echo(f"wrote {output}", err=True)
+
+
+@cli.command("joint-sim")
+@click.option("--run", "run_dir", type=click.Path(), default=None,
+              help="Take the joints and limits from this run folder (default: the robot's).")
+@click.option("--robot", default="hrp2_standin", show_default=True, help="Robot whose joints are emulated.")
+@_can_options
+@click.option("--duration", type=float, default=None, help="Stop after this many seconds.")
+@click.option("--cycles", type=int, default=None, help="Stop after this many SYNC frames.")
+@click.option("--idle-timeout", type=float, default=None, help="Stop this many seconds after the last frame.")
+@click.option("--reply-every", type=int, default=1, show_default=True, help="Answer every N-th step (0: never).")
+def joint_sim(run_dir, robot, interface, channel, bitrate, fd, dbc, log_file, duration, cycles, idle_timeout,
+              reply_every):
+    """Emulate the joints: receive commands, apply them on SYNC, answer with joint states."""
+    from .can import JointSimulator, JointTrajectory, open_bus
+    from .can.session import protocol_for
+
+    if run_dir is not None:
+        traj = JointTrajectory.from_run(run_dir)
+        joints, lower, upper, velocity = traj.joints, traj.lower, traj.upper, traj.velocity_limit
+    else:
+        from .robot import load_robot
+
+        model = load_robot(robot)
+        k = model.n_virtual
+        joints = list(model.joint_names[k:])
+        lower, upper, velocity = model.lower[k:], model.upper[k:], model.velocity_limit[k:]
+        model.close()
+    settings = _can_settings({}, interface=interface, channel=channel, bitrate=bitrate, fd=fd, dbc=dbc)
+    protocol = protocol_for(joints, lower, upper, velocity, settings)
+    bus = open_bus(settings.bus)
+    sim = JointSimulator(bus, protocol, reply_every=reply_every or None)
+    click.echo(f"joint emulator for {len(joints)} joints on {settings.bus.describe()}", err=True)
+    try:
+        sim.run(duration=duration, cycles=cycles, idle_timeout=idle_timeout)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        bus.shutdown()
+    _print_stream_stats("joint emulator", sim.stats.summary())
+
+
 @cli.group()
 def bench() -> None:
     """Benchmarks that print numbers (medians and ratios)."""
@@ -224,6 +419,21 @@ def bench_run(experiment: str, steps: int, backends: tuple[str, ...]) -> None:
 
     results = run_step_benchmark(experiment, steps, backends or ("direct", "cvxpy"))
     click.echo(format_report(experiment, results))
+
+
+@bench.command("can")
+@click.argument("run_dir", type=click.Path(), required=False)
+@click.option("--rate", type=float, default=1000.0, show_default=True, help="Cycles per second [Hz].")
+@click.option("--duration", type=float, default=10.0, show_default=True, help="Seconds of streaming.")
+@click.option("--reply-every", type=int, default=1, show_default=True,
+              help="The emulator answers every N-th step (0: never).")
+@click.option("--reply-joints", type=int, default=1, show_default=True,
+              help="Joint states per answer, taken in turn (0: all 28).")
+def bench_can(run_dir, rate, duration, reply_every, reply_joints):
+    """Stream a run's joints on the virtual bus at RATE to the emulator: losses, jitter, latency."""
+    from .bench.can_bench import format_report, run_can_benchmark
+
+    click.echo(format_report(run_can_benchmark(run_dir, rate, duration, reply_every or None, reply_joints or None)))
 
 
 def main(argv: list[str] | None = None) -> None:

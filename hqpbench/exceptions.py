@@ -76,3 +76,11 @@ class TaskError(HQPBenchError, ValueError):
 class RunFolderError(HQPBenchError, ValueError):
     """A run folder is missing, incomplete or of an unknown format; the message says which file
     is missing and which command makes it."""
+
+
+class CanProtocolError(HQPBenchError, ValueError):
+    """A joint command the DBC refuses (out of range, unmapped joint) or an unreadable DBC."""
+
+
+class CanBusError(HQPBenchError, OSError):
+    """A CAN interface or channel that cannot be opened, or a bus error while streaming."""

@@ -164,6 +164,35 @@ def _obstacle(node: Node) -> dict:
     return out
 
 
+CAN_KEYS = ("interface", "channel", "bitrate", "fd", "dbc", "mapping", "log", "speed", "reply_every")
+MAPPING_KEYS = ("command", "state", "position", "velocity", "counter")
+
+
+def _can_section(node: Node) -> dict:
+    """The ``can:`` section: bus, protocol and recording for ``hqpbench run --can``."""
+    node.mapping(CAN_KEYS)
+    out = {}
+    for key in ("interface", "channel", "dbc", "log"):
+        if node.has(key):
+            out[key] = node[key].string()
+    if node.has("bitrate"):
+        out["bitrate"] = int(node["bitrate"].number(1, 20_000_000, integer=True))
+    if node.has("fd"):
+        out["fd"] = node["fd"].boolean()
+    if node.has("speed"):
+        out["speed"] = None if node.value["speed"] is None else node["speed"].number(0.0, lo_open=True)
+    if node.has("reply_every"):
+        out["reply_every"] = int(node["reply_every"].number(1, 1_000_000, integer=True))
+    if node.has("mapping"):
+        out["mapping"] = {}
+        for joint, spec in node["mapping"].entries():
+            spec.mapping(MAPPING_KEYS, required=("command",))
+            out["mapping"][joint] = {k: spec[k].string() for k in MAPPING_KEYS if spec.has(k)}
+    if "dbc" in out and not Path(out["dbc"]).is_absolute():
+        out["dbc"] = str((Path(node.file).parent / out["dbc"]).resolve())
+    return out
+
+
 def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
     """Read, override and validate an experiment file; every problem is one InputFileError."""
     path = Path(path)
@@ -224,12 +253,7 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
         node = root["output"].mapping(("dir",))
         if node.has("dir"):
             output["dir"] = node["dir"].string()
-    can = {}
-    if root.has("can"):
-        value = root["can"].value
-        if value is not None and not isinstance(value, dict):
-            raise root["can"].error("expected a mapping (the CAN streaming options)")
-        can = dict(value or {})
+    can = _can_section(root.get("can", {})) if root.has("can") and root.value["can"] is not None else {}
     return ExperimentConfig(
         path=str(path), data=data, overrides=overrides, name=root.get("name", path.stem).string(),
         description=root.get("description", "").string(), robot=robot, posture=posture, dt=dt, steps=steps,

@@ -5,7 +5,8 @@ Layout (format_version 1)::
     RUN/
       manifest.json   versions, git commit and dirty flag, platform, command, start/end, status
                       (running | completed | failed | interrupted), error, steps completed,
-                      the tasks table (level, task, type, kind, rows) and the joint names
+                      the tasks table (level, task, type, kind, rows), the joint names, and
+                      actuated_joints: names, first q column, lower/upper/velocity limits
       config.yaml     the resolved experiment (after --set overrides)
       overrides.yaml  the --set overrides, in order
       series.npz      every series below as arrays, plus the column names

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import InputFileError, LevelSolveError, SolverNotAvailableError
+from ..exceptions import HQPBenchError, InputFileError, LevelSolveError, SolverNotAvailableError
 from ..hqp import HierarchicalSolver
 from ..hqp.stack import stack_shape
 from ..tasks import build_levels
@@ -42,9 +42,13 @@ class RunResult:
 
 @dataclass(frozen=True)
 class StepInfo:
+    """What a step callback sees: the residuals at q_k, and the command it produced."""
+
     step: int
     steps: int
     residuals: dict[str, float]
+    qdot: np.ndarray  # (nq,) qdot_k
+    q_next: np.ndarray  # (nq,) q_k+1 = q_k + qdot_k dt
 
 
 class _Recorder:
@@ -94,7 +98,8 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
         manifest = base_manifest(command)
         manifest.update(experiment=str(Path(config.path).resolve()), name=config.name, dt=config.dt,
                         steps_planned=config.steps, steps_completed=0, solver=solver_opts,
-                        joints=list(exp.model.joint_names), tasks=_task_table(exp))
+                        joints=list(exp.model.joint_names), tasks=_task_table(exp),
+                        actuated_joints=_actuated(exp.model))
         rf.write_yaml(path / "config.yaml", config.data)
         rf.write_yaml(path / "overrides.yaml", [f"{k}={v!r}" for k, v in config.overrides])
         rf.write_json(path / "manifest.json", manifest)
@@ -107,6 +112,8 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
             status, error = "failed", f"step {rec.done}: {exc}"
         except KeyboardInterrupt as exc:
             status, error, interrupt = "interrupted", f"interrupted at step {rec.done}", exc
+        except HQPBenchError as exc:  # e.g. a CAN bus error in the step callback
+            status, error, interrupt = "failed", f"step {rec.done}: {exc}", exc
         except Exception as exc:  # noqa: BLE001 - recorded in the folder, then re-raised
             status, error = "failed", f"step {rec.done}: {exc}\n{traceback.format_exc()}"
             interrupt = exc
@@ -142,8 +149,19 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
         t_kin = t_next
         rec.done = k + 1
         if on_step is not None:
-            on_step(StepInfo(k, config.steps, residuals))
+            on_step(StepInfo(k, config.steps, residuals, rec.qdot[k], model.q))
     rec.state(config.steps)
+
+
+def _actuated(model) -> dict:
+    """Names and limits of the joints a robot really has (the free-flyer excluded), for CAN."""
+    k = model.n_virtual
+
+    def finite(values):
+        return [float(v) if np.isfinite(v) else None for v in values[k:]]
+
+    return {"names": list(model.joint_names[k:]), "first_column": k, "lower": finite(model.lower),
+            "upper": finite(model.upper), "velocity": finite(model.velocity_limit)}
 
 
 def _task_table(exp: Experiment) -> list[dict]:

@@ -141,9 +141,13 @@ class RobotModel:
             lo, hi = by_name[name][8], by_name[name][9]
             if i >= self.n_virtual and kinds[name] != "continuous" and lo <= hi:
                 lower[i], upper[i] = lo, hi
-        self.lower, self.upper = lower, upper
-        self.lower.flags.writeable = False
-        self.upper.flags.writeable = False
+        velocity = np.full(self.nq, np.inf)
+        for i, name in enumerate(order):
+            if i >= self.n_virtual and by_name[name][11] > 0:
+                velocity[i] = by_name[name][11]
+        self.lower, self.upper, self.velocity_limit = lower, upper, velocity
+        for arr in (self.lower, self.upper, self.velocity_limit):
+            arr.flags.writeable = False
 
         # ancestors[r, i]: joint i moves link row r
         ancestors = np.zeros((len(self.link_names), self.nq), dtype=bool)

@@ -1,0 +1,40 @@
+"""Opening a python-can bus by interface name, with one clear error when it cannot be opened."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..exceptions import CanBusError
+
+
+@dataclass(frozen=True)
+class BusConfig:
+    interface: str = "virtual"
+    channel: str = "hqpbench"
+    bitrate: int | None = None
+    fd: bool = False
+
+    def describe(self) -> str:
+        return f"interface {self.interface!r}, channel {self.channel!r}"
+
+
+def open_bus(config: BusConfig):
+    """A ``can.BusABC`` for the configuration; any failure is a CanBusError naming it."""
+    import can
+
+    if config.interface not in can.VALID_INTERFACES:
+        raise CanBusError(f"unknown CAN interface {config.interface!r}; python-can knows: "
+                          f"{', '.join(sorted(can.VALID_INTERFACES))}")
+    kwargs = {"interface": config.interface, "channel": config.channel, "fd": config.fd}
+    if config.bitrate is not None:
+        kwargs["bitrate"] = config.bitrate
+    if config.interface == "virtual":
+        kwargs["receive_own_messages"] = False
+    try:
+        return can.Bus(**kwargs)
+    except (can.CanError, OSError, ImportError, ValueError, NotImplementedError) as exc:
+        hint = ""
+        if config.interface == "socketcan":
+            hint = (f"; is {config.channel} up? (sudo ip link add dev {config.channel} type vcan && "
+                    f"sudo ip link set up {config.channel}; this kernel may have no CAN at all)")
+        raise CanBusError(f"cannot open CAN {config.describe()}: {exc}{hint}") from None

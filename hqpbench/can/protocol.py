@@ -1,0 +1,205 @@
+"""The joint-command protocol as data: a DBC database and the mapping of joints onto it.
+
+Default protocol (``default_database``), classic CAN, little endian, 8-byte frames, per cycle:
+
+    JOINT_CMD_<joint>  id 0x100 + i  position int32 x 1e-6 rad  [joint limits]
+                                     velocity int16 x 1e-3 rad/s [+-velocity limit]
+                                     counter  uint8  (step mod 256)
+    SYNC               id 0x080      step uint32, counter uint8, joints uint8
+    JOINT_STATE_<joint> id 0x200 + i  same layout: the joint side's answer after each SYNC
+
+The 28 command frames of a step go first and the SYNC frame last: a joint applies its command
+when the SYNC of the same counter arrives. Encoding is strict (cantools ``strict=True``): a
+command outside the joint's limits is refused, never wrapped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import CanProtocolError
+
+COMMAND_BASE_ID = 0x100
+STATE_BASE_ID = 0x200
+SYNC_ID = 0x080
+POSITION_SCALE = 1e-6  # [rad] per bit
+VELOCITY_SCALE = 1e-3  # [rad/s] per bit
+SYNC_MESSAGE = "SYNC"
+
+
+def _cantools():
+    import cantools.database as db
+    from cantools.database.conversion import BaseConversion
+
+    return db, BaseConversion
+
+
+def _joint_signals(lower: float, upper: float, vmax: float):
+    db, conv = _cantools()
+    return [
+        db.Signal("position", 0, 32, is_signed=True, conversion=conv.factory(scale=POSITION_SCALE),
+                  minimum=float(lower) if np.isfinite(lower) else None,
+                  maximum=float(upper) if np.isfinite(upper) else None, unit="rad"),
+        db.Signal("velocity", 32, 16, is_signed=True, conversion=conv.factory(scale=VELOCITY_SCALE),
+                  minimum=-float(vmax), maximum=float(vmax), unit="rad/s"),
+        db.Signal("counter", 48, 8, minimum=0, maximum=255),
+    ]
+
+
+def default_database(joints, lower, upper, velocity_limit):
+    """The default DBC database for joints with position limits and velocity limits."""
+    db, _ = _cantools()
+    joints = list(joints)
+    if len(joints) > 0xFF:
+        raise CanProtocolError(f"{len(joints)} joints do not fit the default protocol (at most 255)")
+    messages = []
+    for i, name in enumerate(joints):
+        vmax = min(float(velocity_limit[i]), 32.0) if np.isfinite(velocity_limit[i]) else 32.0
+        for base, kind in ((COMMAND_BASE_ID, "CMD"), (STATE_BASE_ID, "STATE")):
+            messages.append(db.Message(base + i, f"JOINT_{kind}_{name}", 8, _joint_signals(lower[i], upper[i], vmax),
+                                       comment=f"{name}: {'command' if kind == 'CMD' else 'measured state'}"))
+    messages.append(db.Message(SYNC_ID, SYNC_MESSAGE, 6, [
+        db.Signal("step", 0, 32, minimum=0, maximum=2**32 - 1),
+        db.Signal("counter", 32, 8, minimum=0, maximum=255),
+        db.Signal("joints", 40, 8, minimum=0, maximum=255),
+    ], comment="end of a control cycle: apply the commands of this counter"))
+    return db.Database(messages)
+
+
+def robot_database(model):
+    """The default database of a robot's actuated joints (the free-flyer excluded)."""
+    k = model.n_virtual
+    return default_database(model.joint_names[k:], model.lower[k:], model.upper[k:], model.velocity_limit[k:])
+
+
+def shipped_dbc(robot: str) -> Path:
+    """The DBC shipped as package data for a robot, e.g. hqpbench/data/hrp2_standin.dbc."""
+    return Path(__file__).resolve().parents[1] / "data" / f"{robot}.dbc"
+
+
+@dataclass(frozen=True)
+class JointSignals:
+    command: str  # message name
+    state: str | None
+    position: str = "position"
+    velocity: str | None = "velocity"
+    counter: str | None = "counter"
+
+
+class CommandProtocol:
+    """Encodes a control step as frames and decodes frames back, through a DBC database."""
+
+    def __init__(self, database, joints: list[str], signals: dict[str, JointSignals], sync: str = SYNC_MESSAGE):
+        self.db = database
+        self.joints = list(joints)
+        self.signals = signals
+        names = {m.name for m in database.messages}
+        for joint in self.joints:
+            spec = signals.get(joint)
+            if spec is None:
+                raise CanProtocolError(f"no CAN mapping for joint {joint!r}")
+            for message in (spec.command, spec.state):
+                if message is not None and message not in names:
+                    raise CanProtocolError(f"joint {joint!r}: no message {message!r} in the DBC; messages: "
+                                           f"{', '.join(sorted(names))}")
+        if sync not in names:
+            raise CanProtocolError(f"no sync message {sync!r} in the DBC")
+        self._command = [database.get_message_by_name(signals[j].command) for j in self.joints]
+        self._state = [database.get_message_by_name(signals[j].state) if signals[j].state else None
+                       for j in self.joints]
+        self._sync = database.get_message_by_name(sync)
+        self._by_id = {m.frame_id: m for m in database.messages}
+        self._command_index = {m.frame_id: i for i, m in enumerate(self._command)}
+        self._state_index = {m.frame_id: i for i, m in enumerate(self._state) if m is not None}
+
+    @classmethod
+    def default(cls, joints, lower, upper, velocity_limit) -> CommandProtocol:
+        db = default_database(joints, lower, upper, velocity_limit)
+        return cls(db, list(joints), {j: JointSignals(f"JOINT_CMD_{j}", f"JOINT_STATE_{j}") for j in joints})
+
+    @classmethod
+    def from_dbc(cls, path: str | Path, joints, mapping: dict | None = None) -> CommandProtocol:
+        """A user's DBC; ``mapping`` joint -> {command, state, position, velocity, counter}."""
+        import cantools
+
+        try:
+            db = cantools.database.load_file(str(path), strict=True)
+        except (OSError, cantools.database.UnsupportedDatabaseFormatError, ValueError) as exc:
+            raise CanProtocolError(f"{path}: cannot read the DBC: {exc}") from None
+        mapping = mapping or {}
+        signals = {}
+        for joint in joints:
+            spec = dict(mapping.get(joint, {}))
+            spec.setdefault("command", f"JOINT_CMD_{joint}")
+            spec.setdefault("state", f"JOINT_STATE_{joint}" if f"JOINT_STATE_{joint}" in
+                            {m.name for m in db.messages} else None)
+            signals[joint] = JointSignals(**spec)
+        return cls(db, list(joints), signals)
+
+    # -- encoding ---------------------------------------------------------------------------
+    def _encode(self, message, data: dict, what: str) -> bytes:
+        from cantools.database.errors import EncodeError
+
+        try:
+            return message.encode(data, strict=True)
+        except (EncodeError, KeyError, ValueError) as exc:
+            raise CanProtocolError(f"{what}: refused by {message.name}: {exc}") from None
+
+    def encode_step(self, step: int, positions, velocities) -> list[tuple[int, bytes]]:
+        """(arbitration id, payload) of every frame of one step, commands then SYNC."""
+        counter = step % 256
+        frames = []
+        for i, message in enumerate(self._command):
+            spec = self.signals[self.joints[i]]
+            data = {spec.position: float(positions[i])}
+            if spec.velocity:
+                data[spec.velocity] = float(velocities[i])
+            if spec.counter:
+                data[spec.counter] = counter
+            frames.append((message.frame_id,
+                           self._encode(message, data, f"step {step}, joint {self.joints[i]}")))
+        frames.append((self._sync.frame_id, self._encode(
+            self._sync, {"step": step, "counter": counter, "joints": len(self.joints)}, f"step {step}, sync")))
+        return frames
+
+    def encode_state(self, index: int, position: float, velocity: float, counter: int) -> tuple[int, bytes]:
+        message = self._state[index]
+        spec = self.signals[self.joints[index]]
+        data = {spec.position: float(position)}
+        if spec.velocity:
+            data[spec.velocity] = float(velocity)
+        if spec.counter:
+            data[spec.counter] = counter
+        return message.frame_id, self._encode(message, data, f"state of {self.joints[index]}")
+
+    # -- decoding ---------------------------------------------------------------------------
+    def kind(self, frame_id: int) -> str | None:
+        if frame_id == self._sync.frame_id:
+            return "sync"
+        if frame_id in self._command_index:
+            return "command"
+        if frame_id in self._state_index:
+            return "state"
+        return None
+
+    def decode_joint(self, frame_id: int, payload: bytes) -> tuple[int, float, float, int | None]:
+        """(joint index, position, velocity, counter) of a command or state frame."""
+        index = self._command_index.get(frame_id, self._state_index.get(frame_id))
+        values = self._by_id[frame_id].decode(payload, decode_choices=False)
+        spec = self.signals[self.joints[index]]
+        return (index, float(values[spec.position]), float(values.get(spec.velocity, np.nan)) if spec.velocity
+                else np.nan, int(values[spec.counter]) if spec.counter else None)
+
+    def decode_sync(self, payload: bytes) -> tuple[int, int]:
+        values = self._sync.decode(payload)
+        return int(values["step"]), int(values["counter"])
+
+    def resolution(self, joint: int) -> tuple[float, float]:
+        """Quantisation step (position, velocity) of a joint's command signals."""
+        message, spec = self._command[joint], self.signals[self.joints[joint]]
+        pos = message.get_signal_by_name(spec.position).scale
+        vel = message.get_signal_by_name(spec.velocity).scale if spec.velocity else np.nan
+        return float(pos), float(vel)

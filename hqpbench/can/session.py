@@ -1,0 +1,62 @@
+"""CAN settings (the experiment's ``can:`` section or the command line) -> protocol, bus, recorders."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import CanBusError
+from .bus import BusConfig, open_bus
+from .protocol import CommandProtocol
+from .streamer import Streamer
+
+LOG_SUFFIXES = (".log", ".asc", ".blf")
+KEYS = ("interface", "channel", "bitrate", "fd", "dbc", "mapping", "log", "speed", "reply_every")
+
+
+@dataclass(frozen=True)
+class CanSettings:
+    bus: BusConfig = field(default_factory=BusConfig)
+    dbc: str | None = None  # a user's DBC; None: the default protocol from the joint limits
+    mapping: dict = field(default_factory=dict)  # joint -> {command, state, position, velocity, counter}
+    log: str | None = None  # record the frames sent: .log (candump), .asc, .blf
+    speed: float | None = 1.0  # real time x speed; None: as fast as possible
+    reply_every: int | None = None  # expect joint-state answers every n-th step (latency)
+
+    def overridden(self, **values) -> CanSettings:
+        bus = {k: values.pop(k) for k in ("interface", "channel", "bitrate", "fd") if values.get(k) is not None}
+        values = {k: v for k, v in values.items() if v is not None}
+        return replace(self, bus=replace(self.bus, **bus), **values)
+
+
+def protocol_for(joints, lower, upper, velocity, settings: CanSettings) -> CommandProtocol:
+    if settings.dbc:
+        return CommandProtocol.from_dbc(settings.dbc, joints, settings.mapping)
+    return CommandProtocol.default(joints, np.asarray(lower, float), np.asarray(upper, float),
+                                   np.asarray(velocity, float))
+
+
+def recorder(path: str | None):
+    if path is None:
+        return []
+    import can
+
+    if Path(path).suffix.lower() not in LOG_SUFFIXES:
+        raise CanBusError(f"--log {path}: give a file ending in {', '.join(LOG_SUFFIXES)} "
+                          "(candump .log, Vector .asc, .blf)")
+    try:
+        return [can.Logger(path)]
+    except (OSError, ValueError) as exc:
+        raise CanBusError(f"cannot record to {path}: {exc}") from None
+
+
+def open_streamer(protocol: CommandProtocol, settings: CanSettings) -> Streamer:
+    bus = open_bus(settings.bus)
+    try:
+        return Streamer(bus, protocol, channel=settings.bus.channel, recorders=recorder(settings.log),
+                        reply_every=settings.reply_every)
+    except BaseException:
+        bus.shutdown()
+        raise

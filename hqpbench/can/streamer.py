@@ -1,0 +1,178 @@
+"""Send joint commands on a bus at the control rate, record them, and measure the stream.
+
+Replays pre-encode every frame before the first is sent (a refused command stops the replay
+before anything moves); live streaming encodes each step as it comes. Pacing sleeps until
+shortly before each deadline and spins the rest, so that the send jitter stays well under a
+millisecond on a loaded machine.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..exceptions import CanBusError
+from .protocol import CommandProtocol
+from .trajectory import JointTrajectory
+
+log = logging.getLogger(__name__)
+SPIN = 0.0005  # [s] spin instead of sleeping for the last half millisecond
+
+
+class Pacer:
+    """Deadlines start + k * interval: sleep until SPIN before each, then spin; records jitter."""
+
+    def __init__(self, interval: float | None):
+        self.interval = interval
+        self.start: float | None = None
+
+    def wait(self, k: int) -> float | None:
+        """Block until the deadline of cycle k; the lateness [s] (None without pacing)."""
+        if self.interval is None:
+            return None
+        now = time.perf_counter()
+        if self.start is None:
+            self.start = now
+        deadline = self.start + k * self.interval
+        remaining = deadline - now
+        if remaining > SPIN:
+            time.sleep(remaining - SPIN)
+        while time.perf_counter() < deadline:
+            pass
+        return time.perf_counter() - deadline
+
+
+@dataclass
+class StreamStats:
+    cycles: int = 0
+    frames: int = 0
+    jitter: list[float] = field(default_factory=list)  # [s] send start - deadline, per cycle
+    latency: list[float] = field(default_factory=list)  # [s] SYNC sent -> last state reply
+    replies: dict[int, int] = field(default_factory=dict)  # step -> state frames received
+    expected_replies: int = 0  # per answered cycle, 0 when nobody answers
+    reply_every: int = 1  # the joint side answers the steps that are multiples of this
+
+    def summary(self) -> dict:
+        jitter = np.abs(np.array(self.jitter)) * 1e3
+        latency = np.array(self.latency) * 1e3
+        answered = sorted(self.replies)
+        expected = range(0, self.cycles, self.reply_every) if self.expected_replies else []
+        missing = [s for s in expected if s not in self.replies]
+        incomplete = [s for s, n in self.replies.items() if n < self.expected_replies]
+        repeated = [s for s, n in self.replies.items() if n > self.expected_replies]
+
+        def stats(values):
+            if not len(values):
+                return None
+            return {"median": float(np.median(values)), "p99": float(np.percentile(values, 99)),
+                    "max": float(np.max(values))}
+
+        return {"cycles": self.cycles, "frames": self.frames, "jitter_ms": stats(jitter),
+                "latency_ms": stats(latency), "answered_cycles": len(answered), "reply_every": self.reply_every,
+                "missing_replies": len(missing), "incomplete_replies": len(incomplete),
+                "repeated_replies": len(repeated)}
+
+
+class Streamer:
+    """Streams steps on ``bus``; ``recorders`` are python-can listeners (e.g. can.Logger)."""
+
+    def __init__(self, bus, protocol: CommandProtocol, channel: str | None = None, recorders: Iterable = (),
+                 reply_every: int | None = None, reply_joints: int | None = None):
+        """``reply_every``: the joint side answers every n-th step with ``reply_joints`` joint
+        states (None: all joints); no ``reply_every``: nobody answers, no latency is measured."""
+        import can
+
+        self._can = can
+        self.bus, self.protocol, self.channel = bus, protocol, channel
+        self.recorders = list(recorders)
+        per_cycle = min(reply_joints or len(protocol.joints), len(protocol.joints))
+        self.stats = StreamStats(expected_replies=per_cycle if reply_every else 0, reply_every=reply_every or 1)
+        self._sync_sent: dict[int, float] = {}
+        self._step_of_counter: dict[int, int] = {}
+        self._lock = threading.Lock()
+        self._notifier = can.Notifier(bus, [self._on_reply], timeout=0.1) if reply_every else None
+
+    # -- replies ----------------------------------------------------------------------------
+    def _on_reply(self, msg) -> None:
+        if self.protocol.kind(msg.arbitration_id) != "state":
+            return
+        _, _, _, counter = self.protocol.decode_joint(msg.arbitration_id, bytes(msg.data))
+        now = time.perf_counter()
+        with self._lock:
+            step = self._step_of_counter.get(counter)  # the newest step sent with this counter
+            if step is None:
+                return
+            count = self.stats.replies.get(step, 0) + 1
+            self.stats.replies[step] = count
+            if count == self.stats.expected_replies:
+                self.stats.latency.append(now - self._sync_sent[step])
+
+    # -- sending ----------------------------------------------------------------------------
+    def _send(self, frames, step: int) -> None:
+        can = self._can
+        for i, (frame_id, payload) in enumerate(frames):
+            msg = can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False,
+                              timestamp=time.time(), channel=self.channel)
+            if i == len(frames) - 1:
+                with self._lock:
+                    self._sync_sent[step] = time.perf_counter()
+                    self._sync_sent.pop(step - 512, None)
+                    self._step_of_counter[step % 256] = step  # counters wrap every 256 steps
+            try:
+                self.bus.send(msg, timeout=0.1)
+            except can.CanError as exc:
+                raise CanBusError(f"CAN bus error at step {step}: {exc}") from None
+            for recorder in self.recorders:
+                recorder.on_message_received(msg)
+        self.stats.frames += len(frames)
+        self.stats.cycles += 1
+
+    def send_step(self, step: int, positions, velocities, pacer: Pacer | None = None) -> None:
+        """Encode and send one step (live streaming), at its deadline when a pacer is given."""
+        frames = self.protocol.encode_step(step, positions, velocities)
+        lateness = pacer.wait(step) if pacer is not None else None
+        if lateness is not None:
+            self.stats.jitter.append(lateness)
+        self._send(frames, step)
+
+    def replay(self, trajectory: JointTrajectory, speed: float | None = 1.0, cycles: int | None = None,
+               period: float | None = None) -> StreamStats:
+        """Send a stored trajectory at its control rate times ``speed`` (None: as fast as possible).
+
+        ``cycles`` may exceed the trajectory's length: it is then sent again from the start, with
+        steps numbered on (for long benchmarks). ``period`` overrides the run's dt.
+        """
+        n = trajectory.steps
+        total = n if cycles is None else cycles
+        encoded = [self.protocol.encode_step(k, trajectory.positions[k % n], trajectory.velocities[k % n])
+                   for k in range(total)]
+        pacer = Pacer(None if speed is None else (period or trajectory.dt) / speed)
+        for k, frames in enumerate(encoded):
+            lateness = pacer.wait(k)
+            if lateness is not None:
+                self.stats.jitter.append(lateness)
+            self._send(frames, k)
+        return self.stats
+
+    def wait_for_replies(self, timeout: float = 2.0) -> None:
+        if not self.stats.expected_replies:
+            return
+        deadline = time.perf_counter() + timeout
+        while time.perf_counter() < deadline:
+            with self._lock:
+                expected = range(0, self.stats.cycles, self.stats.reply_every)
+                done = all(self.stats.replies.get(s, 0) >= self.stats.expected_replies for s in expected)
+            if done:
+                return
+            time.sleep(0.01)
+
+    def close(self) -> None:
+        if self._notifier is not None:
+            self._notifier.stop()
+        for recorder in self.recorders:
+            recorder.stop()

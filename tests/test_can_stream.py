@@ -1,0 +1,170 @@
+"""Streaming on python-can's virtual bus: recorded logs read back equal, the joint emulator
+sees every step once, the statistics are right, and bus problems give one clear error."""
+
+import subprocess
+import sys
+import threading
+import uuid
+from pathlib import Path
+
+import can
+import numpy as np
+import pytest
+
+from hqpbench.can import BusConfig, CommandProtocol, JointSimulator, JointTrajectory, Streamer, open_bus
+from hqpbench.can.session import CanSettings, open_streamer
+from hqpbench.exceptions import CanBusError
+from hqpbench.experiment import load_experiment, run_experiment
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "experiments" / "scenario1_prioritized.yaml"
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    config = load_experiment(SCENARIO, [("steps", 30)])
+    return run_experiment(config, out_dir=tmp_path_factory.mktemp("runs")).path
+
+
+@pytest.fixture(scope="module")
+def trajectory(run_dir):
+    return JointTrajectory.from_run(run_dir)
+
+
+@pytest.fixture()
+def channel():
+    return f"test-{uuid.uuid4().hex[:8]}"
+
+
+def _protocol(traj):
+    return CommandProtocol.default(traj.joints, traj.lower, traj.upper, traj.velocity_limit)
+
+
+@pytest.mark.parametrize("suffix", [".log", ".asc", ".blf"])
+def test_recorded_frames_read_back_equal_what_was_sent(tmp_path, trajectory, channel, suffix):
+    path = tmp_path / f"frames{suffix}"
+    protocol = _protocol(trajectory)
+    settings = CanSettings(bus=BusConfig("virtual", channel), log=str(path))
+    streamer = open_streamer(protocol, settings)
+    try:
+        streamer.replay(trajectory, speed=None)
+    finally:
+        streamer.close()
+        streamer.bus.shutdown()
+    sent = [f for k in range(trajectory.steps) for f in protocol.encode_step(k, trajectory.positions[k],
+                                                                             trajectory.velocities[k])]
+    read = [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(str(path))]
+    assert read == sent
+
+
+def test_end_to_end_with_the_joint_emulator(trajectory, channel):
+    protocol = _protocol(trajectory)
+    sim = JointSimulator(open_bus(BusConfig("virtual", channel)), protocol, reply_every=1)
+    stop = threading.Event()
+    thread = threading.Thread(target=sim.run, kwargs={"stop": stop})
+    thread.start()
+    streamer = Streamer(open_bus(BusConfig("virtual", channel)), protocol, reply_every=1)
+    try:
+        streamer.replay(trajectory, speed=4.0)  # dt = 10 ms / 4
+        streamer.wait_for_replies(timeout=5.0)
+    finally:
+        streamer.close()
+        stop.set()
+        thread.join()
+        streamer.bus.shutdown()
+        sim.bus.shutdown()
+    sent, seen = streamer.stats.summary(), sim.stats.summary()
+    n = trajectory.steps
+    assert sent["cycles"] == n and sent["frames"] == n * 29
+    assert seen["frames"] == n * 29 and seen["cycles"] == n and (seen["first_step"], seen["last_step"]) == (0, n - 1)
+    assert seen["missing_steps"] == seen["repeated_steps"] == seen["incomplete_cycles"] == seen["unknown_frames"] == 0
+    assert sent["answered_cycles"] == n and sent["missing_replies"] == 0 and sent["repeated_replies"] == 0
+    assert 0 < sent["latency_ms"]["median"] < 100
+    assert sent["jitter_ms"]["median"] < 2.5  # pacing works (not a timing test: a loose bound)
+    np.testing.assert_allclose(sim.position, trajectory.positions[-1], atol=0.5e-6 + 1e-12)  # applied the last step
+
+
+def test_the_emulator_counts_missing_and_repeated_steps(trajectory, channel):
+    protocol = _protocol(trajectory)
+    sim = JointSimulator(open_bus(BusConfig("virtual", channel)), protocol, reply_every=None)
+    try:
+        for step in (0, 1, 3, 3, 4):  # step 2 lost, step 3 twice; step 4 without its commands
+            frames = protocol.encode_step(step, trajectory.positions[0], trajectory.velocities[0])
+            for fid, payload in frames if step != 4 else frames[-1:]:
+                sim.handle(can.Message(arbitration_id=fid, data=payload, is_extended_id=False))
+    finally:
+        sim.bus.shutdown()
+    stats = sim.stats.summary()
+    assert stats["cycles"] == 5 and stats["missing_steps"] == 1 and stats["repeated_steps"] == 1
+    assert stats["incomplete_cycles"] == 1
+
+
+def test_unknown_interface_and_missing_channel_are_clear():
+    with pytest.raises(CanBusError, match=r"unknown CAN interface 'vcan'; python-can knows: .*socketcan.*virtual"):
+        open_bus(BusConfig("vcan", "vcan0"))
+    if not Path("/sys/class/net/nosuchcan9").exists():
+        with pytest.raises(CanBusError, match=r"cannot open CAN interface 'socketcan', channel 'nosuchcan9'.*is "
+                                              r"nosuchcan9 up\?"):
+            open_bus(BusConfig("socketcan", "nosuchcan9"))
+
+
+def test_cli_stream_and_bus_errors(run_dir, tmp_path, channel):
+    out = subprocess.run([sys.executable, "-m", "hqpbench.cli", "stream", str(run_dir), "--interface", "virtual",
+                          "--channel", channel, "--with-joint-sim", "--speed", "5", "--log", str(tmp_path / "s.log")],
+                         capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "missing_steps        0" in out.stdout and "cycles               30" in out.stdout
+    assert len((tmp_path / "s.log").read_text().splitlines()) == 30 * 29
+    bad = subprocess.run([sys.executable, "-m", "hqpbench.cli", "stream", str(run_dir), "--interface", "socketcan",
+                          "--channel", "nosuchcan9"], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert bad.returncode == 5 and "Traceback" not in bad.stderr
+    assert bad.stderr.startswith("error: cannot open CAN interface 'socketcan', channel 'nosuchcan9'")
+
+
+def test_live_streaming_during_a_run(tmp_path, channel):
+    log = tmp_path / "live.log"
+    out = subprocess.run([sys.executable, "-m", "hqpbench.cli", "run", str(SCENARIO), "-o", str(tmp_path / "runs"),
+                          "--set", "steps=20", "--quiet", "--can", "--interface", "virtual", "--channel", channel,
+                          "--log", str(log)], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert out.returncode == 0, out.stderr
+    (run,) = (tmp_path / "runs").iterdir()
+    traj = JointTrajectory.from_run(run)
+    protocol = _protocol(traj)
+    frames = [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(str(log))]
+    expected = [f for k in range(traj.steps) for f in protocol.encode_step(k, traj.positions[k], traj.velocities[k])]
+    assert frames == expected  # live frames are exactly the run's stored trajectory
+    assert "CAN stream" in out.stdout
+
+
+class _BrokenBus(can.BusABC):
+    def __init__(self, fail_after):
+        super().__init__(channel="broken")
+        self.sent, self.fail_after = 0, fail_after
+
+    def send(self, msg, timeout=None):
+        self.sent += 1
+        if self.sent > self.fail_after:
+            raise can.CanOperationError("bus off")
+
+    def _recv_internal(self, timeout):
+        return None, False
+
+
+def test_a_bus_error_while_streaming_fails_the_run_but_keeps_its_folder(tmp_path, trajectory):
+    streamer = Streamer(_BrokenBus(fail_after=29 * 5 + 3), _protocol(trajectory))
+    config = load_experiment(SCENARIO, [("steps", 20)])
+
+    def live(info):
+        streamer.send_step(info.step, info.q_next[6:], info.qdot[6:])
+
+    try:
+        with pytest.raises(CanBusError, match="CAN bus error at step 5: bus off"):
+            run_experiment(config, out_dir=tmp_path, on_step=live)
+    finally:
+        streamer.bus.shutdown()
+    (run,) = tmp_path.iterdir()
+    import json
+
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and "CAN bus error at step 5" in manifest["error"]
+    assert manifest["steps_completed"] == 6  # step 5 was computed; its frames could not all be sent

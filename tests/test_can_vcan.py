@@ -1,0 +1,73 @@
+"""Real SocketCAN: one process streams over vcan0, a second process receives it (the joint
+emulator), and candump checks the frames where it is installed. Runs where vcan0 exists: in
+CI, inside the VM of ../shared/tools/vcan-vm (``pytest -m vcan``); skipped elsewhere."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from hqpbench.can import CommandProtocol, JointTrajectory
+from hqpbench.experiment import load_experiment, run_experiment
+
+ROOT = Path(__file__).resolve().parents[1]
+HAVE_VCAN = Path("/sys/class/net/vcan0").exists()
+if not HAVE_VCAN and os.environ.get("HQPBENCH_REQUIRE_VCAN"):  # CI's VM run must not skip silently
+    raise RuntimeError("HQPBENCH_REQUIRE_VCAN is set but there is no vcan0")
+pytestmark = [pytest.mark.vcan, pytest.mark.skipif(not HAVE_VCAN, reason="no vcan0 interface on this machine")]
+STEPS = 12
+
+
+def _cli(*args):
+    return [sys.executable, "-m", "hqpbench.cli", *args]
+
+
+def test_stream_over_vcan0_to_a_second_process(tmp_path):
+    run = run_experiment(load_experiment(ROOT / "experiments" / "scenario1_prioritized.yaml", [("steps", STEPS)]),
+                         out_dir=tmp_path / "runs").path
+    candump = None
+    if shutil.which("candump"):
+        candump_log = open(tmp_path / "candump.log", "w")  # -L writes the candump .log format
+        candump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=candump_log)
+    receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", "--channel", "vcan0",
+                                     "--cycles", str(STEPS), "--duration", "240", "--reply-every", "0"),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    ready = receiver.stderr.readline()  # printed once its bus is open
+    assert "joint emulator for 28 joints" in ready, ready + receiver.stderr.read()
+    time.sleep(0.5)
+    sender = subprocess.run(_cli("stream", str(run), "--interface", "socketcan", "--channel", "vcan0",
+                                 "--speed", "0.5", "--log", str(tmp_path / "sent.log")),
+                            capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert sender.returncode == 0, sender.stderr
+    out, err = receiver.communicate(timeout=300)
+    assert receiver.returncode == 0, err
+    stats = {line.split()[0]: line.split()[-1] for line in out.splitlines() if line.startswith("  ")}
+    assert stats["cycles"] == str(STEPS) and stats["frames"] == str(STEPS * 29)
+    assert stats["missing_steps"] == stats["repeated_steps"] == stats["incomplete_cycles"] == "0"
+
+    traj = JointTrajectory.from_run(run)
+    protocol = CommandProtocol.default(traj.joints, traj.lower, traj.upper, traj.velocity_limit)
+    expected = [f for k in range(STEPS) for f in protocol.encode_step(k, traj.positions[k], traj.velocities[k])]
+    sent = [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(str(tmp_path / "sent.log"))]
+    assert sent == expected
+    if candump is not None:
+        time.sleep(0.5)
+        candump.terminate()
+        candump.wait(timeout=10)
+        candump_log.close()
+        seen = [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(str(tmp_path / "candump.log"))]
+        assert seen == expected
+    json.loads((run / "manifest.json").read_text())  # the run folder is intact
+
+
+def test_missing_channel_is_a_clear_error_on_a_can_kernel():
+    out = subprocess.run(_cli("joint-sim", "--interface", "socketcan", "--channel", "vcan9", "--cycles", "1"),
+                         capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert out.returncode == 5 and "Traceback" not in out.stderr
+    assert "cannot open CAN interface 'socketcan', channel 'vcan9'" in out.stderr
