@@ -18,7 +18,7 @@ from pathlib import Path
 from .exceptions import InputFileError, InvalidStackError
 from .hqp.level import Level
 from .hqp.stack import validate_stack
-from .yamlio import parse_yaml
+from .yamlio import parse_yaml, read_text
 
 _TOP_KEYS = {"n", "min_norm", "levels", "description"}
 _LEVEL_KEYS = {"name", "A", "b", "C", "d", "rho"}
@@ -56,11 +56,7 @@ def _check_matrix(value, key: str, path: str, vector: bool):
 def load_stack(path: str | Path) -> StackFile:
     """Load and validate a stack file; every problem is an :class:`InputFileError`."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputFileError(str(path), None, f"cannot read file ({exc.strerror})") from None
-    data = _parse_text(path, text)
+    data = _parse_text(path, read_text(path))
     p = str(path)
     if not isinstance(data, dict):
         raise InputFileError(p, None, "expected a mapping with a 'levels' list at the top")

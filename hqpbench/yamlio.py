@@ -16,16 +16,17 @@ import yaml
 
 from .exceptions import InputFileError
 
-_MISSING = object()
+
+def read_text(path: str | Path) -> str:
+    """A user's file as text; an unreadable one is an InputFileError naming it."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputFileError(str(path), None, f"cannot read file ({exc.strerror})") from None
 
 
 def read_yaml(path: str | Path) -> Any:
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputFileError(str(path), None, f"cannot read file ({exc.strerror})") from None
-    return parse_yaml(path, text)
+    return parse_yaml(path, read_text(path))
 
 
 def parse_yaml(path: str | Path, text: str) -> Any:
