@@ -289,8 +289,8 @@ def stream(run_dir, interface, channel, bitrate, fd, dbc, log_file, speed, fast,
     from .can.session import open_streamer, protocol_for
 
     traj = JointTrajectory.from_run(run_dir)
-    settings = _can_settings({}, interface=interface, channel=channel, bitrate=bitrate, fd=fd, dbc=dbc,
-                             log=log_file, reply_every=reply_every if with_joint_sim else None)
+    settings = _can_settings(_run_can_section(run_dir), interface=interface, channel=channel, bitrate=bitrate,
+                             fd=fd, dbc=dbc, log=log_file, reply_every=reply_every if with_joint_sim else None)
     protocol = protocol_for(traj.joints, traj.lower, traj.upper, traj.velocity_limit, settings)
     streamer = open_streamer(protocol, settings)
     sim, stop, thread = _start_joint_sim(protocol, settings, reply_every) if with_joint_sim else (None, None, None)
@@ -308,6 +308,19 @@ def stream(run_dir, interface, channel, bitrate, fd, dbc, log_file, speed, fast,
                         streamer.stats.summary())
     if sim is not None:
         _print_stream_stats("joint emulator", sim.stats.summary())
+
+
+def _run_can_section(run_dir: str) -> dict:
+    """The can: section of the run's own experiment (its config.yaml), validated again."""
+    from .experiment.config import can_section
+    from .yamlio import Node, read_yaml
+
+    path = Path(run_dir) / "config.yaml"
+    if not path.is_file():
+        return {}
+    data = read_yaml(path)
+    section = data.get("can") if isinstance(data, dict) else None
+    return can_section(Node(section, str(path), "can")) if section else {}
 
 
 def _start_joint_sim(protocol, settings, reply_every):

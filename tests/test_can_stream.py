@@ -168,3 +168,27 @@ def test_a_bus_error_while_streaming_fails_the_run_but_keeps_its_folder(tmp_path
     manifest = json.loads((run / "manifest.json").read_text())
     assert manifest["status"] == "failed" and "CAN bus error at step 5" in manifest["error"]
     assert manifest["steps_completed"] == 6  # step 5 was computed; its frames could not all be sent
+
+
+def test_stream_takes_its_bus_from_the_runs_can_section(tmp_path, channel):
+    log = tmp_path / "from-config.asc"
+    config = load_experiment(SCENARIO, [("steps", 8), ("can", {"interface": "virtual", "channel": channel,
+                                                              "log": str(log)})])
+    run = run_experiment(config, out_dir=tmp_path / "runs").path
+    out = subprocess.run([sys.executable, "-m", "hqpbench.cli", "stream", str(run), "--fast"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert len(list(can.LogReader(str(log)))) == 8 * 29
+
+
+def test_can_section_mistakes_name_the_key(tmp_path):
+    import yaml
+
+    from hqpbench.exceptions import InputFileError
+
+    data = yaml.safe_load(SCENARIO.read_text())
+    data["can"] = {"interface": "virtual", "bitrat": 500000}
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(InputFileError, match=r"bad.yaml: can.bitrat: unknown key; valid keys: bitrate"):
+        load_experiment(path)

@@ -168,7 +168,7 @@ CAN_KEYS = ("interface", "channel", "bitrate", "fd", "dbc", "mapping", "log", "s
 MAPPING_KEYS = ("command", "state", "position", "velocity", "counter")
 
 
-def _can_section(node: Node) -> dict:
+def can_section(node: Node) -> dict:
     """The ``can:`` section: bus, protocol and recording for ``hqpbench run --can``."""
     node.mapping(CAN_KEYS)
     out = {}
@@ -253,7 +253,12 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
         node = root["output"].mapping(("dir",))
         if node.has("dir"):
             output["dir"] = node["dir"].string()
-    can = _can_section(root.get("can", {})) if root.has("can") and root.value["can"] is not None else {}
+    can = can_section(root.get("can", {})) if root.has("can") and root.value["can"] is not None else {}
+    # the resolved document names files absolutely, so that a run folder is read from anywhere
+    data = dict(data)
+    data["robot"] = robot
+    if "dbc" in can:
+        data["can"] = {**data["can"], "dbc": can["dbc"]}
     return ExperimentConfig(
         path=str(path), data=data, overrides=overrides, name=root.get("name", path.stem).string(),
         description=root.get("description", "").string(), robot=robot, posture=posture, dt=dt, steps=steps,
