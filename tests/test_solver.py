@@ -202,3 +202,14 @@ def test_failed_level_raises_with_level_status_and_data(backend, solver, monkeyp
     assert e.level_index == 0 and e.level_name == "top"
     assert e.status and e.data
     assert "level 0 ('top')" in str(e)
+
+
+@pytest.mark.parametrize("seed", range(0, 200, 10))
+def test_direct_soft_rows_equal_explicit_slack_variables(seed):
+    """DAQP's soft constraints (weight 1) are the level's slack term: same level values as the
+    explicit (w, x) QP, two formulations of eq. (49)-(50)."""
+    levels = random_stack(seed)
+    soft = HierarchicalSolver(backend="direct", soft_rows=True).solve(levels)
+    explicit = HierarchicalSolver(backend="direct", soft_rows=False).solve(levels)
+    for a, b in zip(soft.values, explicit.values):
+        assert abs(a - b) <= 1e-4 * max(1.0, b)

@@ -6,7 +6,10 @@ Each level QP is assembled as dense matrices over ``y = (w, x)``::
     subject to w >= 0,  e - band <= E x <= e + band,  G x <= g,  C x - w <= d
 
 which is eq. (49)-(50) divided by two, and handed to the solver's own Python API,
-warm-started from the previous control step's active set (DAQP) or iterate (OSQP). No modelling layer sits in between.
+warm-started from the previous control step's active set (DAQP) or iterate (OSQP). No modelling
+layer sits in between. With DAQP, a level's inequality rows are first given as soft
+constraints over x alone (``C x <= d + s``, cost ``s^2 / 2``): the same QP with n variables
+instead of n + m_in; the explicit form above is the fallback.
 """
 
 from __future__ import annotations
@@ -26,8 +29,7 @@ log = logging.getLogger(__name__)
 
 DEFAULT_SOLVER = "daqp"
 _INF = 1e30  # DAQP's own infinity
-HARD_DUAL_TOL = 1e-9  # a C-row multiplier above this means the slack QP is needed
-HARD_RETRY = 10  # control steps between attempts of the hard QP after it failed
+SOFT_ETA_PROX = 1e-12  # proximal-point convergence tolerance of the soft-row models
 
 
 class _QP:
@@ -53,22 +55,48 @@ class _Daqp:
         # eps_prox < 0 (DAQP's default) regularises only when the Hessian is singular (rho = 0)
         self.settings = {"primal_tol": 1e-10, **settings}
         self.dual: dict[int, np.ndarray] = {}
+        self.models: dict[int, tuple] = {}
 
     def solve(self, key, qp: _QP, warm: bool):
-        y, status, _ = self.solve_with_duals(key, qp, warm)
-        return y, status
-
-    def solve_with_duals(self, key, qp: _QP, warm: bool):
         sense = np.zeros(qp.lo.shape[0], dtype=np.int32)
         kwargs = dict(self.settings)
         if warm and key in self.dual and self.dual[key].shape == qp.lo.shape:
             kwargs["dual_start"] = self.dual[key]
         y, _, flag, info = self.daqp.solve(qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, **kwargs)
         if flag == 1:
-            self.dual[key] = lam = np.asarray(info["lam"], dtype=float)
-            return np.asarray(y, dtype=float), "optimal", lam
+            self.dual[key] = np.asarray(info["lam"], dtype=float)
+            return np.asarray(y, dtype=float), "optimal"
         self.dual.pop(key, None)
-        return None, _DAQP_STATUS.get(flag, f"exitflag {flag}"), None
+        return None, _DAQP_STATUS.get(flag, f"exitflag {flag}")
+
+    def solve_soft(self, key, qp: _QP, m_soft: int, warm: bool):
+        """The last m_soft rows of qp soft, cost s^2 / 2 each; one daqp.Model per level, so that
+        each step only updates the numbers and DAQP starts from the last working set."""
+        H, f, M = (np.array(a, dtype=float, order="C") for a in (qp.H, qp.f, qp.M))
+        hi, lo = np.array(qp.hi, dtype=float), np.array(qp.lo, dtype=float)
+        model = self.models.get(key) if warm else None
+        if model is None or model[1] != M.shape:
+            sense = np.zeros(M.shape[0], dtype=np.intc)
+            sense[M.shape[0] - m_soft:] = 8  # DAQP_SOFT
+            model = (self.daqp.Model(), M.shape)
+            flag, _ = model[0].setup(H, f, M, hi, lo, sense)
+            if flag < 0:
+                return None, _DAQP_STATUS.get(flag, f"setup exitflag {flag}")
+            # eta_prox > 0 iterates DAQP's proximal point method to convergence when H is
+            # singular (rho = 0); its default solves the eps-regularised problem once, which
+            # with soft rows is off by eps (1e-6) from the slack QP's solution
+            model[0].settings = {"eta_prox": SOFT_ETA_PROX, **self.settings}
+            ones = np.ones(M.shape[0])
+            model[0].soft_weights(rho_l=ones, rho_u=ones, w_l=np.zeros_like(ones), w_u=np.zeros_like(ones))
+            if warm:
+                self.models[key] = model
+        else:
+            model[0].update(H=H, f=f, A=M, bupper=hi, blower=lo)
+        y, _, flag, _ = model[0].solve()
+        if flag in (1, 2):  # 2: optimal with soft rows violated
+            return np.asarray(y, dtype=float), "optimal"
+        self.models.pop(key, None)
+        return None, _DAQP_STATUS.get(flag, f"exitflag {flag}")
 
 
 _DAQP_STATUS = {-1: "infeasible", -2: "cycling", -3: "unbounded", -4: "iteration_limit",
@@ -148,8 +176,7 @@ class DirectBackend(CascadeBackend):
         except ImportError as exc:
             raise SolverNotAvailableError(f"solver {name!r} is not installed ({exc})") from None
         self.warm = bool(options.get("warm_start", True))
-        self._hard_misses: dict[int, int] = {}
-        self.hard_first = bool(options.get("hard_first", True)) and hasattr(self._impl, "solve_with_duals")
+        self.soft_rows = bool(options.get("soft_rows", True)) and hasattr(self._impl, "solve_soft")
 
     @property
     def solver(self) -> str:
@@ -184,39 +211,32 @@ class DirectBackend(CascadeBackend):
         n = level.n
         H_x = level.A.T @ level.A + level.rho**2 * np.eye(n)
         f_x = -level.A.T @ level.b
-        if level.m_in and self.hard_first and self._hard_worth_trying(k):
-            outcome = self._try_hard(k, level, prior, H_x, f_x, t0)
-            self._hard_misses[k] = 0 if outcome is not None else self._hard_misses.get(k, 0) + 1
+        if level.m_in and self.soft_rows:
+            outcome = self._try_soft(k, level, prior, H_x, f_x, t0)
             if outcome is not None:
                 return outcome
         qp = self._assemble(prior, H_x, f_x, level.C, level.d)
         return self._run(k, level.name, qp, t0)
 
-    def _hard_worth_trying(self, k) -> bool:
-        # after a miss, retry only every HARD_RETRY steps: a level in conflict stays so for a while
-        misses = self._hard_misses.get(k, 0)
-        if misses and misses % HARD_RETRY:
-            self._hard_misses[k] = misses + 1
-            return False
-        return True
+    def _try_soft(self, k, level, prior, H_x, f_x, t0) -> LevelOutcome | None:
+        """The same slack QP with the slacks inside DAQP: n variables instead of n + m_in.
 
-    def _try_hard(self, k, level, prior, H_x, f_x, t0) -> LevelOutcome | None:
-        """The level without slack variables, C x <= d hard: n variables instead of n + m_in.
-
-        (x_h, w = 0) solves the slack QP exactly when every multiplier of the C rows is zero
-        (stationarity in w: w = lambda_C), which is the usual case of a constraint level whose
-        inequalities hold. Otherwise (infeasible, or a row that pushes) the slack QP is solved.
+        DAQP's soft rows ``C x <= d + s``, ``s >= 0``, cost ``s^2 / (2 rho_u)`` with rho_u = 1
+        and no linear weight (in the original scale) are exactly the level's ``||w||^2 / 2``.
+        None (e.g. DAQP failed) falls back to the explicit slack QP and its fallback solver.
         """
         m = level.m_in
         qp = self._assemble(prior, H_x, f_x, np.zeros((0, level.n)), np.zeros(0))
         qp = _QP(qp.H, qp.f, np.vstack([qp.M, level.C]), np.concatenate([qp.lo, np.full(m, -_INF)]),
                  np.concatenate([qp.hi, level.d]), 0)
         t1 = time.perf_counter()
-        y, status, lam = self._impl.solve_with_duals(("hard", k), qp, self.warm)
+        y, status = self._impl.solve_soft(k, qp, m, self.warm)
         t2 = time.perf_counter()
-        if y is None or lam is None or np.max(np.abs(lam[-m:])) > HARD_DUAL_TOL:
+        if y is None:
+            log.info("level %d (%s): DAQP soft rows say %s; solving the explicit slack QP", k, level.name, status)
             return None
-        return LevelOutcome(x=y, w=np.zeros(m), status=status, build_time=t1 - t0, solve_time=t2 - t1)
+        return LevelOutcome(x=y, w=np.maximum(level.C @ y - level.d, 0.0), status=status,
+                            build_time=t1 - t0, solve_time=t2 - t1)
 
     def solve_min_norm(self, prior: PriorSet) -> LevelOutcome:
         t0 = time.perf_counter()
