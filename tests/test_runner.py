@@ -90,8 +90,8 @@ def test_cli_run_refuses_an_unknown_solver_before_running(tmp_path):
                           "--set", "steps=5", "--set", "solver.solver=nosuchsolver", "--quiet"],
                          capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 2, out.stderr
-    assert out.stderr.strip() == (f"error: {SCENARIO}: solver: direct backend has no solver 'nosuchsolver'; "
-                                  "valid: daqp, osqp")
+    assert out.stderr.strip().startswith(f"error: {SCENARIO}: solver: cvxpy QP solver 'NOSUCHSOLVER' is not "
+                                         "installed; installed: CLARABEL")
     assert not tmp_path.exists() or not any(tmp_path.iterdir())
 
 

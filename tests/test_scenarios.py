@@ -121,3 +121,15 @@ def test_run_folder_is_self_describing(prioritized):
     np.testing.assert_allclose(q[1:, 1:], q[:-1, 1:] + 0.01 * qdot[:, 1:], atol=1e-12)  # q <- q + qdot dt
     levels_header, levels = read_csv(result.path / "levels.csv")
     assert levels_header[-1] == "saturated:total" and levels[:, -1].max() > 0
+
+
+@pytest.mark.parametrize("name", ["scenario1_prioritized", "scenario2"])
+def test_both_backends_drive_the_robot_the_same_way(tmp_path, name):
+    """Two formulations of the same level QPs (cvxpy + Clarabel, dense + DAQP soft rows):
+    300 closed-loop steps stay within 1e-5 rad of each other (measured: 2e-7 and 8e-7)."""
+    q = {}
+    for backend in ("cvxpy", "direct"):
+        config = load_experiment(ROOT / "experiments" / f"{name}.yaml", [("steps", 300)])
+        result = run_experiment(config, out_dir=tmp_path / backend, backend=backend)
+        q[backend] = read_csv(result.path / "q.csv")[1][:, 1:]
+    assert np.abs(q["cvxpy"] - q["direct"]).max() < 1e-5

@@ -25,7 +25,8 @@ def _scenario1_trajectory(tmp: str) -> tuple[Path, JointTrajectory]:
             continue
     from ..experiment import load_experiment, run_experiment
 
-    path = run_experiment(load_experiment(Path("experiments") / "scenario1_prioritized.yaml"), out_dir=tmp).path
+    config = load_experiment(Path("experiments") / "scenario1_prioritized.yaml")
+    path = run_experiment(config, out_dir=tmp, backend="direct").path  # only its trajectory is needed
     return path, JointTrajectory.from_run(path)
 
 

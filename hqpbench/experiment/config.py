@@ -239,7 +239,7 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
             if task_names.count(t.name) > 1:
                 raise root.error(f"task name {t.name!r} is used twice; give the tasks distinct names", f"{t.key}.name")
 
-    solver = {"backend": "direct", "solver": None, "min_norm": True}
+    solver = {"backend": "cvxpy", "solver": None, "min_norm": True}  # the design's formulation
     if root.has("solver"):
         node = root["solver"].mapping(("backend", "solver", "min_norm"))
         if node.has("backend"):
