@@ -124,3 +124,19 @@ def test_real_sigint_exits_130_and_marks_the_folder_interrupted(tmp_path):
     assert manifest["status"] == "interrupted" and manifest["steps_completed"] > 10
     _, qdot = read_csv(run / "qdot.csv")
     assert len(qdot) == manifest["steps_completed"]
+
+
+def test_memory_follows_the_steps_computed_not_the_steps_planned(tmp_path):
+    import tracemalloc
+
+    def stop(info):
+        if info.step == 3:
+            raise KeyboardInterrupt
+
+    config = load_experiment(SCENARIO, [("steps", 10_000_000)])  # 100 000 s planned
+    tracemalloc.start()
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment(config, out_dir=tmp_path, on_step=stop, backend="direct")
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak < 100e6  # preallocating 10^7 rows of q alone would take 2.7 GB

@@ -51,18 +51,38 @@ class StepInfo:
     q_next: np.ndarray  # (nq,) q_k+1 = q_k + qdot_k dt
 
 
+class _Rows:
+    """Rows of one series, grown by doubling: memory follows the steps computed, not planned."""
+
+    def __init__(self, width: int, capacity: int):
+        self.data = np.full((max(1, capacity), width), np.nan)
+
+    def __setitem__(self, k: int, row) -> None:
+        if k >= len(self.data):
+            grown = np.full((max(2 * len(self.data), k + 1), self.data.shape[1]), np.nan)
+            grown[: len(self.data)] = self.data
+            self.data = grown
+        self.data[k] = row
+
+    def __getitem__(self, index):
+        return self.data[index]
+
+    def filled(self, k: int) -> bool:
+        return k < len(self.data) and not np.isnan(self.data[k]).any()
+
+
 class _Recorder:
     def __init__(self, exp: Experiment, steps: int):
         self.exp = exp
         self.names = [task.name for _, task in exp.tasks]
         self.level_names = [level.name for level in exp.levels]
-        n, nq, nt, nl = steps, exp.model.nq, len(self.names), len(exp.levels)
-        self.q = np.full((n + 1, nq), np.nan)
-        self.qdot = np.full((n, nq), np.nan)
-        self.residual = np.full((n + 1, nt), np.nan)
-        self.value = np.full((n, nl), np.nan)
-        self.saturated = np.full((n, nl), np.nan)
-        self.timing = np.full((n, 4), np.nan)
+        n, nq, nt, nl = min(steps, 4096), exp.model.nq, len(self.names), len(exp.levels)
+        self.q = _Rows(nq, n + 1)
+        self.qdot = _Rows(nq, n)
+        self.residual = _Rows(nt, n + 1)
+        self.value = _Rows(nl, n)
+        self.saturated = _Rows(nl, n)
+        self.timing = _Rows(4, n)
         self.done = 0  # solved steps
 
     def state(self, k: int) -> dict[str, float]:
@@ -175,7 +195,7 @@ def _task_table(exp: Experiment) -> list[dict]:
 
 def _write_series(path: Path, exp: Experiment, config: ExperimentConfig, rec: _Recorder, status: str) -> dict:
     n = rec.done
-    q_rows = n + 1 if not np.isnan(rec.residual[n]).any() else n  # the final state, when reached
+    q_rows = n + 1 if rec.residual.filled(n) else n  # the final state, when reached
     t_q = np.arange(q_rows) * config.dt
     t = np.arange(n) * config.dt
     joints = list(exp.model.joint_names)
