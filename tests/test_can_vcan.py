@@ -29,8 +29,10 @@ def _cli(*args):
 
 
 def test_stream_over_vcan0_to_a_second_process(tmp_path):
+    # direct backend: under the VM's emulated CPU, numpy's sort inside cvxpy's canonicalisation
+    # crashed (SIGSEGV in np.unique); the trajectory, not the solver, is under test here
     run = run_experiment(load_experiment(ROOT / "experiments" / "scenario1_prioritized.yaml", [("steps", STEPS)]),
-                         out_dir=tmp_path / "runs").path
+                         out_dir=tmp_path / "runs", backend="direct").path
     candump = None
     if shutil.which("candump"):
         candump_log = open(tmp_path / "candump.log", "w")  # -L writes the candump .log format
