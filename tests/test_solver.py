@@ -213,3 +213,17 @@ def test_direct_soft_rows_equal_explicit_slack_variables(seed):
     explicit = HierarchicalSolver(backend="direct", soft_rows=False).solve(levels)
     for a, b in zip(soft.values, explicit.values):
         assert abs(a - b) <= 1e-4 * max(1.0, b)
+
+
+def test_a_broken_solver_interface_is_a_level_solve_error(monkeypatch):
+    """A TypeError from inside cvxpy's solver interface (a version mismatch, as cvxpy 1.9 with
+    proxsuite 0.8) is reported as the level's failure, after the fallback, never leaked."""
+    import cvxpy as cp
+
+    def broken(self, *args, **kwargs):
+        raise TypeError("update(): incompatible function arguments\nsecond line")
+
+    monkeypatch.setattr(cp.Problem, "solve", broken)
+    with pytest.raises(LevelSolveError, match=r"level 0 \('a'\).*solver_error: TypeError: update\(\): incompatible "
+                                              r"function arguments'$"):
+        HierarchicalSolver(backend="cvxpy").solve([Level(A=[[1.0, 0.0]], b=[1.0], name="a")])

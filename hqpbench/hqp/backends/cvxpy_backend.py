@@ -13,6 +13,7 @@ import time
 import cvxpy as cp
 import numpy as np
 
+from ..._c_output import c_output_silenced
 from ...exceptions import LevelSolveError, SolverNotAvailableError
 from ..level import Level
 from .base import CascadeBackend, LevelOutcome, PriorSet
@@ -162,10 +163,15 @@ class CvxpyBackend(CascadeBackend):
             if solver is None:
                 continue
             try:
-                prob.problem.solve(solver=solver, **self._settings[solver])
+                with c_output_silenced():  # HiGHS prints its banner from C, onto machine output
+                    prob.problem.solve(solver=solver, **self._settings[solver])
                 status = prob.problem.status
             except cp.error.SolverError as exc:
                 status = f"solver_error: {exc}"
+            except (TypeError, ValueError, ArithmeticError) as exc:
+                # a solver interface broken by a version mismatch (measured: cvxpy 1.9 passes
+                # ``ub`` to proxsuite 0.8's update()); reported like any failure, never leaked
+                status = f"solver_error: {type(exc).__name__}: {str(exc).splitlines()[0]}"
             if status == cp.OPTIMAL or (status == cp.OPTIMAL_INACCURATE and self.accept_inaccurate):
                 if solver != self._solver:
                     log.warning("level %d (%s): %s failed, fallback %s succeeded", k, name,
