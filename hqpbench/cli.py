@@ -212,19 +212,25 @@ def _live_stream(config, **cli):
     """Open the bus before the run starts, so that a missing interface costs no computation."""
     from .can.session import open_streamer, protocol_for
     from .can.streamer import Pacer
-    from .experiment import build_experiment
 
-    exp = build_experiment(config)  # the joints and their limits; closed again right away
-    model = exp.model
-    k = model.n_virtual
-    joints = list(model.joint_names[k:])
-    lower, upper, velocity = model.lower[k:].copy(), model.upper[k:].copy(), model.velocity_limit[k:].copy()
-    exp.close()
+    joints, lower, upper, velocity, k = _robot_joints(config.robot)
     settings = _can_settings(config.can, **cli)
     protocol = protocol_for(joints, lower, upper, velocity, settings)
     streamer = open_streamer(protocol, settings)
     pacer = Pacer(None if settings.speed is None else config.dt / settings.speed)
     return _LiveStream(streamer, pacer, k, len(joints))
+
+
+def _robot_joints(robot: str):
+    """(names, lower, upper, velocity limits, first q column) of a robot's actuated joints."""
+    from .robot import load_robot
+
+    model = load_robot(robot)
+    try:
+        names, lower, upper, velocity = model.actuated()
+        return names, lower.copy(), upper.copy(), velocity.copy(), model.n_virtual
+    finally:
+        model.close()
 
 
 def _residual_text(info) -> str:
@@ -374,13 +380,7 @@ def joint_sim(run_dir, robot, interface, channel, bitrate, fd, dbc, log_file, du
         traj = JointTrajectory.from_run(run_dir)
         joints, lower, upper, velocity = traj.joints, traj.lower, traj.upper, traj.velocity_limit
     else:
-        from .robot import load_robot
-
-        model = load_robot(robot)
-        k = model.n_virtual
-        joints = list(model.joint_names[k:])
-        lower, upper, velocity = model.lower[k:], model.upper[k:], model.velocity_limit[k:]
-        model.close()
+        joints, lower, upper, velocity, _ = _robot_joints(robot)
     settings = _can_settings({}, interface=interface, channel=channel, bitrate=bitrate, fd=fd, dbc=dbc)
     protocol = protocol_for(joints, lower, upper, velocity, settings)
     bus = open_bus(settings.bus)

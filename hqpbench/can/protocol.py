@@ -71,8 +71,7 @@ def default_database(joints, lower, upper, velocity_limit):
 
 def robot_database(model):
     """The default database of a robot's actuated joints (the free-flyer excluded)."""
-    k = model.n_virtual
-    return default_database(model.joint_names[k:], model.lower[k:], model.upper[k:], model.velocity_limit[k:])
+    return default_database(*model.actuated())
 
 
 def shipped_dbc(robot: str) -> Path:

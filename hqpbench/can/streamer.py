@@ -8,7 +8,6 @@ millisecond on a loaded machine.
 
 from __future__ import annotations
 
-import logging
 import threading
 import time
 from collections.abc import Iterable
@@ -20,7 +19,6 @@ from ..exceptions import CanBusError
 from .protocol import CommandProtocol
 from .trajectory import JointTrajectory
 
-log = logging.getLogger(__name__)
 SPIN = 0.0005  # [s] spin instead of sleeping for the last half millisecond
 
 

@@ -175,13 +175,13 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
 
 def _actuated(model) -> dict:
     """Names and limits of the joints a robot really has (the free-flyer excluded), for CAN."""
-    k = model.n_virtual
+    names, lower, upper, velocity = model.actuated()
 
     def finite(values):
-        return [float(v) if np.isfinite(v) else None for v in values[k:]]
+        return [float(v) if np.isfinite(v) else None for v in values]
 
-    return {"names": list(model.joint_names[k:]), "first_column": k, "lower": finite(model.lower),
-            "upper": finite(model.upper), "velocity": finite(model.velocity_limit)}
+    return {"names": names, "first_column": model.n_virtual, "lower": finite(lower), "upper": finite(upper),
+            "velocity": finite(velocity)}
 
 
 def _task_table(exp: Experiment) -> list[dict]:

@@ -12,14 +12,12 @@ Runs are recognised by their experiment name (manifest ``name``):
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 
 from . import illustrations, run_figures
 from .run_data import RunData
 from .snapshots import snapshots
 
-log = logging.getLogger(__name__)
 PAPER_EXPERIMENTS = ("scenario1_prioritized", "scenario1_single_level", "scenario2")
 
 

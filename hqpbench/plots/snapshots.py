@@ -9,6 +9,7 @@ import numpy as np
 
 from .._c_output import c_output_silenced
 from ..robot import load_robot
+from ..robot.collision import geometry_type
 from .run_data import RunData
 from .style import TEXT_WIDTH, pyplot, save
 
@@ -54,11 +55,9 @@ class _Scene:
 
     def _add(self, shape, dims, rgba, position, quat):
         pb, cid = self.pb, self.cid
-        kind = {"sphere": pb.GEOM_SPHERE, "capsule": pb.GEOM_CAPSULE, "cylinder": pb.GEOM_CYLINDER,
-                "box": pb.GEOM_BOX, "plane": pb.GEOM_PLANE}[shape]
-        visual = pb.createVisualShape(kind, radius=dims.get("radius", 0.0), length=dims.get("length", 0.0),
-                                      halfExtents=dims.get("half_extents", (0, 0, 0)), rgbaColor=rgba,
-                                      physicsClientId=cid)
+        visual = pb.createVisualShape(geometry_type(pb, shape), radius=dims.get("radius", 0.0),
+                                      length=dims.get("length", 0.0), halfExtents=dims.get("half_extents", (0, 0, 0)),
+                                      rgbaColor=rgba, physicsClientId=cid)
         return pb.createMultiBody(0, -1, visual, basePosition=position, baseOrientation=quat, physicsClientId=cid)
 
     def place(self, q: np.ndarray) -> None:

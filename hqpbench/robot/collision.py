@@ -33,6 +33,20 @@ SHAPES = {
 QUERY_DISTANCE = 100.0  # [m] beyond this PyBullet returns nothing
 
 
+def geometry_type(pb, shape: str) -> int:
+    """PyBullet's GEOM_* constant of a shape name of SHAPES."""
+    return {"sphere": pb.GEOM_SPHERE, "capsule": pb.GEOM_CAPSULE, "cylinder": pb.GEOM_CYLINDER,
+            "box": pb.GEOM_BOX, "plane": pb.GEOM_PLANE}[shape]
+
+
+def _is_compound(shapes) -> bool:
+    """Several shapes, or one with an offset collision origin (PyBullet's swapped-points case)."""
+    if len(shapes) != 1:
+        return len(shapes) > 1
+    position, orientation = np.asarray(shapes[0][5]), np.asarray(shapes[0][6])
+    return bool(np.any(position != 0) or np.any(orientation != [0, 0, 0, 1]))
+
+
 @dataclass(frozen=True)
 class Obstacle:
     """A static obstacle; capsules and cylinders lie along their own z axis.
@@ -77,7 +91,11 @@ class CollisionWorld:
         self.model = model
         self._pb = model._pb
         self._obstacle_body: dict[str, int] = {}
-        self._compound = {name: self._is_compound(model.pybullet_link(name)) for name in model.link_names}
+        # every link's collision shapes, read once: whether it has geometry, whether it is compound
+        self._shapes = {name: self._pb.getCollisionShapeData(model.body, model.pybullet_link(name),
+                                                             physicsClientId=model.client)
+                        for name in model.link_names}
+        self._compound = {name: _is_compound(shapes) for name, shapes in self._shapes.items()}
         for obstacle in obstacles:
             self.add_obstacle(obstacle)
 
@@ -85,23 +103,15 @@ class CollisionWorld:
     def obstacle_names(self) -> tuple[str, ...]:
         return tuple(self._obstacle_body)
 
-    def _is_compound(self, link: int) -> bool:
-        shapes = self._pb.getCollisionShapeData(self.model.body, link, physicsClientId=self.model.client)
-        if len(shapes) > 1:
-            return True
-        return bool(shapes) and (np.any(np.abs(shapes[0][5]) > 0) or np.any(np.abs(np.array(shapes[0][6])
-                                                                                     - [0, 0, 0, 1]) > 0))
-
     def has_geometry(self, link: str) -> bool:
-        row = self.model.link_row(link)
-        return bool(self._pb.getCollisionShapeData(self.model.body, row - 1, physicsClientId=self.model.client))
+        self.model.link_row(link)  # unknown names fail here, listing the valid ones
+        return bool(self._shapes[link])
 
     def add_obstacle(self, obstacle: Obstacle) -> None:
         if obstacle.name in self._obstacle_body or obstacle.name in self.model._link_row:
             raise RobotModelError(f"obstacle name {obstacle.name!r} is already used")
         pb, cid = self._pb, self.model.client
-        kind = {"sphere": pb.GEOM_SPHERE, "capsule": pb.GEOM_CAPSULE, "cylinder": pb.GEOM_CYLINDER,
-                "box": pb.GEOM_BOX, "plane": pb.GEOM_PLANE}[obstacle.shape]
+        kind = geometry_type(pb, obstacle.shape)
         kwargs = {"radius": obstacle.radius, "height": obstacle.length, "halfExtents": obstacle.half_extents,
                   "planeNormal": [0, 0, 1]}
         shape = pb.createCollisionShape(kind, physicsClientId=cid, **kwargs)

@@ -15,7 +15,6 @@ joints in document order.
 
 from __future__ import annotations
 
-import logging
 from functools import cached_property
 from pathlib import Path
 
@@ -25,8 +24,6 @@ from .._c_output import c_output_silenced
 from ..exceptions import InputFileError, RobotModelError
 from . import urdf as urdf_io
 from .description import RobotDescription, load_description
-
-log = logging.getLogger(__name__)
 
 _MOVABLE = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
 LIMIT_TOLERANCE = 1e-6  # [rad or m] slack on joint limits when a configuration is checked
@@ -135,16 +132,13 @@ class RobotModel:
         self._child_row = np.array([by_name[name][0] + 1 for name in order])
         self._local_axis = np.array([axes[name] for name in order])  # (nq, 3)
         self._revolute = np.array([_MOVABLE[kinds[name]] == "revolute" for name in order])
-        lower = np.full(self.nq, -np.inf)
-        upper = np.full(self.nq, np.inf)
-        for i, name in enumerate(order):
-            lo, hi = by_name[name][8], by_name[name][9]
-            if i >= self.n_virtual and kinds[name] != "continuous" and lo <= hi:
+        lower, upper, velocity = np.full(self.nq, -np.inf), np.full(self.nq, np.inf), np.full(self.nq, np.inf)
+        for i, name in enumerate(order[self.n_virtual:], start=self.n_virtual):
+            lo, hi, vmax = by_name[name][8], by_name[name][9], by_name[name][11]
+            if kinds[name] != "continuous" and lo <= hi:
                 lower[i], upper[i] = lo, hi
-        velocity = np.full(self.nq, np.inf)
-        for i, name in enumerate(order):
-            if i >= self.n_virtual and by_name[name][11] > 0:
-                velocity[i] = by_name[name][11]
+            if vmax > 0:
+                velocity[i] = vmax
         self.lower, self.upper, self.velocity_limit = lower, upper, velocity
         for arr in (self.lower, self.upper, self.velocity_limit):
             arr.flags.writeable = False
@@ -184,6 +178,12 @@ class RobotModel:
             if name not in self.joint_names:
                 raise InputFileError(source, f"half_sitting.{name}",
                                      f"unknown joint; valid joints: {', '.join(self.joint_names)}")
+
+    def actuated(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        """Names, lower and upper limits and velocity limits of the joints the robot really has
+        (the free-flyer excluded); q[n_virtual:] holds their values."""
+        k = self.n_virtual
+        return list(self.joint_names[k:]), self.lower[k:], self.upper[k:], self.velocity_limit[k:]
 
     # -- names -----------------------------------------------------------------------------
     @cached_property

@@ -8,6 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from ..exceptions import TaskError
 from ..robot import RobotModel
+from ..robot.description import rpy_matrix
 from .base import Task, TaskRows, bounded
 from .position_task import as_point
 
@@ -20,8 +21,6 @@ def rotation_error(rotation: np.ndarray, target: np.ndarray) -> np.ndarray:
 def as_rotation(name: str, value) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape == (3,):
-        from ..robot.description import rpy_matrix
-
         return rpy_matrix(arr)
     if arr.shape != (3, 3) or not np.allclose(arr @ arr.T, np.eye(3), atol=1e-6):
         raise TaskError(f"task {name!r}: orientation target must be roll-pitch-yaw (3 numbers) or a rotation matrix")
