@@ -10,8 +10,8 @@ import yaml
 
 from hqpbench.exceptions import LevelSolveError
 from hqpbench.experiment import load_experiment, run_experiment
-from hqpbench.experiment.run_folder import SERIES_FILES, read_csv
 from hqpbench.hqp import HierarchicalSolver
+from hqpbench.run_folder import SERIES_FILES, read_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "experiments" / "scenario1_prioritized.yaml"

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from hqpbench.experiment import load_experiment, run_experiment
-from hqpbench.experiment.run_folder import read_csv
 from hqpbench.robot import CollisionWorld, Obstacle, load_robot
+from hqpbench.run_folder import read_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 REACHED = 0.01  # [m] the reaching task is completed below 1 cm (the criterion)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..experiment import load_experiment, run_experiment
-from ..experiment.run_folder import read_csv
+from ..run_folder import read_csv
 
 PARTS = ("kinematics", "build", "solve", "total")
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import RunFolderError
+from ..run_folder import read_csv
 
 
 @dataclass(frozen=True)
@@ -39,8 +40,8 @@ class JointTrajectory:
             raise RunFolderError(f"{path}: the manifest has no actuated_joints (made by an older hqpbench); "
                                  "rerun the experiment")
         k, names = actuated["first_column"], actuated["names"]
-        q = np.loadtxt(path / "q.csv", delimiter=",", skiprows=1, ndmin=2)
-        qdot = np.loadtxt(path / "qdot.csv", delimiter=",", skiprows=1, ndmin=2)
+        _, q = read_csv(path / "q.csv")
+        _, qdot = read_csv(path / "qdot.csv")
         steps = min(len(qdot), len(q) - 1)
         if steps < 1:
             raise RunFolderError(f"{path}: the run has no solved step to stream")

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import run_folder as rf
 from ..exceptions import HQPBenchError, InputFileError, LevelSolveError, SolverNotAvailableError
 from ..hqp import HierarchicalSolver
 from ..hqp.stack import stack_shape
 from ..tasks import build_levels
-from . import run_folder as rf
 from .builder import Experiment, build_experiment
 from .config import ExperimentConfig
 from .manifest import base_manifest, now

@@ -1,6 +1,6 @@
 """Figures from run folders only: never re-simulates, never imports the control loop.
 
-The run folder's documented format (``hqpbench/experiment/run_folder.py``) is the only input,
+The run folder's documented format (``hqpbench/run_folder.py``) is the only input,
 so that old runs can be plotted by newer versions.
 """
 

@@ -1,4 +1,4 @@
-"""A run folder read back through its documented format only (experiment/run_folder.py)."""
+"""A run folder read back through its documented format only (hqpbench/run_folder.py)."""
 
 from __future__ import annotations
 
@@ -10,17 +10,9 @@ import numpy as np
 import yaml
 
 from ..exceptions import RunFolderError
+from ..run_folder import read_csv
 
 REQUIRED = ("manifest.json", "config.yaml", "q.csv", "tasks.csv", "levels.csv", "timing.csv")
-
-
-def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    if data.size == 0:
-        data = np.zeros((0, len(header)))
-    return header, data
 
 
 @dataclass(frozen=True)
@@ -66,5 +58,5 @@ class RunData:
             raise RunFolderError(f"{path}: the run is still running or was killed before it wrote its series "
                                  "(manifest status 'running')")
         config = yaml.safe_load((path / "config.yaml").read_text())
-        return cls(path, manifest, config, *(Series(*_read_csv(path / f"{n}.csv"))
+        return cls(path, manifest, config, *(Series(*read_csv(path / f"{n}.csv"))
                                              for n in ("q", "tasks", "levels", "timing")))

@@ -1,5 +1,8 @@
 """The run folder: a documented, self-describing format read by plots, can and users' scripts.
 
+This module is the contract itself and imports nothing of hqpbench: the control loop writes
+with it, ``plots`` and ``can`` read with it, without importing the loop.
+
 Layout (format_version 1)::
 
     RUN/
@@ -74,9 +77,12 @@ def write_csv(path: Path, header: list[str], columns: np.ndarray) -> None:
 
 
 def read_csv(path: Path) -> tuple[list[str], np.ndarray]:
+    """(header, (rows, columns) array) of a series CSV; a header-only file gives zero rows."""
     with open(path) as f:
         header = f.readline().strip().split(",")
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    if data.size == 0:
+        data = np.zeros((0, len(header)))
     return header, data
 
 
