@@ -13,7 +13,6 @@ from .protocol import CommandProtocol
 from .streamer import Streamer
 
 LOG_SUFFIXES = (".log", ".asc", ".blf")
-KEYS = ("interface", "channel", "bitrate", "fd", "dbc", "mapping", "log", "speed", "reply_every")
 
 
 @dataclass(frozen=True)

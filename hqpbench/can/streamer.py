@@ -90,8 +90,7 @@ class Streamer:
         self.recorders = list(recorders)
         per_cycle = min(reply_joints or len(protocol.joints), len(protocol.joints))
         self.stats = StreamStats(expected_replies=per_cycle if reply_every else 0, reply_every=reply_every or 1)
-        self._sync_sent: dict[int, float] = {}
-        self._step_of_counter: dict[int, int] = {}
+        self._sync_sent: dict[int, tuple[int, float]] = {}  # counter -> (newest step, send time)
         self._lock = threading.Lock()
         self._notifier = can.Notifier(bus, [self._on_reply], timeout=0.1) if reply_every else None
 
@@ -102,13 +101,13 @@ class Streamer:
         _, _, _, counter = self.protocol.decode_joint(msg.arbitration_id, bytes(msg.data))
         now = time.perf_counter()
         with self._lock:
-            step = self._step_of_counter.get(counter)  # the newest step sent with this counter
-            if step is None:
+            if counter not in self._sync_sent:
                 return
+            step, sent = self._sync_sent[counter]  # counters wrap every 256 steps
             count = self.stats.replies.get(step, 0) + 1
             self.stats.replies[step] = count
             if count == self.stats.expected_replies:
-                self.stats.latency.append(now - self._sync_sent[step])
+                self.stats.latency.append(now - sent)
 
     # -- sending ----------------------------------------------------------------------------
     def _send(self, frames, step: int) -> None:
@@ -118,9 +117,7 @@ class Streamer:
                               timestamp=time.time(), channel=self.channel)
             if i == len(frames) - 1:
                 with self._lock:
-                    self._sync_sent[step] = time.perf_counter()
-                    self._sync_sent.pop(step - 512, None)
-                    self._step_of_counter[step % 256] = step  # counters wrap every 256 steps
+                    self._sync_sent[step % 256] = (step, time.perf_counter())
             try:
                 self.bus.send(msg, timeout=0.1)
             except can.CanError as exc:
@@ -130,13 +127,15 @@ class Streamer:
         self.stats.frames += len(frames)
         self.stats.cycles += 1
 
-    def send_step(self, step: int, positions, velocities, pacer: Pacer | None = None) -> None:
-        """Encode and send one step (live streaming), at its deadline when a pacer is given."""
-        frames = self.protocol.encode_step(step, positions, velocities)
+    def _send_paced(self, frames, step: int, pacer: Pacer | None) -> None:
         lateness = pacer.wait(step) if pacer is not None else None
         if lateness is not None:
             self.stats.jitter.append(lateness)
         self._send(frames, step)
+
+    def send_step(self, step: int, positions, velocities, pacer: Pacer | None = None) -> None:
+        """Encode and send one step (live streaming), at its deadline when a pacer is given."""
+        self._send_paced(self.protocol.encode_step(step, positions, velocities), step, pacer)
 
     def replay(self, trajectory: JointTrajectory, speed: float | None = 1.0, cycles: int | None = None,
                period: float | None = None) -> StreamStats:
@@ -151,10 +150,7 @@ class Streamer:
                    for k in range(total)]
         pacer = Pacer(None if speed is None else (period or trajectory.dt) / speed)
         for k, frames in enumerate(encoded):
-            lateness = pacer.wait(k)
-            if lateness is not None:
-                self.stats.jitter.append(lateness)
-            self._send(frames, k)
+            self._send_paced(frames, k, pacer)
         return self.stats
 
     def wait_for_replies(self, timeout: float = 2.0) -> None:
