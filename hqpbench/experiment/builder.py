@@ -6,6 +6,7 @@ problem is re-raised as an InputFileError naming the file and the task's key pat
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,37 +92,37 @@ def make_task(spec: TaskSpec, model: RobotModel, world: CollisionWorld) -> Task:
     raise AssertionError(spec.type)
 
 
-def build_experiment(config: ExperimentConfig) -> Experiment:
-    """Load the robot at the initial posture, place the obstacles, build every task."""
-    path = config.path
+@contextlib.contextmanager
+def _at_key(path: str, key: str):
+    """A robot or task error becomes an InputFileError naming the file and the key path; an
+    InputFileError (e.g. from the robot's own description file) passes unchanged."""
     try:
-        model = load_robot(config.robot)
+        yield
     except InputFileError:
         raise
     except HQPBenchError as exc:
-        raise InputFileError(path, "robot", str(exc)) from None
+        raise InputFileError(path, key, str(exc)) from None
+
+
+def build_experiment(config: ExperimentConfig) -> Experiment:
+    """Load the robot at the initial posture, place the obstacles, build every task."""
+    path = config.path
+    with _at_key(path, "robot"):
+        model = load_robot(config.robot)
     try:
-        try:
+        with _at_key(path, "initial_posture"):
             q0 = posture(model, config.posture)
             model.update(q0)
-        except HQPBenchError as exc:
-            raise InputFileError(path, "initial_posture", str(exc)) from None
         world = CollisionWorld(model)
         for i, obstacle in enumerate(config.obstacles):
-            try:
+            with _at_key(path, f"obstacles[{i}]"):
                 world.add_obstacle(Obstacle(**obstacle))
-            except HQPBenchError as exc:
-                raise InputFileError(path, f"obstacles[{i}]", str(exc)) from None
         levels = []
         for level in config.levels:
             tasks = []
             for spec in level.tasks:
-                try:
+                with _at_key(path, spec.key):
                     tasks.append(make_task(spec, model, world))
-                except InputFileError:
-                    raise
-                except HQPBenchError as exc:
-                    raise InputFileError(path, spec.key, str(exc)) from None
             levels.append(TaskLevel(level.name, tasks, level.rho))
     except BaseException:
         model.close()
