@@ -346,14 +346,9 @@ def _start_joint_sim(protocol, settings, reply_every):
 @click.option("-o", "--output", type=click.Path(dir_okay=False), default=None, help="Write here (default: stdout).")
 def dbc(robot: str, output: str | None) -> None:
     """Write the default joint-command DBC of a robot (its joint limits as signal ranges)."""
-    from .can.protocol import robot_database
-    from .robot import load_robot
+    from .can.protocol import default_database
 
-    model = load_robot(robot)
-    try:
-        text = robot_database(model).as_dbc_string()
-    finally:
-        model.close()
+    text = default_database(*_robot_joints(robot)[:4]).as_dbc_string()
     if output is None:
         click.echo(text, nl=False)
     else:
