@@ -12,6 +12,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 #: seeded random stacks, absolute tolerance on x in the hand-worked cases).
 CONFIGS = {
     ("cvxpy", "CLARABEL"): (1e-6, 1e-5),
+    ("cvxpy", "DAQP"): (1e-6, 1e-5),
     ("direct", "daqp"): (1e-5, 1e-5),
 }
 

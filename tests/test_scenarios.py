@@ -125,11 +125,12 @@ def test_run_folder_is_self_describing(prioritized):
 
 @pytest.mark.parametrize("name", ["scenario1_prioritized", "scenario2"])
 def test_both_backends_drive_the_robot_the_same_way(tmp_path, name):
-    """Two formulations of the same level QPs (cvxpy + Clarabel, dense + DAQP soft rows):
-    300 closed-loop steps stay within 1e-5 rad of each other (measured: 2e-7 and 8e-7)."""
+    """Two formulations of the same level QPs, solved by two kinds of solver (cvxpy + Clarabel's
+    interior point, dense + DAQP's active set with soft rows): 300 closed-loop steps stay within
+    1e-5 rad of each other (measured: 2e-7 and 8e-7)."""
     q = {}
-    for backend in ("cvxpy", "direct"):
-        config = load_experiment(ROOT / "experiments" / f"{name}.yaml", [("steps", 300)])
+    for backend, solver in (("cvxpy", "CLARABEL"), ("direct", "daqp")):
+        config = load_experiment(ROOT / "experiments" / f"{name}.yaml", [("steps", 300), ("solver.solver", solver)])
         result = run_experiment(config, out_dir=tmp_path / backend, backend=backend)
         q[backend] = read_csv(result.path / "q.csv")[1][:, 1:]
     assert np.abs(q["cvxpy"] - q["direct"]).max() < 1e-5

@@ -1,5 +1,7 @@
 """The cascade against answers worked out by hand and against independent formulations."""
 
+import logging
+
 import numpy as np
 import pytest
 from conftest import CONFIGS
@@ -227,3 +229,24 @@ def test_a_broken_solver_interface_is_a_level_solve_error(monkeypatch):
     with pytest.raises(LevelSolveError, match=r"level 0 \('a'\).*solver_error: TypeError: update\(\): incompatible "
                                               r"function arguments'$"):
         HierarchicalSolver(backend="cvxpy").solve([Level(A=[[1.0, 0.0]], b=[1.0], name="a")])
+
+
+def test_a_failed_daqp_level_is_solved_by_the_fallbacks_in_order(caplog):
+    """DAQP stopped after one iteration is a real failure; Clarabel, the first fallback, then
+    solves the level, and the answer is the hand-worked one. Without fallbacks it raises."""
+    levels = [Level(A=[[1, 0]], b=[1], name="top"), Level(A=[[1, 1]], b=[0], C=[[0, 1]], d=[-3], name="low")]
+    settings = {"iter_limit": 1}
+    with pytest.raises(LevelSolveError, match="could not be solved by DAQP"):
+        HierarchicalSolver(backend="cvxpy", solver="DAQP", fallback=None, solver_settings=settings).solve(levels)
+    caplog.set_level(logging.WARNING, logger="hqpbench")
+    sol = HierarchicalSolver(backend="cvxpy", solver="DAQP", solver_settings=settings).solve(levels)
+    np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=1e-6)
+    assert "DAQP failed, fallback CLARABEL succeeded" in caplog.text
+
+
+def test_fallbacks_can_be_named_and_must_be_installed():
+    hqp = HierarchicalSolver(backend="cvxpy", solver="DAQP", fallback=["osqp"])
+    backend = hqp.backend_for((1, ((1, 0),)))
+    assert backend.fallbacks == ("OSQP",)
+    with pytest.raises(SolverNotAvailableError, match="fallback solver 'NOPE' is not installed"):
+        HierarchicalSolver(backend="cvxpy", fallback="nope").solve([Level(A=[[1.0]], b=[1.0])])

@@ -29,15 +29,18 @@ SOLVER_SETTINGS: dict[str, dict] = {
         "warm_start": True, "eps_prim_inf": 1e-12, "eps_dual_inf": 1e-12,
     },
     "PROXQP": {"eps_abs": 1e-10, "eps_rel": 0.0, "backend": "dense"},
-    "DAQP": {"primal_tol": 1e-10},
+    # eps_prox > 0 regularises the singular Hessians of rho = 0 levels and eta_prox iterates
+    # the proximal point to convergence; each value measured (README, "Choice of solver")
+    "DAQP": {"primal_tol": 1e-7, "eps_prox": 1e-4, "eta_prox": 1e-12},
     "SCS": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200000},
     "HIGHS": {},
 }
-#: Measured (README, "Choice of solver"): Clarabel solves the HRP-2-sized stack to 1e-10 in
-#: milliseconds; OSQP at 1e-9 is more accurate on degenerate random stacks but needs up to
-#: 200k iterations (over 1 s) on the HRP-2-sized one, so it is the fallback, not the default.
-DEFAULT_SOLVER = "CLARABEL"
-DEFAULT_FALLBACK = "OSQP"
+#: Measured (README, "Choice of solver"): DAQP, an active-set solver, takes 0.05-0.3 ms per
+#: level QP where Clarabel's interior point takes 2-4 ms, and with these settings it is as
+#: accurate on the test stacks (5e-8); Clarabel, then OSQP, take over when it fails.
+DEFAULT_SOLVER = "DAQP"
+#: Tried in order when a solver fails, unless the user names the fallbacks.
+DEFAULT_FALLBACKS = {"DAQP": ("CLARABEL", "OSQP"), "CLARABEL": ("OSQP",)}
 _ACCEPTED = {cp.OPTIMAL: "optimal", cp.OPTIMAL_INACCURATE: "optimal_inaccurate"}
 
 
@@ -52,22 +55,26 @@ class _LevelProblem:
                  banded: bool, objective: str):
         self.x = cp.Variable(n, name="x")
         self.params: dict[str, cp.Parameter] = {}
+        self.banded = banded
         cons = []
-        if m_prior_eq:
-            E = self._param("E", (m_prior_eq, n))
-            e = self._param("e", m_prior_eq)
-            if banded:
-                tol = self._param("e_tol", m_prior_eq, nonneg=True)
-                cons += [E @ self.x - e <= tol, e - E @ self.x <= tol]
-            else:
-                cons.append(E @ self.x == e)
-        if m_prior_in:
-            cons.append(self._param("G", (m_prior_in, n)) @ self.x <= self._param("g", m_prior_in))
+        if banded:
+            # the whole prior set as one block of rows S x <= s (E, -E, G): one constraint
+            # and one parameter instead of three
+            m = 2 * m_prior_eq + m_prior_in
+            if m:
+                cons.append(self._param("S", (m, n)) @ self.x <= self._param("s", m))
+        else:
+            if m_prior_eq:
+                cons.append(self._param("E", (m_prior_eq, n)) @ self.x == self._param("e", m_prior_eq))
+            if m_prior_in:
+                cons.append(self._param("G", (m_prior_in, n)) @ self.x <= self._param("g", m_prior_in))
         if objective == "min_norm":
             self.w = None
             cost = cp.sum_squares(self.x)
         else:
-            terms = [cp.sum_squares(self._param("rho", (), nonneg=True) * self.x)]
+            # rho^2 ||x||^2 rather than ||rho x||^2: the Hessian then sits on x itself instead
+            # of on n auxiliary variables tied to x by n more equality rows
+            terms = [self._param("rho2", (), nonneg=True) * cp.sum_squares(self.x)]
             if m_eq:
                 terms.append(cp.sum_squares(self._param("A", (m_eq, n)) @ self.x - self._param("b", m_eq)))
             if m_in:
@@ -87,12 +94,19 @@ class _LevelProblem:
         return p
 
     def assign_prior(self, prior) -> None:
-        self.assign(E=prior.E, e=prior.e, e_tol=prior.e_tol, G=prior.G, g=prior.g)
+        if self.banded:
+            self.assign(S=np.vstack([prior.E, -prior.E, prior.G]),
+                        s=np.concatenate([prior.e + prior.e_tol, prior.e_tol - prior.e, prior.g]))
+        else:
+            self.assign(E=prior.E, e=prior.e, G=prior.G, g=prior.g)
 
     def assign(self, **values) -> None:
+        # project_and_assign skips cvxpy's per-value checks (about 50 us a parameter): shapes
+        # and finiteness were checked once, when the stack was validated
         for name, value in values.items():
-            if name in self.params:
-                self.params[name].value = value
+            p = self.params.get(name)
+            if p is not None:
+                p.project_and_assign(np.asarray(value, dtype=float).reshape(p.shape))
 
 
 class CvxpyBackend(CascadeBackend):
@@ -100,11 +114,13 @@ class CvxpyBackend(CascadeBackend):
 
     Options:
         band: Relative band on propagated right-hand sides (default 0: exact equalities);
-            with a band, equalities are compiled as two-sided inequalities.
-        fallback: Second cvxpy solver tried when the first one fails (default OSQP behind
-            CLARABEL, else none); None disables it.
+            with a band, the prior set is compiled as one block of inequality rows.
+        fallback: cvxpy solver name, or list of names, tried in order when the solver fails
+            (default: CLARABEL then OSQP behind DAQP, OSQP behind CLARABEL, else none);
+            None disables it.
         accept_inaccurate: Accept cvxpy's ``optimal_inaccurate`` (logged) instead of raising.
-        solver_settings: Keyword arguments passed to the solver, over the defaults.
+        solver_settings: Keyword arguments passed to the solver, over its defaults (not to
+            the fallbacks).
     """
 
     name = "cvxpy"
@@ -117,13 +133,16 @@ class CvxpyBackend(CascadeBackend):
             raise SolverNotAvailableError(
                 f"cvxpy QP solver {self._solver!r} is not installed; installed: {', '.join(installed)}"
             )
-        default_fallback = DEFAULT_FALLBACK if self._solver == DEFAULT_SOLVER else None
-        self.fallback = options.get("fallback", default_fallback)
-        if self.fallback is not None:
-            self.fallback = self.fallback.upper()
-            if self.fallback not in installed:
+        fallback = options.get("fallback", DEFAULT_FALLBACKS.get(self._solver, ()))
+        if fallback is None:
+            fallback = ()
+        elif isinstance(fallback, str):
+            fallback = (fallback,)
+        self.fallbacks = tuple(name.upper() for name in fallback if name.upper() != self._solver)
+        for name in self.fallbacks:
+            if name not in installed:
                 raise SolverNotAvailableError(
-                    f"fallback solver {self.fallback!r} is not installed; installed: {', '.join(installed)}"
+                    f"fallback solver {name!r} is not installed; installed: {', '.join(installed)}"
                 )
         self.accept_inaccurate = bool(options.get("accept_inaccurate", True))
         banded = self.band > 0
@@ -135,10 +154,10 @@ class CvxpyBackend(CascadeBackend):
             m_peq += m_eq
             m_pin += m_in
         self._min_norm = _LevelProblem(n, m_peq, m_pin, 0, 0, banded, "min_norm") if min_norm else None
-        self._settings = {
-            s: {**SOLVER_SETTINGS.get(s, {}), **options.get("solver_settings", {})}
-            for s in {self._solver, self.fallback} - {None}
-        }
+        # the user's settings are for the named solver; fallbacks keep their measured ones
+        self._settings = {name: dict(SOLVER_SETTINGS.get(name, {})) for name in self.fallbacks}
+        self._settings[self._solver] = {**SOLVER_SETTINGS.get(self._solver, {}),
+                                        **options.get("solver_settings", {})}
 
     @property
     def solver(self) -> str:
@@ -148,7 +167,7 @@ class CvxpyBackend(CascadeBackend):
         t0 = time.perf_counter()
         prob = self._problems[k]
         prob.assign_prior(prior)
-        prob.assign(A=level.A, b=level.b, C=level.C, d=level.d, rho=level.rho)
+        prob.assign(A=level.A, b=level.b, C=level.C, d=level.d, rho2=level.rho**2)
         return self._solve(prob, k, level.name, t0, level)
 
     def solve_min_norm(self, prior: PriorSet) -> LevelOutcome:
@@ -159,9 +178,7 @@ class CvxpyBackend(CascadeBackend):
     def _solve(self, prob: _LevelProblem, k: int, name: str, t0: float, level) -> LevelOutcome:
         t1 = time.perf_counter()
         status = None
-        for solver in [self._solver, self.fallback]:
-            if solver is None:
-                continue
+        for solver in (self._solver, *self.fallbacks):
             try:
                 with c_output_silenced():  # HiGHS prints its banner from C, onto machine output
                     prob.problem.solve(solver=solver, **self._settings[solver])
