@@ -13,7 +13,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 CONFIGS = {
     ("cvxpy", "CLARABEL"): (1e-6, 1e-5),
     ("cvxpy", "DAQP"): (1e-6, 1e-5),
-    ("direct", "daqp"): (1e-5, 1e-5),
+    ("direct", "daqp"): (1e-6, 1e-5),
 }
 
 

@@ -29,7 +29,7 @@ log = logging.getLogger(__name__)
 
 DEFAULT_SOLVER = "daqp"
 _INF = 1e30  # DAQP's own infinity
-SOFT_ETA_PROX = 1e-12  # proximal-point convergence tolerance of the soft-row models
+ETA_PROX = 1e-12  # proximal-point convergence tolerance, for every level with rho = 0
 
 
 class _QP:
@@ -52,8 +52,13 @@ class _Daqp:
 
     def __init__(self, settings):
         self.daqp = importlib.import_module("daqp")
-        # eps_prox < 0 (DAQP's default) regularises only when the Hessian is singular (rho = 0)
-        self.settings = {"primal_tol": 1e-10, **settings}
+        # eps_prox < 0 (DAQP's default) regularises only when the Hessian is singular (rho = 0);
+        # eta_prox > 0 then iterates the proximal point to convergence. Its default solves the
+        # regularised problem once: levels without inequalities were then up to 4e-7 off.
+        # primal_tol 1e-7 with exact equalities: on the 200 test stacks no failure, 8e-9 worst
+        # error; 1e-10 with a band of 1e-9 (hqp_numerics.md item 3) failed 3 times and moved
+        # x by 3e-6 on the HRP-2-sized stack (README, "Choice of solver")
+        self.settings = {"primal_tol": 1e-7, "eta_prox": ETA_PROX, **settings}
         self.dual: dict[int, np.ndarray] = {}
         self.models: dict[int, tuple] = {}
 
@@ -82,10 +87,7 @@ class _Daqp:
             flag, _ = model[0].setup(H, f, M, hi, lo, sense)
             if flag < 0:
                 return None, _DAQP_STATUS.get(flag, f"setup exitflag {flag}")
-            # eta_prox > 0 iterates DAQP's proximal point method to convergence when H is
-            # singular (rho = 0); its default solves the eps-regularised problem once, which
-            # with soft rows is off by eps (1e-6) from the slack QP's solution
-            model[0].settings = {"eta_prox": SOFT_ETA_PROX, **self.settings}
+            model[0].settings = dict(self.settings)
             ones = np.ones(M.shape[0])
             model[0].soft_weights(rho_l=ones, rho_u=ones, w_l=np.zeros_like(ones), w_u=np.zeros_like(ones))
             if warm:
@@ -156,7 +158,6 @@ class DirectBackend(CascadeBackend):
     """
 
     name = "direct"
-    default_band = 1e-9  # hqp_numerics.md item 3: dense active-set solvers need a band
 
     def __init__(self, shape, min_norm, solver, options):
         super().__init__(shape, min_norm, solver, options)
