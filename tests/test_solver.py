@@ -241,7 +241,19 @@ def test_a_failed_daqp_level_is_solved_by_the_fallbacks_in_order(caplog):
     caplog.set_level(logging.WARNING, logger="hqpbench")
     sol = HierarchicalSolver(backend="cvxpy", solver="DAQP", solver_settings=settings).solve(levels)
     np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=1e-6)
-    assert "DAQP failed, fallback CLARABEL succeeded" in caplog.text
+    assert "DAQP failed (DAQP: " in caplog.text and "fallback CLARABEL succeeded" in caplog.text
+
+
+def test_when_every_fallback_fails_the_error_names_each_solver_and_its_status():
+    hqp = HierarchicalSolver(backend="cvxpy", solver="DAQP", fallback=["OSQP"],
+                             solver_settings={"iter_limit": 1})
+    compiled = hqp.backend_for((2, ((1, 0), (1, 1))))
+    compiled._settings["OSQP"] = {"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12}  # a real OSQP failure
+    compiled.accept_inaccurate = False
+    levels = [Level(A=[[1, 0]], b=[1], name="top"), Level(A=[[1, 1]], b=[0], C=[[0, 1]], d=[-3], name="low")]
+    with pytest.raises(LevelSolveError) as err:
+        hqp.solve(levels)
+    assert err.value.status.startswith("DAQP: ") and "; OSQP: " in err.value.status
 
 
 def test_fallbacks_can_be_named_and_must_be_installed():

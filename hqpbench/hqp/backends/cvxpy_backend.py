@@ -37,7 +37,7 @@ SOLVER_SETTINGS: dict[str, dict] = {
 }
 #: Measured (README, "Choice of solver"): DAQP, an active-set solver, takes 0.05-0.3 ms per
 #: level QP where Clarabel's interior point takes 2-4 ms, and with these settings it is as
-#: accurate on the test stacks (5e-8); Clarabel, then OSQP, take over when it fails.
+#: accurate on the test stacks (2e-8); Clarabel, then OSQP, take over when it fails.
 DEFAULT_SOLVER = "DAQP"
 #: Tried in order when a solver fails, unless the user names the fallbacks.
 DEFAULT_FALLBACKS = {"DAQP": ("CLARABEL", "OSQP"), "CLARABEL": ("OSQP",)}
@@ -177,7 +177,7 @@ class CvxpyBackend(CascadeBackend):
 
     def _solve(self, prob: _LevelProblem, k: int, name: str, t0: float, level) -> LevelOutcome:
         t1 = time.perf_counter()
-        status = None
+        tried: list[str] = []
         for solver in (self._solver, *self.fallbacks):
             try:
                 with c_output_silenced():  # HiGHS prints its banner from C, onto machine output
@@ -190,16 +190,19 @@ class CvxpyBackend(CascadeBackend):
                 # ``ub`` to proxsuite 0.8's update()); reported like any failure, never leaked
                 status = f"solver_error: {type(exc).__name__}: {str(exc).splitlines()[0]}"
             if status == cp.OPTIMAL or (status == cp.OPTIMAL_INACCURATE and self.accept_inaccurate):
-                if solver != self._solver:
-                    log.warning("level %d (%s): %s failed, fallback %s succeeded", k, name,
-                                self._solver, solver)
+                if tried:
+                    log.warning("level %d (%s): %s failed (%s), fallback %s succeeded", k, name,
+                                self._solver, "; ".join(tried), solver)
                 break
+            tried.append(f"{solver}: {status}")
         t2 = time.perf_counter()
         if status not in _ACCEPTED or (status == cp.OPTIMAL_INACCURATE and not self.accept_inaccurate):
             data = {key: np.array(p.value) for key, p in prob.params.items()}
-            raise LevelSolveError(k, name, str(status), self._solver, data)
+            # with fallbacks, the status names every solver tried and what each said
+            raise LevelSolveError(k, name, "; ".join(tried) if self.fallbacks else str(status),
+                                  self._solver, data)
         if status == cp.OPTIMAL_INACCURATE:
-            log.warning("level %d (%s): %s says optimal_inaccurate", k, name, self._solver)
+            log.warning("level %d (%s): %s says optimal_inaccurate", k, name, solver)
         x = np.array(prob.x.value, dtype=float)
         w = np.maximum(np.array(prob.w.value, dtype=float), 0.0) if prob.w is not None else np.zeros(0)
         return LevelOutcome(x=x, w=w, status=_ACCEPTED[status], build_time=t1 - t0, solve_time=t2 - t1)
