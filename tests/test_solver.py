@@ -262,3 +262,14 @@ def test_fallbacks_can_be_named_and_must_be_installed():
     assert backend.fallbacks == ("OSQP",)
     with pytest.raises(SolverNotAvailableError, match="fallback solver 'NOPE' is not installed"):
         HierarchicalSolver(backend="cvxpy", fallback="nope").solve([Level(A=[[1.0]], b=[1.0])])
+
+
+def test_both_backends_give_the_same_x_on_the_hrp2_sized_stack():
+    """With rho > 0 below level 1 and the min-norm step the solution is unique, so the two
+    formulations must give the same x, step after step (measured: 2e-11)."""
+    from hqpbench.bench.solver_bench import hrp2_sized_stack
+
+    cv, di = HierarchicalSolver(backend="cvxpy"), HierarchicalSolver(backend="direct")
+    for step in range(0, 40, 4):
+        levels = hrp2_sized_stack(0, step)
+        np.testing.assert_allclose(cv.solve(levels).x, di.solve(levels).x, atol=1e-7)
