@@ -13,25 +13,30 @@ from pathlib import Path
 
 import yaml
 
-from . import __version__
 from .experiment import ExperimentConfig, load_experiment, run_experiment
+from .experiment.manifest import package_versions, source_digest
 from .plots.figures import PAPER_EXPERIMENTS, plot_illustrations, plot_runs
 
 log = logging.getLogger(__name__)
 
 
 def reusable_run(runs_dir: Path, config: ExperimentConfig) -> Path | None:
-    """The newest completed run of the same configuration and hqpbench version, if any."""
+    """The newest completed run of the same configuration made by the same software, if any.
+
+    Same software: the same source digest (hqpbench's code and the robot files) and the same
+    package versions; a version number alone missed a changed solver default.
+    """
     if not runs_dir.is_dir():
         return None
+    software = {"source_digest": source_digest(), "packages": package_versions()}
     for path in sorted(runs_dir.glob(f"{config.name}-*"), reverse=True):
         try:
             manifest = json.loads((path / "manifest.json").read_text())
             stored = yaml.safe_load((path / "config.yaml").read_text())
         except (OSError, ValueError, yaml.YAMLError):
             continue
-        if (manifest.get("status") == "completed" and manifest.get("hqpbench_version") == __version__
-                and stored == config.data):
+        if (manifest.get("status") == "completed" and stored == config.data
+                and all(manifest.get(key) == value for key, value in software.items())):
             return path
     return None
 

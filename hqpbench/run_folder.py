@@ -6,7 +6,7 @@ with it, ``plots`` and ``can`` read with it, without importing the loop.
 Layout (format_version 1)::
 
     RUN/
-      manifest.json   versions, git commit and dirty flag, platform, command, start/end, status
+      manifest.json   versions, git commit and dirty flag, source digest, platform, command, start/end, status
                       (running | completed | failed | interrupted), error, steps completed,
                       the tasks table (level, task, type, kind, rows), the joint names, and
                       actuated_joints: names, first q column, lower/upper/velocity limits

@@ -1,6 +1,7 @@
 """hqpbench plot: every figure from stored runs, its CSV equal to the run's series, identical
 when regenerated, and clear messages for missing or incomplete folders."""
 
+import json
 import shutil
 import subprocess
 import sys
@@ -146,3 +147,16 @@ def test_paper_reuses_only_completed_runs_of_the_same_configuration(runs):
     other = load_experiment(ROOT / "experiments" / "scenario2.yaml", [("steps", 41)])
     assert reusable_run(runs_dir, same) == runs["scenario2"]
     assert reusable_run(runs_dir, other) is None
+
+
+def test_paper_does_not_reuse_a_run_made_by_other_software(runs, tmp_path):
+    """Same configuration and version number, but another source digest (changed code) or
+    another package version: the run is not reused."""
+    same = load_experiment(ROOT / "experiments" / "scenario2.yaml", [("steps", 40)])
+    for key, value in (("source_digest", "0" * 64), ("packages", {"cvxpy": "0.0"})):
+        copy = tmp_path / key / runs["scenario2"].name
+        shutil.copytree(runs["scenario2"], copy)
+        manifest = json.loads((copy / "manifest.json").read_text())
+        manifest[key] = value
+        (copy / "manifest.json").write_text(json.dumps(manifest))
+        assert reusable_run(copy.parent, same) is None

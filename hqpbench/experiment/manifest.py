@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import platform
 import subprocess
 import sys
@@ -44,12 +45,35 @@ def git_state() -> dict | None:
     return {"commit": commit, "dirty": bool(status.strip())}
 
 
+def source_digest() -> str:
+    """SHA-256 over the hqpbench package's code and data and the shipped robot files.
+
+    Two runs with the same digest, configuration and package versions were made by the same
+    software, whether or not it is a git checkout and whatever its uncommitted changes.
+    """
+    from ..robot.shipped import robots_dir
+
+    package = Path(__file__).resolve().parents[1]
+    files = [(package, p) for p in package.rglob("*") if p.suffix in (".py", ".dbc")]
+    robots = robots_dir()
+    if robots.is_dir():
+        files += [(robots, p) for p in robots.rglob("*") if p.suffix in (".urdf", ".yaml", ".py")]
+    digest = hashlib.sha256()
+    for root, path in sorted(files, key=lambda item: (str(item[0]), str(item[1]))):
+        if "__pycache__" in path.parts:
+            continue
+        digest.update(f"{root.name}/{path.relative_to(root).as_posix()}\0".encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
 def base_manifest(command: list[str] | None) -> dict:
     return {
         "format_version": 1,
         "hqpbench_version": __version__,
         "packages": package_versions(),
         "git": git_state(),
+        "source_digest": source_digest(),
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "machine": platform.machine(),
