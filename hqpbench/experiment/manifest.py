@@ -11,6 +11,7 @@ from importlib import metadata
 from pathlib import Path
 
 from .. import __version__
+from ..robot.shipped import robots_dir
 
 KEY_PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "osqp", "daqp", "pybullet", "python-can", "cantools",
                 "pyyaml", "matplotlib", "click")
@@ -51,8 +52,6 @@ def source_digest() -> str:
     Two runs with the same digest, configuration and package versions were made by the same
     software, whether or not it is a git checkout and whatever its uncommitted changes.
     """
-    from ..robot.shipped import robots_dir
-
     package = Path(__file__).resolve().parents[1]
     files = [(package, p) for p in package.rglob("*") if p.suffix in (".py", ".dbc")]
     robots = robots_dir()
@@ -60,8 +59,6 @@ def source_digest() -> str:
         files += [(robots, p) for p in robots.rglob("*") if p.suffix in (".urdf", ".yaml", ".py")]
     digest = hashlib.sha256()
     for root, path in sorted(files, key=lambda item: (str(item[0]), str(item[1]))):
-        if "__pycache__" in path.parts:
-            continue
         digest.update(f"{root.name}/{path.relative_to(root).as_posix()}\0".encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()

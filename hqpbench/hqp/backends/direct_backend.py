@@ -53,11 +53,9 @@ class _Daqp:
     def __init__(self, settings):
         self.daqp = importlib.import_module("daqp")
         # eps_prox < 0 (DAQP's default) regularises only when the Hessian is singular (rho = 0);
-        # eta_prox > 0 then iterates the proximal point to convergence. Its default solves the
-        # regularised problem once: levels without inequalities were then up to 4e-7 off.
-        # primal_tol 1e-7 with exact equalities: on the 200 test stacks no failure, 8e-9 worst
-        # error; 1e-10 with a band of 1e-9 (hqp_numerics.md item 3) failed 3 times and moved
-        # x by 3e-6 on the HRP-2-sized stack (README, "Choice of solver")
+        # eta_prox then iterates the proximal point to convergence (with DAQP's default a rho = 0
+        # level of equalities stopped 4e-7 short). primal_tol 1e-7 and exact equalities: no
+        # failure on the test stacks, where a band of 1e-9 moved x by 3e-6 (README)
         self.settings = {"primal_tol": 1e-7, "eta_prox": ETA_PROX, **settings}
         self.dual: dict[int, np.ndarray] = {}
         self.models: dict[int, tuple] = {}
