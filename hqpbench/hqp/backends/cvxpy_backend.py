@@ -168,14 +168,14 @@ class CvxpyBackend(CascadeBackend):
         prob = self._problems[k]
         prob.assign_prior(prior)
         prob.assign(A=level.A, b=level.b, C=level.C, d=level.d, rho2=level.rho**2)
-        return self._solve(prob, k, level.name, t0, level)
+        return self._solve(prob, k, level.name, t0)
 
     def solve_min_norm(self, prior: PriorSet) -> LevelOutcome:
         t0 = time.perf_counter()
         self._min_norm.assign_prior(prior)
-        return self._solve(self._min_norm, len(self._problems), "min-norm", t0, None)
+        return self._solve(self._min_norm, len(self._problems), "min-norm", t0)
 
-    def _solve(self, prob: _LevelProblem, k: int, name: str, t0: float, level) -> LevelOutcome:
+    def _solve(self, prob: _LevelProblem, k: int, name: str, t0: float) -> LevelOutcome:
         t1 = time.perf_counter()
         tried: list[str] = []
         for solver in (self._solver, *self.fallbacks):
