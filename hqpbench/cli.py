@@ -23,14 +23,19 @@ from .exceptions import (
 )
 
 #: exit codes: 2 bad input (also click's usage errors), 3 a solve or run failed, 4 missing
-#: dependency, 5 CAN interface or bus error, 130 interrupted
-EXIT_BAD_INPUT, EXIT_SOLVE_FAILED, EXIT_UNAVAILABLE, EXIT_CAN, EXIT_INTERRUPTED = 2, 3, 4, 5, 130
+#: dependency, 5 CAN interface or bus error, 128 + N stopped by signal N (130 Ctrl-C, 143 SIGTERM,
+#: 129 SIGHUP)
+EXIT_BAD_INPUT, EXIT_SOLVE_FAILED, EXIT_UNAVAILABLE, EXIT_CAN = 2, 3, 4, 5
+
+
+def _interrupted_code(exc: BaseException) -> int:
+    return 128 + getattr(exc, "signum", 2)
 
 
 def _exit_code(exc: HQPBenchError) -> int:
     if isinstance(exc, (InputFileError, InvalidStackError, RobotModelError, TaskError, RunFolderError)):
         return EXIT_BAD_INPUT
-    if isinstance(exc, LevelSolveError):
+    if isinstance(exc, (LevelSolveError, RuntimeError)):
         return EXIT_SOLVE_FAILED
     if isinstance(exc, CanBusError):
         return EXIT_CAN
@@ -174,9 +179,10 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
 
             try:
                 result = run_experiment(config, out_dir=out_dir, command=sys.argv, on_step=on_step, backend=backend)
-            except KeyboardInterrupt:
-                click.echo("\ninterrupted; the run folder keeps every step computed so far", err=True)
-                sys.exit(EXIT_INTERRUPTED)
+            except KeyboardInterrupt as exc:
+                what = getattr(exc, "signal_name", "SIGINT")
+                click.echo(f"\ninterrupted ({what}); the run folder keeps every step computed so far", err=True)
+                sys.exit(_interrupted_code(exc))
     finally:
         if live is not None:
             live.close()
@@ -257,9 +263,11 @@ def plot(run_dirs: tuple[str, ...], out_dir: str, fmt: str, illustrations: bool)
     from .plots.figures import plot_illustrations, plot_runs
 
     formats = _formats(fmt)
-    written = plot_runs(run_dirs, out_dir, formats)
+    written = plot_runs(run_dirs, out_dir, formats, report=lambda text: click.echo(text, err=True))
     if illustrations:
-        written += plot_illustrations(out_dir, formats)
+        from .illustrations import compute
+
+        written += plot_illustrations(compute(), out_dir, formats)
     for path in written:
         click.echo(str(path))
 
@@ -294,7 +302,7 @@ def stream(run_dir, interface, channel, bitrate, fd, dbc, log_file, speed, fast,
     from .can import JointTrajectory
     from .can.session import open_streamer, protocol_for
 
-    traj = JointTrajectory.from_run(run_dir)
+    traj = JointTrajectory.from_run(run_dir, report=lambda text: click.echo(text, err=True))
     settings = _can_settings(_run_can_section(run_dir), interface=interface, channel=channel, bitrate=bitrate,
                              fd=fd, dbc=dbc, log=log_file, reply_every=reply_every if with_joint_sim else None)
     protocol = protocol_for(traj.joints, traj.lower, traj.upper, traj.velocity_limit, settings)
@@ -319,14 +327,11 @@ def stream(run_dir, interface, channel, bitrate, fd, dbc, log_file, speed, fast,
 def _run_can_section(run_dir: str) -> dict:
     """The can: section of the run's own experiment (its config.yaml), validated again."""
     from .experiment.config import can_section
-    from .yamlio import Node, read_yaml
+    from .run_folder import RunFolder
+    from .yamlio import Node
 
-    path = Path(run_dir) / "config.yaml"
-    if not path.is_file():
-        return {}
-    data = read_yaml(path)
-    section = data.get("can") if isinstance(data, dict) else None
-    return can_section(Node(section, str(path), "can")) if section else {}
+    section = RunFolder.open(run_dir, verify=False).config.get("can")
+    return can_section(Node(section, str(Path(run_dir) / "config.yaml"), "can")) if section else {}
 
 
 def _start_joint_sim(protocol, settings, reply_every):
@@ -372,7 +377,7 @@ def joint_sim(run_dir, robot, interface, channel, bitrate, fd, dbc, log_file, du
     from .can.session import protocol_for
 
     if run_dir is not None:
-        traj = JointTrajectory.from_run(run_dir)
+        traj = JointTrajectory.from_run(run_dir, report=lambda text: click.echo(text, err=True))
         joints, lower, upper, velocity = traj.joints, traj.lower, traj.upper, traj.velocity_limit
     else:
         joints, lower, upper, velocity, _ = _robot_joints(robot)
@@ -388,6 +393,31 @@ def joint_sim(run_dir, robot, interface, channel, bitrate, fd, dbc, log_file, du
     finally:
         bus.shutdown()
     _print_stream_stats("joint emulator", sim.stats.summary())
+
+
+@cli.command()
+@click.argument("directory", type=click.Path(file_okay=False), default="runs")
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+def runs(directory: str, as_json: bool) -> None:
+    """List the run folders in DIRECTORY: name, status (crashed: its writer died), steps, duration."""
+    from .run_folder import list_runs
+
+    entries = list_runs(directory)
+    if as_json:
+        click.echo(json.dumps([e.as_dict() for e in entries], indent=2))
+        return
+    if not entries:
+        click.echo(f"no run folders in {directory}")
+        return
+    click.echo(f"{'run folder':<52} {'status':<12} {'steps':>8} {'duration':>10} {'version':>8}  started")
+    for e in entries:
+        steps = "" if e.steps is None else str(e.steps)
+        duration = "" if e.duration is None else f"{e.duration:.2f} s"
+        version = "" if e.hqpbench_version is None else f"{e.hqpbench_version}/{e.format_version}"
+        click.echo(f"{Path(e.path).name[:52]:<52} {e.status:<12} {steps:>8} {duration:>10} {version:>8}  "
+                   f"{e.started or ''}")
+        if e.status == "unreadable" and e.problem:
+            click.echo(f"  {e.problem}")
 
 
 @cli.group()
@@ -421,12 +451,14 @@ def bench_kinematics(repeats: int, seed: int) -> None:
 @click.option("--steps", default=300, show_default=True, help="Control steps per backend.")
 @click.option("--backend", "backends", multiple=True, type=click.Choice(["direct", "cvxpy"]),
               help="Backends to time (default: both).")
-def bench_run(experiment: str, steps: int, backends: tuple[str, ...]) -> None:
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+def bench_run(experiment: str, steps: int, backends: tuple[str, ...], as_json: bool) -> None:
     """Per-step cost of EXPERIMENT (default Scenario 1) with both solver backends."""
-    from .bench.run_bench import format_report, run_step_benchmark
+    from .bench import run_bench
 
-    results = run_step_benchmark(experiment, steps, backends or ("direct", "cvxpy"))
-    click.echo(format_report(experiment, results))
+    results = run_bench.run_step_benchmark(experiment, steps, backends or ("direct", "cvxpy"))
+    click.echo(json.dumps(run_bench.as_json(experiment, results), indent=2) if as_json
+               else run_bench.format_report(experiment, results))
 
 
 @bench.command("can")
@@ -457,9 +489,9 @@ def main(argv: list[str] | None = None) -> None:
     except HQPBenchError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(_exit_code(exc))
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         click.echo("interrupted", err=True)
-        sys.exit(130)
+        sys.exit(_interrupted_code(exc))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -6,16 +6,16 @@ loop (ARCHITECTURE.md); this module is the one place that does both.
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import Callable
 from pathlib import Path
 
-import yaml
-
+from . import illustrations
+from .exceptions import HQPBenchError, RunFolderError
 from .experiment import ExperimentConfig, load_experiment, run_experiment
 from .experiment.manifest import package_versions, source_digest
 from .plots.figures import PAPER_EXPERIMENTS, plot_illustrations, plot_runs
+from .run_folder import RunFolder
 
 log = logging.getLogger(__name__)
 
@@ -31,12 +31,11 @@ def reusable_run(runs_dir: Path, config: ExperimentConfig) -> Path | None:
     software = {"source_digest": source_digest(), "packages": package_versions()}
     for path in sorted(runs_dir.glob(f"{config.name}-*"), reverse=True):
         try:
-            manifest = json.loads((path / "manifest.json").read_text())
-            stored = yaml.safe_load((path / "config.yaml").read_text())
-        except (OSError, ValueError, yaml.YAMLError):
+            run = RunFolder.open(path)
+        except RunFolderError:
             continue
-        if (manifest.get("status") == "completed" and stored == config.data
-                and all(manifest.get(key) == value for key, value in software.items())):
+        if (run.status == "completed" and run.config == config.data
+                and all(run.manifest.get(key) == value for key, value in software.items())):
             return path
     return None
 
@@ -52,10 +51,15 @@ def make_paper(experiments_dir: str | Path = "experiments", runs_dir: str | Path
         if path is None:
             result = run_experiment(config, out_dir=runs_dir)
             if result.status != "completed":
-                raise RuntimeError(f"{name}: run {result.status}: {result.error}")
+                first = (result.error or "").splitlines()[0] if result.error else result.status
+                raise PaperRunError(f"{name}: the run {result.status} ({first}); its folder is {result.path}")
             path = result.path
             report(f"ran {name}: {path}")
         else:
             report(f"reused {name}: {path}")
         runs.append(path)
-    return plot_runs(runs, out_dir, formats) + plot_illustrations(out_dir, formats)
+    return plot_runs(runs, out_dir, formats, report) + plot_illustrations(illustrations.compute(), out_dir, formats)
+
+
+class PaperRunError(HQPBenchError, RuntimeError):
+    """An experiment that the figures need did not complete."""

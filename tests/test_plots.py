@@ -13,8 +13,9 @@ import pytest
 from hqpbench.exceptions import RunFolderError
 from hqpbench.experiment import load_experiment, run_experiment
 from hqpbench.paper import reusable_run
-from hqpbench.plots import RunData, plot_illustrations, plot_runs
-from hqpbench.plots.illustrations import FIG1, optimal_set
+from hqpbench.illustrations import FIG1, compute, optimal_set
+from hqpbench.plots import plot_illustrations, plot_runs
+from hqpbench.run_folder import RunFolder
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ("scenario1_prioritized", "scenario1_single_level", "scenario2")
@@ -105,21 +106,22 @@ def test_regenerating_gives_identical_csv(plotted, runs, tmp_path):
 
 def test_missing_and_incomplete_run_folders_say_what_to_run(runs, tmp_path):
     with pytest.raises(RunFolderError, match=r"no such run folder; `hqpbench run EXPERIMENT.yaml` makes one"):
-        RunData.load(tmp_path / "absent")
+        RunFolder.open(tmp_path / "absent")
     broken = tmp_path / "broken"
     shutil.copytree(runs["scenario2"], broken)
-    (broken / "tasks.csv").unlink()
-    with pytest.raises(RunFolderError, match=r"broken: missing tasks.csv; .*`hqpbench run EXPERIMENT.yaml`"):
-        RunData.load(broken)
+    (broken / "series" / "tasks.bin").unlink()
+    with pytest.raises(RunFolderError, match=r"broken: missing series/tasks.bin, listed in the manifest; the folder "
+                                             r"is incomplete"):
+        RunFolder.open(broken)
     out = subprocess.run([sys.executable, "-m", "hqpbench.cli", "plot", str(broken), "-o", str(tmp_path / "p")],
                          capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert out.returncode == 2 and "Traceback" not in out.stderr
-    assert out.stderr.strip() == f"error: {broken}: missing tasks.csv; the folder is incomplete. Rerun the " \
-                                 "experiment with `hqpbench run EXPERIMENT.yaml` to make a complete run folder"
+    assert out.stderr.strip() == f"error: {broken}: missing series/tasks.bin, listed in the manifest; the folder " \
+                                 "is incomplete"
 
 
 def test_illustrations_are_the_solved_optimal_sets(tmp_path):
-    plot_illustrations(tmp_path, formats=("png",))
+    plot_illustrations(compute(), tmp_path, formats=("png",))
     fig1 = _columns(tmp_path / "fig1_polytope.csv")
     assert np.all(fig1["x2"] >= np.abs(fig1["x1"]) - 1e-9)  # closed form: y >= |x|
     assert len(fig1["x1"]) == len(optimal_set(FIG1.levels))

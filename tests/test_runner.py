@@ -11,7 +11,10 @@ import yaml
 from hqpbench.exceptions import LevelSolveError
 from hqpbench.experiment import load_experiment, run_experiment
 from hqpbench.hqp import HierarchicalSolver
-from hqpbench.run_folder import SERIES_FILES, read_csv
+from hqpbench.run_folder import RunFolder, read_csv
+
+EXPORTS = ("q.csv", "qdot.csv", "tasks.csv", "margins.csv", "levels.csv")
+STREAMS = tuple(f"series/{n}.bin" for n in ("q", "tasks", "margins", "shapes", "frames", "qdot", "levels"))
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "experiments" / "scenario1_prioritized.yaml"
@@ -25,7 +28,7 @@ def test_same_file_gives_byte_identical_series(tmp_path):
     first = run_experiment(_short(), out_dir=tmp_path)
     second = run_experiment(_short(), out_dir=tmp_path)
     assert first.path != second.path  # never overwritten
-    for name in (*SERIES_FILES, "series.npz", "config.yaml", "overrides.yaml"):
+    for name in (*EXPORTS, *STREAMS, "scene.json", "config.yaml", "overrides.yaml"):
         assert (first.path / name).read_bytes() == (second.path / name).read_bytes(), name
 
 

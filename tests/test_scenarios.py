@@ -109,18 +109,19 @@ def test_run_folder_is_self_describing(prioritized):
     result, _ = prioritized
     manifest = json.loads((result.path / "manifest.json").read_text())
     assert manifest["status"] == "completed" and manifest["steps_completed"] == 2000
-    assert manifest["format_version"] == 1 and manifest["packages"]["pybullet"]
+    assert manifest["format_version"] == 2 and manifest["packages"]["pybullet"]
     assert {t["task"] for t in manifest["tasks"]} >= {"reaching", "gaze", "collision", "joint_limits"}
     table = {t["task"]: t for t in manifest["tasks"]}
     assert table["collision"]["inequality_rows"] == 33 and table["joint_limits"]["inequality_rows"] == 56
     header, q = read_csv(result.path / "q.csv")
     assert header[0] == "t" and header[1:] == manifest["joints"] and len(q) == 2001
-    npz = np.load(result.path / "series.npz")
-    np.testing.assert_array_equal(npz["q"], q[:, 1:])  # CSV and NPZ hold the same numbers
+    stream = np.fromfile(result.path / "series" / "q.bin", dtype="<f8").reshape(len(q), -1)
+    np.testing.assert_array_equal(stream, q[:, 1:])  # the CSV and the raw stream hold the same numbers
     _, qdot = read_csv(result.path / "qdot.csv")
     np.testing.assert_allclose(q[1:, 1:], q[:-1, 1:] + 0.01 * qdot[:, 1:], atol=1e-12)  # q <- q + qdot dt
     levels_header, levels = read_csv(result.path / "levels.csv")
-    assert levels_header[-1] == "saturated:total" and levels[:, -1].max() > 0
+    total = levels_header.index("saturated:total")
+    assert levels[:, total].max() > 0
 
 
 @pytest.mark.parametrize("name", ["scenario1_prioritized", "scenario2"])

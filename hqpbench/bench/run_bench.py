@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from ..experiment import load_experiment, run_experiment
-from ..run_folder import read_csv
+from ..run_folder import RunFolder
 
-PARTS = ("kinematics", "build", "solve", "total")
+PARTS = ("kinematics", "build", "solve", "record", "total")
 
 
 def run_step_benchmark(experiment: str | Path, steps: int, backends=("direct", "cvxpy")) -> dict[str, dict]:
@@ -23,10 +23,24 @@ def run_step_benchmark(experiment: str | Path, steps: int, backends=("direct", "
         for backend in backends:
             config = load_experiment(experiment, [("steps", steps)])
             result = run_experiment(config, out_dir=tmp, backend=backend)
-            header, data = read_csv(result.path / "timing.csv")
-            cols = {name: data[:, header.index(name)] for name in PARTS}
+            timing = RunFolder.open(result.path).timing
+            cols = {name: timing[name] for name in PARTS}
             out[backend] = {"status": result.status, "steps": result.steps, "timing": cols}
     return out
+
+
+def record_share(result: dict) -> float:
+    """Median share of a step spent recording (residuals, margins, poses, appending to the folder)."""
+    timing = result["timing"]
+    return float(np.median(timing["record"] / timing["total"]))
+
+
+def as_json(experiment: str, results: dict[str, dict]) -> dict:
+    return {"experiment": str(experiment), "backends": {
+        backend: {"status": r["status"], "steps": r["steps"], "record_share": record_share(r),
+                  "ms": {part: {"median": float(np.median(r["timing"][part]) * 1e3),
+                                "p95": float(np.percentile(r["timing"][part], 95) * 1e3)} for part in PARTS}}
+        for backend, r in results.items()}}
 
 
 def format_report(experiment: str, results: dict[str, dict]) -> str:
@@ -38,6 +52,9 @@ def format_report(experiment: str, results: dict[str, dict]) -> str:
             values = r["timing"][part] * 1e3
             row += f"{np.median(values):>14.3f}{np.percentile(values, 95):>8.3f}"
         lines.append(row)
+    for backend, r in results.items():
+        lines.append(f"  {backend}: recording (residuals, margins, poses, run-folder streams) takes "
+                     f"{100 * record_share(r):.1f} % of a step (median; target < 5 % with direct)")
     if {"direct", "cvxpy"} <= set(results):
         ratio = np.median(results["cvxpy"]["timing"]["total"]) / np.median(results["direct"]["timing"]["total"])
         lines.append(f"  cvxpy / direct total: {ratio:.1f}x   (target: direct median <= 2 ms)")

@@ -6,19 +6,15 @@ import hashlib
 import platform
 import subprocess
 import sys
-from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
 
 from .. import __version__
 from ..robot.shipped import robots_dir
+from ..run_folder import FORMAT_VERSION, now
 
 KEY_PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "osqp", "daqp", "pybullet", "python-can", "cantools",
                 "pyyaml", "matplotlib", "click")
-
-
-def now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
 def package_versions() -> dict[str, str | None]:
@@ -66,7 +62,7 @@ def source_digest() -> str:
 
 def base_manifest(command: list[str] | None) -> dict:
     return {
-        "format_version": 1,
+        "format_version": FORMAT_VERSION,
         "hqpbench_version": __version__,
         "packages": package_versions(),
         "git": git_state(),

@@ -1,10 +1,10 @@
-"""Figures from run folders only: never re-simulates, never imports the control loop.
+"""Figures from run folders only: never re-simulates, never reloads the robot, never solves.
 
-The run folder's documented format (``hqpbench/run_folder.py``) is the only input,
-so that old runs can be plotted by newer versions.
+Run folders are read through ``hqpbench.run_folder`` (the documented, versioned format), so
+that old runs are drawn by newer versions; the 2-D illustrations draw sets that
+``hqpbench.illustrations`` computed.
 """
 
-from .figures import PAPER_EXPERIMENTS, plot_illustrations, plot_runs
-from .run_data import RunData
+from .figures import PAPER_EXPERIMENTS, open_runs, plot_illustrations, plot_runs
 
-__all__ = ["PAPER_EXPERIMENTS", "RunData", "plot_illustrations", "plot_runs"]
+__all__ = ["PAPER_EXPERIMENTS", "open_runs", "plot_illustrations", "plot_runs"]

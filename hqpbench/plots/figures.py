@@ -1,4 +1,4 @@
-"""Which figures a set of run folders makes, and ``hqpbench paper``.
+"""Which figures a set of run folders makes.
 
 Runs are recognised by their experiment name (manifest ``name``):
 
@@ -12,19 +12,34 @@ Runs are recognised by their experiment name (manifest ``name``):
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Callable
 from pathlib import Path
 
+from ..run_folder import RunFolder
 from . import illustrations, run_figures
-from .run_data import RunData
 from .snapshots import snapshots
 
 PAPER_EXPERIMENTS = ("scenario1_prioritized", "scenario1_single_level", "scenario2")
+log = logging.getLogger(__name__)
 
 
-def plot_runs(run_dirs, out_dir: str | Path, formats=("pdf", "png")) -> list[Path]:
+def open_runs(run_dirs, report: Callable[[str], None] | None = None) -> list[RunFolder]:
+    """Open every folder first, so that a bad one stops the command before anything is drawn;
+    a crashed or still running folder is drawn up to its last complete step, and said so."""
+    runs = [RunFolder.open(path) for path in run_dirs]
+    for run in runs:
+        note = run.describe()
+        if note is not None:
+            (report or log.warning)(note)
+    return runs
+
+
+def plot_runs(run_dirs, out_dir: str | Path, formats=("pdf", "png"),
+              report: Callable[[str], None] | None = None) -> list[Path]:
     """Every figure the runs make, from their folders only."""
     out_dir = Path(out_dir)
-    runs = [RunData.load(path) for path in run_dirs]
+    runs = open_runs(run_dirs, report)
     by_name = {run.name: run for run in runs}  # the last folder given wins for a name
     written = []
     for run in runs:
@@ -43,7 +58,8 @@ def plot_runs(run_dirs, out_dir: str | Path, formats=("pdf", "png")) -> list[Pat
     return written
 
 
-def plot_illustrations(out_dir: str | Path, formats=("pdf", "png")) -> list[Path]:
+def plot_illustrations(data, out_dir: str | Path, formats=("pdf", "png")) -> list[Path]:
+    """Fig. 1, 3 and 4 from computed optimal sets (``hqpbench.illustrations.compute``)."""
     out_dir = Path(out_dir)
-    return (illustrations.fig1(out_dir, formats) + illustrations.fig3(out_dir, formats)
-            + illustrations.fig4(out_dir, formats))
+    return (illustrations.fig1(data, out_dir, formats) + illustrations.fig3(data, out_dir, formats)
+            + illustrations.fig4(data, out_dir, formats))

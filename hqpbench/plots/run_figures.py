@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import RunFolderError
-from .run_data import RunData
+from ..run_folder import RunFolder
 from .style import COLUMN_WIDTH, pyplot, save
 
 
@@ -18,14 +18,14 @@ def _positive(values: np.ndarray) -> np.ndarray:
     return out
 
 
-def _task(run: RunData, name: str) -> np.ndarray:
+def _task(run: RunFolder, name: str) -> np.ndarray:
     if name not in run.tasks.header:
         raise RunFolderError(f"{run.path}: the run has no task {name!r} (tasks: {', '.join(run.tasks.header[1:])}); "
                              f"is it the right experiment?")
     return run.tasks[name]
 
 
-def fig6(single: RunData, prioritized: RunData, out_dir: Path, formats) -> list[Path]:
+def fig6(single: RunFolder, prioritized: RunFolder, out_dir: Path, formats) -> list[Path]:
     """Reaching and gaze errors over time, single level (top) against prioritized (bottom)."""
     plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(COLUMN_WIDTH, 3.4), sharex=True)
@@ -44,7 +44,7 @@ def fig6(single: RunData, prioritized: RunData, out_dir: Path, formats) -> list[
     return save(fig, out_dir, "fig6_prioritization", formats, columns)
 
 
-def fig7(run: RunData, out_dir: Path, formats) -> list[Path]:
+def fig7(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     """Cost of preparing and solving the stack per step; saturated inequalities per step."""
     plt = pyplot()
     step = run.timing["step"]
@@ -72,7 +72,7 @@ def fig7(run: RunData, out_dir: Path, formats) -> list[Path]:
     return save(fig, out_dir, "fig7_cost_and_saturation", formats, columns)
 
 
-def fig9(run: RunData, out_dir: Path, formats) -> list[Path]:
+def fig9(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     """Scenario 2: task residuals over the iterations."""
     plt = pyplot()
     names = ("attractor", "gaze", "vision field")
@@ -91,7 +91,7 @@ def fig9(run: RunData, out_dir: Path, formats) -> list[Path]:
     return save(fig, out_dir, "fig9_scenario2_residuals", formats, columns)
 
 
-def overview(run: RunData, out_dir: Path, formats) -> list[Path]:
+def overview(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     """Every task's residual, every level's optimal value, and the timings of one run."""
     plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(COLUMN_WIDTH, 4.6), sharex=True)

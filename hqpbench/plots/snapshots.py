@@ -1,5 +1,8 @@
-"""Posture snapshots (Fig. 5, Fig. 8) rendered headless with PyBullet's software renderer from
-the stored q; nothing is simulated, the robot is only placed at recorded configurations."""
+"""Posture snapshots (Fig. 5, Fig. 8) rendered headless with PyBullet's software renderer.
+
+Everything comes from the run folder: the collision shapes and obstacles of scene.json, placed
+at the world poses recorded at each step; the robot is never loaded, nothing is simulated.
+"""
 
 from __future__ import annotations
 
@@ -8,9 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from .._c_output import c_output_silenced
-from ..robot import load_robot
-from ..robot.collision import geometry_type
-from .run_data import RunData
+from ..exceptions import RunFolderError
+from ..run_folder import RunFolder
 from .style import TEXT_WIDTH, pyplot, save
 
 ROBOT_RGBA = (0.62, 0.66, 0.74, 1.0)
@@ -18,63 +20,71 @@ OBSTACLE_RGBA = (0.35, 0.25, 0.2, 1.0)
 TARGET_RGBA = (0.1, 0.7, 0.2, 1.0)
 FIELD_RGBA = (0.9, 0.65, 0.05, 1.0)
 IMAGE = (480, 560)  # width, height [px]
+GEOMETRY = {"sphere": "GEOM_SPHERE", "capsule": "GEOM_CAPSULE", "cylinder": "GEOM_CYLINDER", "box": "GEOM_BOX",
+            "plane": "GEOM_PLANE", "mesh": "GEOM_MESH"}
 
 
-def _targets(config: dict) -> list[list[float]]:
-    out = []
-    for level in [{"tasks": config.get("constraints", [])}] + list(config.get("levels", [])):
-        for task in level.get("tasks", []):
-            if task.get("type") in ("position", "attractor") and "target" in task:
-                out.append(task["target"])
-    return out
-
-
-def _vision_field(config: dict) -> dict | None:
-    for level in config.get("levels", []):
-        for task in level.get("tasks", []):
-            if task.get("type") == "vision_field":
-                return task
-    return None
+def _rotation(quat) -> np.ndarray:
+    x, y, z, w = quat
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 class _Scene:
-    def __init__(self, run: RunData):
-        self.run = run
-        self.model = load_robot(run.config["robot"])
-        pb, cid = self.model._pb, self.model.client
-        self.pb, self.cid = pb, cid
-        for link in range(-1, pb.getNumJoints(self.model.body, physicsClientId=cid)):
-            pb.changeVisualShape(self.model.body, link, rgbaColor=ROBOT_RGBA, physicsClientId=cid)
-        for obstacle in run.config.get("obstacles", []):
-            self._add(obstacle["shape"], obstacle, OBSTACLE_RGBA, obstacle.get("position", (0, 0, 0)),
-                      pb.getQuaternionFromEuler(obstacle.get("rpy", (0, 0, 0))))
-        for target in _targets(run.config):
-            self._add("sphere", {"radius": 0.03}, TARGET_RGBA, target, (0, 0, 0, 1))
-        self.field = _vision_field(run.config)
+    def __init__(self, run: RunFolder):
+        import pybullet
+
+        self.run, self.pb = run, pybullet
+        scene = run.scene
+        self.shape_names, self.shape_poses = run.poses("shapes")
+        self.frame_names, self.frame_poses = run.poses("frames")
+        self.cid = pybullet.connect(pybullet.DIRECT)
+        self.bodies = []
+        for shape in scene["shapes"]:
+            body = self._add(shape["type"], shape, ROBOT_RGBA, (0, 0, 0), (0, 0, 0, 1))
+            self.bodies.append(body)
+        for obstacle in scene["obstacles"]:
+            self._add(obstacle["shape"], obstacle, OBSTACLE_RGBA, obstacle["position"], obstacle["quaternion"])
+        for target in scene["targets"]:
+            self._add("sphere", {"radius": 0.03}, TARGET_RGBA, target["position"], (0, 0, 0, 1))
+        self.targets = [np.asarray(t["position"], dtype=float) for t in scene["targets"]]
+        self.fields = scene["vision_fields"]
         self._field_bodies: list[int] = []
 
     def _add(self, shape, dims, rgba, position, quat):
         pb, cid = self.pb, self.cid
-        visual = pb.createVisualShape(geometry_type(pb, shape), radius=dims.get("radius", 0.0),
-                                      length=dims.get("length", 0.0), halfExtents=dims.get("half_extents", (0, 0, 0)),
-                                      rgbaColor=rgba, physicsClientId=cid)
+        if shape == "mesh" and not dims.get("mesh"):
+            return None  # the mesh file is gone: draw nothing rather than guess
+        kwargs = {"radius": dims.get("radius", 0.0), "length": dims.get("length", 0.0),
+                  "halfExtents": dims.get("half_extents", (0, 0, 0))}
+        if shape == "mesh":
+            kwargs = {"fileName": dims["mesh"], "meshScale": dims.get("scale", (1, 1, 1))}
+        try:
+            visual = pb.createVisualShape(getattr(pb, GEOMETRY[shape]), rgbaColor=rgba, physicsClientId=cid,
+                                          **kwargs)
+        except pb.error:
+            return None
         return pb.createMultiBody(0, -1, visual, basePosition=position, baseOrientation=quat, physicsClientId=cid)
 
-    def place(self, q: np.ndarray) -> None:
-        self.model.update(q, check_limits=False)
-        if self.field is None or self.model.description.camera is None:
-            return
+    def place(self, k: int) -> None:
+        for body, pose in zip(self.bodies, self.shape_poses[k]):
+            if body is not None:
+                self.pb.resetBasePositionAndOrientation(body, pose[:3].tolist(), pose[3:].tolist(),
+                                                        physicsClientId=self.cid)
         for body in self._field_bodies:
             self.pb.removeBody(body, physicsClientId=self.cid)
-        self._field_bodies = self._field_lines()
+        self._field_bodies = [b for field in self.fields for b in self._field_lines(field, k)]
 
-    def _field_lines(self) -> list[int]:
+    def _field_lines(self, field: dict, k: int) -> list[int]:
         """The vision field as 8 thin generator lines (the renderer has no transparency)."""
-        o, rot = self.model.frame_pose(self.model.description.camera.frame)
-        u = rot @ self.model.description.camera.axis
-        targets = [np.asarray(t, dtype=float) for t in _targets(self.run.config)]
-        reach = max(((t - o) @ u for t in targets), default=1.0) + 0.15
-        length = min(float(self.field.get("length", 2.0)), reach)
+        if field["camera"] not in self.frame_names:
+            raise RunFolderError(f"{self.run.path}: frame {field['camera']!r} of the vision field was not recorded")
+        pose = self.frame_poses[k, self.frame_names.index(field["camera"])]
+        o, rot = pose[:3], _rotation(pose[3:])
+        u = rot @ np.asarray(field["axis"], dtype=float)
+        reach = max(((t - o) @ u for t in self.targets), default=1.0) + 0.15
+        length = min(float(field["length"]), reach)
         side = np.cross(u, [0.0, 0.0, 1.0])
         side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([0.0, 1.0, 0.0])
         up = np.cross(side, u)
@@ -84,9 +94,9 @@ class _Scene:
         axis = axis / np.linalg.norm(axis) if np.linalg.norm(axis) > 1e-9 else np.array([1.0, 0.0, 0.0])
         quat = self.pb.getQuaternionFromAxisAngle(axis.tolist(), angle)  # cylinder z onto u
         bodies = []
-        for k in range(8):
-            phi = k * np.pi / 4
-            offset = self.field["radius"] * (np.cos(phi) * side + np.sin(phi) * up)
+        for j in range(8):
+            phi = j * np.pi / 4
+            offset = field["radius"] * (np.cos(phi) * side + np.sin(phi) * up)
             centre = o + offset + 0.5 * length * u
             bodies.append(self._add("cylinder", {"radius": 0.004, "length": length}, FIELD_RGBA,
                                     centre.tolist(), quat))
@@ -101,10 +111,10 @@ class _Scene:
         return np.asarray(rgb, dtype=np.uint8).reshape(h, w, 4)[:, :, :3]
 
     def close(self) -> None:
-        self.model.close()
+        self.pb.disconnect(self.cid)
 
 
-def snapshots(run: RunData, out_dir: Path, formats, name: str, title: str) -> list[Path]:
+def snapshots(run: RunFolder, out_dir: Path, formats, name: str, title: str) -> list[Path]:
     q = run.q.data
     steps = [0, (len(q) - 1) // 2, len(q) - 1]
     with c_output_silenced((1, 2)):
@@ -112,7 +122,7 @@ def snapshots(run: RunData, out_dir: Path, formats, name: str, title: str) -> li
     try:
         images = []
         for k in steps:
-            scene.place(q[k, 1:])
+            scene.place(k)
             images.append(scene.image())
     finally:
         scene.close()

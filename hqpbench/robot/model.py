@@ -265,6 +265,7 @@ class RobotModel:
         self._q = q.copy()
         self.revision += 1  # lets callers cache per-configuration results
         self._link_pos = pos[:, :3]
+        self._link_quat = pos[:, 3:]
         self._link_rot = quaternions_to_matrices(pos[:, 3:])
         self._joint_origin = self._link_pos[self._child_row]  # (nq, 3)
         self._joint_axis = axis = np.einsum("kij,kj->ki", self._link_rot[self._child_row], self._local_axis)
@@ -279,6 +280,18 @@ class RobotModel:
     def link_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         r = self.link_row(name)
         return self._link_pos[r].copy(), self._link_rot[r].copy()
+
+    def link_frames(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World positions (k, 3), rotations (k, 3, 3) and quaternions (k, 4) of link rows (k,)."""
+        return self._link_pos[rows], self._link_rot[rows], self._link_quat[rows]
+
+    @cached_property
+    def collision_shapes(self):
+        """Every ``<collision>`` element of the URDF (``poses.CollisionShape``), in document order."""
+        from .poses import collision_shapes
+
+        source = Path(self.description.urdf)
+        return tuple(collision_shapes(urdf_io.parse(source), source.parent))
 
     def frame_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """World position (3,) and rotation (3, 3) of a named frame or link."""

@@ -73,3 +73,11 @@ class Task(ABC):
     def residual(self) -> float:
         e = self.error()
         return float(np.linalg.norm(e if self.kind == "equality" else np.maximum(e, 0.0)))
+
+    def margin(self) -> float:
+        """-max g(q) for an inequality task: the room left before its most active row binds
+        (negative when violated; nan when it has no rows); nan for an equality task."""
+        if self.kind != "inequality":
+            return float("nan")
+        e = self.error()
+        return float(-np.max(e)) if e.size else float("nan")

@@ -4,18 +4,18 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..exceptions import TaskError
 from ..robot import RobotModel
 from ..robot.description import rpy_matrix
+from ..robot.poses import rotation_vector
 from .base import Task, TaskRows, bounded
 from .position_task import as_point
 
 
 def rotation_error(rotation: np.ndarray, target: np.ndarray) -> np.ndarray:
     """World-frame rotation vector of R R_t^T (zero at the target)."""
-    return Rotation.from_matrix(rotation @ target.T).as_rotvec()
+    return rotation_vector(rotation @ target.T)
 
 
 def as_rotation(name: str, value) -> np.ndarray:

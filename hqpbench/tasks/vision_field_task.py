@@ -59,6 +59,11 @@ class VisionFieldTask(Task):
         *_, s, d, _ = self._geometry()
         return float(max(self.radius - d, 0.0)) if 0.0 <= s <= self.length else 0.0
 
+    def margin(self) -> float:
+        """d - r inside the cylinder's extent; nan beyond its ends, where the field does not apply."""
+        *_, s, d, _ = self._geometry()
+        return float(d - self.radius) if 0.0 <= s <= self.length else float("nan")
+
     def compute(self) -> TaskRows:
         o, u, p, s, d, n = self._geometry()
         J_h = self.model.frame_jacobian(self.frame)[:3]

@@ -1,0 +1,88 @@
+"""What a run folder's readers draw without the robot: scene.json and the poses recorded per step.
+
+The shapes are the URDF's collision elements, the frames those the tasks act on (hands, the
+camera); their world poses are recorded at every step (``robot.poses``), so that snapshots,
+the viewer and videos never reload the robot or re-simulate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..robot.description import rpy_matrix
+from ..robot.poses import PoseRecorder, matrix_to_quaternion
+from .builder import Experiment
+
+FRAME_KEYS = {"position": "frame", "orientation": "frame", "pose": "frame", "attractor": "frame",
+              "vision_field": "frame"}
+
+
+@dataclass
+class Scene:
+    data: dict  # scene.json
+    shape_names: list[str]
+    frame_names: list[str]
+    shapes: PoseRecorder
+    frames: PoseRecorder
+
+
+def _obstacle(o: dict) -> dict:
+    rpy = o.get("rpy", (0.0, 0.0, 0.0))
+    out = {"name": o["name"], "shape": o["shape"], "position": list(o.get("position", (0.0, 0.0, 0.0))),
+           "rpy": list(rpy), "quaternion": matrix_to_quaternion(rpy_matrix(rpy)).tolist()}
+    for key in ("radius", "length"):
+        if key in o:
+            out[key] = o[key]
+    if "half_extents" in o:
+        out["half_extents"] = list(o["half_extents"])
+    return out
+
+
+def build_scene(exp: Experiment) -> Scene:
+    model, config = exp.model, exp.config
+    camera = model.description.camera
+    frames, targets, gaze, fields = [], [], [], []
+
+    def frame(name):
+        if name not in frames:
+            frames.append(name)
+
+    for level in config.levels:
+        for spec in level.tasks:
+            p = spec.params
+            if spec.type in FRAME_KEYS:
+                frame(p[FRAME_KEYS[spec.type]])
+            if spec.type in ("position", "attractor") and p.get("target") is not None:
+                targets.append({"task": spec.name, "type": spec.type, "frame": p["frame"],
+                                "position": [float(v) for v in p["target"]]})
+            if spec.type == "pose" and p.get("position") is not None:
+                targets.append({"task": spec.name, "type": spec.type, "frame": p["frame"],
+                                "position": [float(v) for v in p["position"]]})
+            if spec.type in ("gaze", "vision_field") and camera is not None:
+                frame(camera.frame)
+            if spec.type == "gaze" and camera is not None:
+                gaze.append({"task": spec.name, "target": [float(v) for v in p["target"]], "camera": camera.frame,
+                             "axis": camera.axis.tolist(), "axis_length": p["axis_length"]})
+            if spec.type == "vision_field" and camera is not None:
+                fields.append({"task": spec.name, "frame": p["frame"], "camera": camera.frame,
+                               "axis": camera.axis.tolist(), "radius": p["radius"], "length": p["length"]})
+    shapes = list(model.collision_shapes)
+    data = {
+        "robot": config.robot,
+        "floating": model.description.floating,
+        "shapes": [s.as_dict() for s in shapes],
+        "obstacles": [_obstacle(o) for o in config.obstacles],
+        "frames": frames,
+        "targets": targets,
+        "gaze": gaze,
+        "vision_fields": fields,
+        "camera": None if camera is None else {"frame": camera.frame, "axis": camera.axis.tolist()},
+    }
+    return Scene(data, [s.name for s in shapes], frames, PoseRecorder.for_shapes(model, shapes),
+                 PoseRecorder.for_frames(model, frames))
+
+
+def pose_row(recorder: PoseRecorder) -> np.ndarray:
+    return recorder.poses().reshape(-1)

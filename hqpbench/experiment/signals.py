@@ -1,0 +1,62 @@
+"""SIGINT, SIGTERM and SIGHUP during a run: the first stops the loop, later ones wait.
+
+The first signal raises ``RunInterrupted`` (a KeyboardInterrupt) inside the control loop, so
+the run ends as "interrupted" with every step kept; any further signal (a second Ctrl-C 0.3 s
+later, a SIGTERM from a scheduler) is only noted while the folder's final files are written,
+so it cannot leave them half written.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+
+SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """A run stopped by a signal; ``signum`` says which (exit status 128 + signum)."""
+
+    def __init__(self, signum: int):
+        self.signum = signum
+        super().__init__(self.signal_name)
+
+    @property
+    def signal_name(self) -> str:
+        return signal_name(self.signum)
+
+
+def signal_name(signum: int) -> str:
+    return signal.Signals(signum).name
+
+
+class _Handler:
+    def __init__(self):
+        self.armed = True  # the next signal raises; once it has, signals are only noted
+        self.noted: int | None = None
+
+    def __call__(self, signum, frame):
+        if self.armed:
+            self.armed = False
+            raise RunInterrupted(signum)
+        self.noted = signum
+
+    def hold(self) -> None:
+        """From now on, note signals instead of raising them."""
+        self.armed = False
+
+
+@contextlib.contextmanager
+def interrupt_signals():
+    """Install the handler for the run (main thread only; elsewhere signals are not ours)."""
+    handler = _Handler()
+    if threading.current_thread() is not threading.main_thread():
+        yield handler
+        return
+    previous = {sig: signal.signal(sig, handler) for sig in SIGNALS}
+    try:
+        yield handler
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)

@@ -1,0 +1,31 @@
+"""The run folder: a documented, versioned, self-describing format (``format.py`` says it all).
+
+This package is the contract itself and imports nothing of hqpbench but its exceptions: the
+control loop writes with ``RunWriter``; plots, CAN replay, paper, benchmarks and users' scripts
+read with ``RunFolder``, without importing the loop.
+"""
+
+from .format import FORMAT_VERSION, StreamSpec, stream_specs
+from .listing import RunEntry, list_runs
+from .reader import RunFolder, Series, read_csv
+from .summary import summarize
+from .writer import DiskFullError, RunWriter, csv_bytes, new_run_dir, now, write_json, write_yaml
+
+__all__ = [
+    "FORMAT_VERSION",
+    "DiskFullError",
+    "RunEntry",
+    "RunFolder",
+    "RunWriter",
+    "Series",
+    "StreamSpec",
+    "csv_bytes",
+    "list_runs",
+    "new_run_dir",
+    "now",
+    "read_csv",
+    "stream_specs",
+    "summarize",
+    "write_json",
+    "write_yaml",
+]

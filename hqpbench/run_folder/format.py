@@ -1,0 +1,114 @@
+"""The run folder format, version 2: the one contract between the control loop and its readers.
+
+Layout::
+
+    RUN/
+      manifest.json   format_version (2), hqpbench and package versions, git commit and dirty
+                      flag, source digest, platform, command, pid and host of the writer,
+                      started / ended, status, error, dt, steps planned and completed, the task
+                      table, the joint names, actuated_joints (names, first q column, limits),
+                      ``series`` (the index of the streams below) and, once the run has ended,
+                      ``files``: the size and SHA-256 of every data file
+      config.yaml     the resolved experiment (after --set overrides)
+      overrides.yaml  the --set overrides, in order
+      scene.json      what readers draw without the robot: every collision shape (link, type,
+                      dimensions, mesh file), the obstacles, the targets, the gaze and the
+                      vision field, the frames whose poses are recorded
+      heartbeat       touched at every flush while the run is going
+      series/*.bin    the streams, appended while the run goes (below)
+      q.csv qdot.csv tasks.csv margins.csv levels.csv timing.csv
+                      the same numbers as CSV, for people and spreadsheets ('%.17g', exact),
+                      written when the run ends
+      summary.json    final and worst residuals, worst margins, timing medians, status
+
+Streams: raw little-endian rows, C order, no header (the index in the manifest names the dtype
+and the columns), appended and flushed at least every ``FLUSH_SECONDS`` of wall time and every
+``FLUSH_STEPS`` steps, so a killed writer loses at most the last second. ``np.fromfile(path,
+dtype).reshape(-1, len(columns))`` reads one; a partial last row (the writer died mid-write)
+is dropped by the reader. State streams have one row per configuration q_0 .. q_N (N + 1
+rows once the run completed), step streams one row per solved step 0 .. N-1:
+
+| stream  | rows  | dtype   | columns                                                            |
+|---------|-------|---------|--------------------------------------------------------------------|
+| q       | state | float64 | q per joint, free-flyer first [m or rad]                           |
+| tasks   | state | float64 | residual of every task: ||f|| or ||max(0, g)|| (task units)        |
+| margins | state | float64 | every inequality task's margin -max(g) (> 0: room left; nan: the   |
+|         |       |         | task does not apply, e.g. a vision field beyond its ends)          |
+| shapes  | state | float32 | world pose of every collision shape of scene.json: x y z [m] and   |
+|         |       |         | the quaternion qx qy qz qw, 7 columns a shape                      |
+| frames  | state | float32 | world pose of every frame of scene.json, 7 columns a frame         |
+| qdot    | step  | float64 | qdot per joint [m/s or rad/s]                                      |
+| levels  | step  | float64 | value:<level> (optimal value), saturated:<level> (inequality rows  |
+|         |       |         | with C qdot >= d - 1e-6), saturated:total, worst_margin:<level>    |
+|         |       |         | (min of d - C qdot over the level's inequality rows; nan if none)  |
+| timing  | step  | float64 | kinematics, build, solve, record, total [s] (not deterministic)    |
+
+The CSV files add the time ``t = k dt`` [s] as their first column (timing.csv: ``step``).
+
+Why raw binary streams: appending a 250-value row as text ('%.17g' or repr) took 126-163 us a
+step on the development machine, about 10 % of a Scenario-1 step with the direct backend;
+appending the same row as bytes took 2.8 us. The CSV files are derived once at the end.
+
+Status: ``running`` while the writer lives; ``completed``, ``failed`` (solver failure,
+non-finite velocity, full disk, bus error) or ``interrupted`` (SIGINT, SIGTERM, SIGHUP) once
+it ended. A reader reports a ``running`` folder whose writer is gone (same host and its pid no
+longer alive, or the heartbeat older than ``STALE_SECONDS``) as ``crashed``, and still reads
+every complete step.
+
+Everything but timing and manifest.json is byte-identical for the same experiment file and
+hqpbench version. Format 1 (CSV files and series.npz, no streams) is still read.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
+FLUSH_SECONDS = 0.5  # [s] at most this much wall time between flushes while steps are computed
+FLUSH_STEPS = 256  # and at most this many steps
+STALE_SECONDS = 120.0  # [s] a running folder whose heartbeat is older than this is crashed
+STATUSES = ("running", "completed", "failed", "interrupted")
+ENDED = ("completed", "failed", "interrupted")
+TIMING_COLUMNS = ("kinematics", "build", "solve", "record", "total")
+POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
+MAX_MANIFEST_BYTES = 16 * 2**20  # a manifest is a few kB; anything larger is not one
+CSV_EXPORTS = ("q", "qdot", "tasks", "margins", "levels", "timing")
+
+
+@dataclass(frozen=True)
+class StreamSpec:
+    """One stream of the index: name, numpy dtype string, column names, "state" or "step" rows."""
+
+    name: str
+    dtype: str
+    columns: tuple[str, ...]
+    rows: str
+
+    @property
+    def file(self) -> str:
+        return f"series/{self.name}.bin"
+
+    def as_dict(self) -> dict:
+        return {"file": self.file, "dtype": self.dtype, "columns": list(self.columns), "rows": self.rows}
+
+
+def pose_columns(names) -> tuple[str, ...]:
+    return tuple(f"{name}:{c}" for name in names for c in POSE_COLUMNS)
+
+
+def stream_specs(joints, tasks, inequality_tasks, levels, shapes, frames) -> dict[str, StreamSpec]:
+    """The streams of a run with these joints, tasks, levels, shapes and frames."""
+    level_cols = ([f"value:{n}" for n in levels] + [f"saturated:{n}" for n in levels] + ["saturated:total"]
+                  + [f"worst_margin:{n}" for n in levels])
+    specs = [
+        StreamSpec("q", "<f8", tuple(joints), "state"),
+        StreamSpec("tasks", "<f8", tuple(tasks), "state"),
+        StreamSpec("margins", "<f8", tuple(inequality_tasks), "state"),
+        StreamSpec("shapes", "<f4", pose_columns(shapes), "state"),
+        StreamSpec("frames", "<f4", pose_columns(frames), "state"),
+        StreamSpec("qdot", "<f8", tuple(joints), "step"),
+        StreamSpec("levels", "<f8", tuple(level_cols), "step"),
+        StreamSpec("timing", "<f8", TIMING_COLUMNS, "step"),
+    ]
+    return {spec.name: spec for spec in specs}

@@ -1,0 +1,292 @@
+"""Writing a run folder: streams appended as steps are computed, derived files replaced atomically.
+
+The writer never holds more than the last flush interval in memory, so a SIGKILL loses at most
+that; every file that is rewritten (manifest, CSV exports, summary) goes through a temporary
+file and ``os.replace``, so a reader, or a second Ctrl-C, never sees half of one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import hashlib
+import json
+import logging
+import os
+import re
+import signal
+import socket
+import threading
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..exceptions import RunFolderError
+from .format import CSV_EXPORTS, FLUSH_SECONDS, FLUSH_STEPS, FORMAT_VERSION, StreamSpec
+
+log = logging.getLogger(__name__)
+BALLAST_BYTES = 256 * 1024  # freed when the disk is full, so that the final manifest still fits
+
+
+class DiskFullError(RunFolderError, OSError):
+    """The run folder's disk is full: the run stops, marked failed."""
+
+
+def now() -> str:
+    """The manifest's clock: UTC, ISO 8601, to the second."""
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def new_run_dir(parent: str | Path, name: str) -> Path:
+    """A fresh folder ``parent/name-YYYYmmdd-HHMMSS[-k]``; existing folders are never reused."""
+    parent = Path(parent)
+    safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", name)[:80] or "run"
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        for k in range(1000):
+            path = parent / (f"{safe}-{stamp}" + (f"-{k}" if k else ""))
+            try:
+                path.mkdir()
+                return path
+            except FileExistsError:
+                continue
+    except OSError as exc:
+        raise RunFolderError(f"{parent}: cannot create a run folder there: {exc.strerror or exc}") from None
+    raise RunFolderError(f"{parent}: cannot create a new run folder (1000 folders named {safe}-{stamp}-*)")
+
+
+def _replace(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)  # atomic: a reader never sees half a file
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def write_json(path: Path, data: dict) -> None:
+    _replace(path, (json.dumps(data, indent=2, allow_nan=False) + "\n").encode())
+
+
+def write_yaml(path: Path, data) -> None:
+    _replace(path, yaml.safe_dump(data, sort_keys=False, allow_unicode=True).encode())
+
+
+def csv_bytes(header: list[str], columns: np.ndarray) -> bytes:
+    """Columns as repr-exact floats ('%.17g'), so that the CSV equals the stream bit for bit."""
+    lines = [",".join(header)]
+    for row in np.atleast_2d(columns).tolist():
+        lines.append(",".join("nan" if v != v else format(v, ".17g") for v in row))
+    return ("\n".join(lines) + "\n").encode()
+
+
+def sha256_file(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _disk_error(exc: OSError, path: Path) -> RunFolderError:
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return DiskFullError(f"{path}: the disk is full ({exc.strerror})")
+    return RunFolderError(f"{path}: cannot write: {exc.strerror or exc}")
+
+
+class _DeferredSignals:
+    """SIGINT, SIGTERM and SIGHUP held back while the folder's final files are written."""
+
+    SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
+
+    def __init__(self):
+        self.received: int | None = None
+        self._previous: dict = {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                self._previous[sig] = signal.signal(sig, self._note)
+        return self
+
+    def _note(self, signum, frame):
+        self.received = signum
+
+    def __exit__(self, *exc):
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        return False
+
+
+class RunWriter:
+    """One run folder being written.
+
+    ``create`` writes the manifest (status running), the configuration and the scene; ``state``
+    and ``step`` append one row to each of their streams; ``finish`` writes the exports, the
+    summary and the final manifest.
+    """
+
+    def __init__(self, path: Path, manifest: dict, streams: dict[str, StreamSpec]):
+        self.path = path
+        self.manifest = manifest
+        self.streams = streams
+        self._files = {}
+        self._pending: dict[str, list[bytes]] = {name: [] for name in streams}
+        self._pending_steps = 0
+        self._last_flush = time.monotonic()
+        self.states = 0  # rows appended to the state streams
+        self.steps = 0  # rows appended to the step streams
+        self.finished = False
+
+    @classmethod
+    def create(cls, parent: str | Path, name: str, manifest: dict, config, overrides: list[str],
+               streams: dict[str, StreamSpec], scene: dict) -> RunWriter:
+        path = new_run_dir(parent, name)
+        manifest = dict(manifest, format_version=FORMAT_VERSION, pid=os.getpid(), host=socket.gethostname(),
+                        status="running", series={n: s.as_dict() for n, s in streams.items()}, files=None)
+        writer = cls(path, manifest, streams)
+        try:
+            (path / "series").mkdir()
+            write_yaml(path / "config.yaml", config)
+            write_yaml(path / "overrides.yaml", overrides)
+            write_json(path / "scene.json", scene)
+            with open(path / ".ballast", "wb") as f:
+                f.write(b"\0" * BALLAST_BYTES)
+            for stream in streams.values():
+                writer._files[stream.name] = open(path / stream.file, "ab", buffering=0)
+            (path / "heartbeat").write_bytes(b"")
+            write_json(path / "manifest.json", manifest)
+        except OSError as exc:
+            writer._close_files()
+            raise _disk_error(exc, path) from None
+        return writer
+
+    # -- appending -----------------------------------------------------------------------------
+    def _append(self, kind: str, rows: dict[str, np.ndarray]) -> None:
+        for name, values in rows.items():
+            spec = self.streams[name]
+            if spec.rows != kind:
+                raise ValueError(f"stream {name} has {spec.rows} rows, not {kind} rows")
+            row = np.ascontiguousarray(values, dtype=spec.dtype).reshape(-1)
+            if len(row) != len(spec.columns):
+                raise ValueError(f"stream {name}: {len(row)} values for {len(spec.columns)} columns")
+            self._pending[name].append(row.tobytes())
+
+    def state(self, **rows: np.ndarray) -> None:
+        """One row of every state stream (q_k, residuals, margins, poses)."""
+        self._append("state", rows)
+        self.states += 1
+
+    def step(self, **rows: np.ndarray) -> None:
+        """One row of every step stream (qdot_k, levels, timing); flushes when due."""
+        self._append("step", rows)
+        self.steps += 1
+        self._pending_steps += 1
+        if self._pending_steps >= FLUSH_STEPS or time.monotonic() - self._last_flush >= FLUSH_SECONDS:
+            self.flush()
+
+    def flush(self) -> None:
+        """Hand every pending row to the operating system (it survives the process), touch the heartbeat."""
+        try:
+            for name, chunks in self._pending.items():
+                if chunks:
+                    data = b"".join(chunks)
+                    chunks.clear()
+                    view = memoryview(data)
+                    while view:  # a raw file may take part of a write
+                        view = view[self._files[name].write(view):]
+            os.utime(self.path / "heartbeat")
+        except OSError as exc:
+            for chunks in self._pending.values():
+                chunks.clear()
+            raise _disk_error(exc, self.path) from None
+        self._pending_steps = 0
+        self._last_flush = time.monotonic()
+
+    def _close_files(self) -> None:
+        for f in self._files.values():
+            with contextlib.suppress(OSError):
+                f.close()
+        self._files.clear()
+
+    # -- ending --------------------------------------------------------------------------------
+    def finish(self, status: str, error: str | None, summary_of) -> int | None:
+        """Write the exports, ``summary_of(RunFolder)`` as summary.json and the final manifest.
+
+        SIGINT, SIGTERM and SIGHUP are held back meanwhile; the one received, if any, is
+        returned so that the caller can act on it once the folder is whole. A full disk here
+        still leaves a readable folder: the ballast is freed for the manifest, and the streams
+        are the data.
+        """
+        from .reader import RunFolder
+
+        with _DeferredSignals() as deferred:
+            notes = []
+            try:
+                self.flush()
+            except RunFolderError as exc:
+                status, error = "failed", _joined(error, str(exc))
+            self._close_files()
+            try:
+                run = RunFolder.open(self.path, verify=False)
+                self._write_exports(run)
+                write_json(self.path / "summary.json", _finite(summary_of(run, status)))
+            except OSError as exc:
+                status, error = "failed", _joined(error, str(_disk_error(exc, self.path)))
+                notes.append("exports not written")
+            except RunFolderError as exc:
+                status, error = "failed", _joined(error, str(exc))
+            with contextlib.suppress(OSError):
+                (self.path / ".ballast").unlink()
+            self.manifest.update(status=status, error=error, files=self._file_table())
+            if notes:
+                self.manifest["notes"] = notes
+            self.manifest["ended"] = now()
+            try:
+                write_json(self.path / "manifest.json", self.manifest)
+            except OSError as exc:
+                log.error("%s: the final manifest could not be written (%s); readers will call the run crashed",
+                          self.path, exc)
+            self.finished = True
+        return deferred.received
+
+    def _write_exports(self, run) -> None:
+        for name in CSV_EXPORTS:
+            series = run.series(name)
+            _replace(self.path / f"{name}.csv", csv_bytes(series.header, series.data))
+
+    def _file_table(self) -> dict:
+        names = ["config.yaml", "overrides.yaml", "scene.json", "summary.json"]
+        names += [spec.file for spec in self.streams.values()] + [f"{n}.csv" for n in CSV_EXPORTS]
+        table = {}
+        for name in names:
+            path = self.path / name
+            if path.is_file():
+                table[name] = {"bytes": path.stat().st_size, "sha256": sha256_file(path)}
+        return table
+
+    def abandon(self) -> None:
+        """Close the streams without ending the run (tests simulate a crash with it)."""
+        self._close_files()
+
+
+def _joined(first: str | None, second: str) -> str:
+    return second if not first else f"{first}; {second}"
+
+
+def _finite(value):
+    """JSON without NaN or infinity: non-finite floats become null."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
