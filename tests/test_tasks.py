@@ -188,3 +188,29 @@ def test_bad_task_arguments(robot):
         PositionTask(robot, "hand", [0, 0, 0], gain=1.0)
     with pytest.raises(RobotModelError, match="unknown joint 'ELBOW'"):
         PostureTask(robot, robot.half_sitting(), 1.0, joints=["ELBOW"])
+
+
+def test_margins_are_the_room_left_before_the_closest_bound(robot, world):
+    """A run records each inequality task's margin -max g: for the dampers, the smallest
+    distance minus d_min from the closest points themselves; for joint limits, the nearest limit."""
+    pairs = list(robot.description.collision_pairs) + [("HEAD_LINK1_capsule", "bar")]
+    task = CollisionTask(world, pairs, GAIN, d_min=0.03)
+    limits = JointLimitTask(robot, GAIN)
+    field = VisionFieldTask(robot, "r_hand", 0.14, GAIN, length=2.0)
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        robot.update(random_configuration(robot, rng), check_limits=False)
+        distances = world.closest_points(pairs).distance
+        assert task.margin() == pytest.approx(distances.min() - 0.03, abs=1e-12)
+        assert task.residual() == pytest.approx(np.linalg.norm(np.maximum(0.03 - distances, 0)), abs=1e-12)
+        q = robot.q[robot.n_virtual:]
+        lo, hi = robot.lower[robot.n_virtual:], robot.upper[robot.n_virtual:]
+        assert limits.margin() == pytest.approx(min((q - lo).min(), (hi - q).min()), abs=1e-12)
+        o, rot = robot.frame_pose(robot.description.camera.frame)
+        u = rot @ robot.description.camera.axis
+        p = robot.frame_position("r_hand")
+        s = (p - o) @ u
+        d = np.linalg.norm(p - o - s * u)
+        expected = d - 0.14 if 0 <= s <= 2.0 else None
+        assert (np.isnan(field.margin()) if expected is None else field.margin() == pytest.approx(expected))
+    assert np.isnan(PositionTask(robot, "r_hand", [0.5, 0, 1], GAIN).margin())  # equality tasks have none

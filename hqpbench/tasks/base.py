@@ -71,13 +71,16 @@ class Task(ABC):
         """f(q) for an equality task, g(q) for an inequality task."""
 
     def residual(self) -> float:
-        e = self.error()
-        return float(np.linalg.norm(e if self.kind == "equality" else np.maximum(e, 0.0)))
+        return self.measures()[0]
 
     def margin(self) -> float:
         """-max g(q) for an inequality task: the room left before its most active row binds
         (negative when violated; nan when it has no rows); nan for an equality task."""
-        if self.kind != "inequality":
-            return float("nan")
+        return self.measures()[1]
+
+    def measures(self) -> tuple[float, float]:
+        """(residual, margin) from one evaluation of f or g: what a run records at every state."""
         e = self.error()
-        return float(-np.max(e)) if e.size else float("nan")
+        if self.kind == "equality":
+            return float(np.linalg.norm(e)), float("nan")
+        return float(np.linalg.norm(np.maximum(e, 0.0))), (float(-np.max(e)) if e.size else float("nan"))

@@ -54,15 +54,13 @@ class VisionFieldTask(Task):
         *_, d, _ = self._geometry()
         return np.array([self.radius - d])
 
-    def residual(self) -> float:
-        """max(0, r - d) inside the cylinder's extent, 0 beyond its ends."""
+    def measures(self) -> tuple[float, float]:
+        """Residual max(0, r - d) and margin d - r inside the cylinder's extent; beyond its ends
+        the field does not apply: residual 0, margin nan."""
         *_, s, d, _ = self._geometry()
-        return float(max(self.radius - d, 0.0)) if 0.0 <= s <= self.length else 0.0
-
-    def margin(self) -> float:
-        """d - r inside the cylinder's extent; nan beyond its ends, where the field does not apply."""
-        *_, s, d, _ = self._geometry()
-        return float(d - self.radius) if 0.0 <= s <= self.length else float("nan")
+        if not 0.0 <= s <= self.length:
+            return 0.0, float("nan")
+        return float(max(self.radius - d, 0.0)), float(d - self.radius)
 
     def compute(self) -> TaskRows:
         o, u, p, s, d, n = self._geometry()
