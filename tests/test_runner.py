@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -143,3 +144,141 @@ def test_memory_follows_the_steps_computed_not_the_steps_planned(tmp_path):
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert peak < 100e6  # preallocating 10^7 rows of q alone would take 2.7 GB
+
+
+def _start_run(tmp_path, *args, steps=100000):
+    return subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "run", str(SCENARIO), "-o", str(tmp_path),
+                             "--set", f"steps={steps}", "--backend", "direct", "--quiet", *args], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_steps(run_parent, rows, timeout=120):
+    import time
+
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        streams = list(run_parent.glob("*/series/qdot.bin"))
+        if streams and streams[0].stat().st_size >= rows * 34 * 8:
+            return streams[0].parent.parent
+        time.sleep(0.05)
+    raise AssertionError("the run never wrote its first steps")
+
+
+KILLED_WRITER = """
+import sys, time
+from hqpbench.experiment import load_experiment, run_experiment
+config = load_experiment(sys.argv[1], [("steps", 100000)])
+def on_step(info):  # the test's own clock: a line per step computed
+    sys.stdout.write(f"{info.step}\\n")
+    sys.stdout.flush()
+run_experiment(config, out_dir=sys.argv[2], on_step=on_step, backend="direct")
+"""
+
+
+def test_sigkill_loses_at_most_the_last_second_and_readers_still_read_the_folder(tmp_path):
+    import signal
+    import threading
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-c", KILLED_WRITER, str(SCENARIO), str(tmp_path / "runs")], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen = []  # (wall time, step) as the writer reported them
+
+    def read():
+        for line in proc.stdout:
+            seen.append((time.monotonic(), int(line)))
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 120
+    while (not seen or seen[-1][0] - seen[0][0] < 3.0) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    killed = time.monotonic()
+    proc.wait(timeout=30)
+    reader.join(timeout=10)
+    done_before = max(k for t, k in seen if t <= killed - 1.0) + 1  # steps completed > 1 s before the kill
+    (path,) = (tmp_path / "runs").iterdir()
+    run = RunFolder.open(path)
+    assert run.status == "crashed" and run.steps >= done_before > 100
+    n = run.states - 1  # configurations reached by a recorded step
+    assert n in (run.steps - 1, run.steps)
+    np.testing.assert_allclose(run.q.data[1:n + 1, 1:], run.q.data[:n, 1:] + 0.01 * run.qdot.data[:n, 1:],
+                               atol=1e-12)  # a consistent prefix: each q follows from the recorded qdot
+    plot = subprocess.run([sys.executable, "-m", "hqpbench.cli", "plot", str(path), "-o", str(tmp_path / "p"),
+                           "--format", "png"], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert plot.returncode == 0, plot.stderr
+    assert "status crashed" in plot.stderr and f"{run.steps} complete steps" in plot.stderr
+    assert "Traceback" not in plot.stderr
+    stream = subprocess.run([sys.executable, "-m", "hqpbench.cli", "stream", str(path), "--fast",
+                             "--interface", "virtual", "--channel", "killed", "--log", str(tmp_path / "sent.log")],
+                            capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert stream.returncode == 0, stream.stderr
+    assert f"streamed {n} steps" in stream.stdout and "status crashed" in stream.stderr  # command k needs q_k+1
+    listing = subprocess.run([sys.executable, "-m", "hqpbench.cli", "runs", str(tmp_path / "runs"), "--json"],
+                             capture_output=True, text=True, cwd=ROOT, timeout=120)
+    (entry,) = json.loads(listing.stdout)
+    assert entry["status"] == "crashed" and entry["steps"] == run.steps
+
+
+@pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGHUP", 129)])
+def test_sigterm_and_sighup_end_the_run_as_interrupted(tmp_path, sig, code):
+    import signal
+
+    proc = _start_run(tmp_path)
+    _wait_for_steps(tmp_path, 300)
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and f"interrupted ({sig})" in err
+    (path,) = tmp_path.iterdir()
+    run = RunFolder.open(path)  # checks every file's size and checksum against the manifest
+    assert run.status == "interrupted" and run.manifest["error"].startswith(f"{sig} at step")
+    assert len(run.qdot) == run.manifest["steps_completed"] == run.steps > 300
+    _, qdot = read_csv(path / "qdot.csv")
+    assert len(qdot) == run.steps
+
+
+@pytest.mark.parametrize("gap", [0.05, 0.3])
+def test_a_second_ctrl_c_during_the_final_write_cannot_corrupt_it(tmp_path, gap):
+    import signal
+    import time
+
+    proc = _start_run(tmp_path)
+    _wait_for_steps(tmp_path, 3000)  # enough steps that writing the CSV files takes a while
+    proc.send_signal(signal.SIGINT)
+    time.sleep(gap)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    (path,) = tmp_path.iterdir()
+    run = RunFolder.open(path)
+    assert run.status == "interrupted" and run.steps == run.manifest["steps_completed"] >= 3000
+    assert not list(path.glob(".*.tmp"))
+
+
+def test_a_full_disk_fails_the_run_with_one_line_and_a_readable_folder(tmp_path):
+    import os
+
+    if os.geteuid() != 0:
+        pytest.skip("mounting a small tmpfs needs root")
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=3m", "tmpfs", str(disk)], capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode().strip()}")
+    try:
+        proc = _start_run(disk)
+        out, err = proc.communicate(timeout=300)
+        assert proc.returncode == 3, err
+        assert "Traceback" not in err
+        (line,) = [line for line in err.splitlines() if line.startswith("error:")]
+        assert "the disk is full" in line
+        (path,) = disk.iterdir()
+        run = RunFolder.open(path)
+        assert run.status == "failed" and "disk is full" in run.manifest["error"]
+        assert run.steps == run.manifest["steps_completed"] > 100
+        assert f"status: failed after {run.steps} of 100000 steps" in out
+    finally:
+        subprocess.run(["umount", str(disk)], check=False)

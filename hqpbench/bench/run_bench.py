@@ -14,7 +14,7 @@ import numpy as np
 from ..experiment import load_experiment, run_experiment
 from ..run_folder import RunFolder
 
-PARTS = ("kinematics", "build", "solve", "record", "total")
+PARTS = ("kinematics", "build", "solve", "residuals", "record", "total")
 
 
 def run_step_benchmark(experiment: str | Path, steps: int, backends=("direct", "cvxpy")) -> dict[str, dict]:
@@ -30,7 +30,8 @@ def run_step_benchmark(experiment: str | Path, steps: int, backends=("direct", "
 
 
 def record_share(result: dict) -> float:
-    """Median share of a step spent recording (residuals, margins, poses, appending to the folder)."""
+    """Median share of a step spent recording what readers need beyond the residuals (margins,
+    poses, appending to the run folder's streams)."""
     timing = result["timing"]
     return float(np.median(timing["record"] / timing["total"]))
 
@@ -53,7 +54,7 @@ def format_report(experiment: str, results: dict[str, dict]) -> str:
             row += f"{np.median(values):>14.3f}{np.percentile(values, 95):>8.3f}"
         lines.append(row)
     for backend, r in results.items():
-        lines.append(f"  {backend}: recording (residuals, margins, poses, run-folder streams) takes "
+        lines.append(f"  {backend}: recording (margins, poses, appending to the run folder) takes "
                      f"{100 * record_share(r):.1f} % of a step (median; target < 5 % with direct)")
     if {"direct", "cvxpy"} <= set(results):
         ratio = np.median(results["cvxpy"]["timing"]["total"]) / np.median(results["direct"]["timing"]["total"])

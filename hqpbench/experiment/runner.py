@@ -59,33 +59,31 @@ class _Recorder:
     def __init__(self, exp: Experiment, writer: rf.RunWriter, scene: Scene):
         self.exp, self.writer, self.scene = exp, writer, scene
         self.tasks = [task for _, task in exp.tasks]
-        self.inequalities = [task for task in self.tasks if task.kind == "inequality"]
+        self.inequalities = [i for i, task in enumerate(self.tasks) if task.kind == "inequality"]
         self.names = [task.name for task in self.tasks]
         self.done = 0  # solved steps
-        self.record_time = 0.0  # [s] spent recording since the last step row
+        self.residual_time = self.record_time = 0.0  # [s] of the last state
 
     def state(self) -> dict[str, float]:
         t0 = time.perf_counter()
-        residuals = [task.residual() for task in self.tasks]
-        self.writer.state(q=self.exp.model.q, tasks=residuals, margins=[t.margin() for t in self.inequalities],
-                          shapes=self.scene.shapes.poses(), frames=self.scene.frames.poses())
-        self.record_time += time.perf_counter() - t0
+        measures = [task.measures() for task in self.tasks]  # (residual, margin), one f or g each
+        t1 = time.perf_counter()
+        residuals = [r for r, _ in measures]
+        shapes, frames = self.scene.poses()
+        self.writer.state(q=self.exp.model.q, tasks=residuals, margins=[measures[i][1] for i in self.inequalities],
+                          shapes=shapes, frames=frames)
+        self.residual_time, self.record_time = t1 - t0, time.perf_counter() - t1
         return dict(zip(self.names, residuals))
 
     def step(self, qdot, levels, values, timing) -> None:
         t0 = time.perf_counter()
-        saturated = _saturated(levels, qdot)
-        worst = [float(np.min(lv.d - lv.C @ qdot)) if lv.m_in else float("nan") for lv in levels]
+        room = [lv.d - lv.C @ qdot for lv in levels]  # d - C qdot: >= 0 where a row holds
+        saturated = [int(np.count_nonzero(r <= SATURATION_TOL)) for r in room]
+        worst = [float(r.min()) if r.size else float("nan") for r in room]
         record = self.record_time + (time.perf_counter() - t0)
-        kinematics, build, solve = timing
-        self.writer.step(qdot=qdot, levels=[*values, *saturated, sum(saturated), *worst],
-                         timing=(kinematics, build, solve, record, kinematics + build + solve + record))
-        self.record_time = 0.0
+        parts = (*timing, self.residual_time, record)  # kinematics, build, solve, residuals, record
+        self.writer.step(qdot=qdot, levels=[*values, *saturated, sum(saturated), *worst], timing=(*parts, sum(parts)))
         self.done += 1
-
-
-def _saturated(levels, x) -> list[int]:
-    return [int(np.count_nonzero(lv.C @ x >= lv.d - SATURATION_TOL)) for lv in levels]
 
 
 def _streams(exp: Experiment, scene: Scene) -> dict:
@@ -137,22 +135,21 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
                 status, error, interrupt = "interrupted", f"{exc.signal_name} at step {rec.done}", exc
             except KeyboardInterrupt as exc:
                 status, error, interrupt = "interrupted", f"interrupted at step {rec.done}", exc
-            except RunFolderError as exc:  # the disk is full, the folder vanished
-                status, error = "failed", f"step {rec.done}: {exc}"
+            except RunFolderError as exc:  # the disk is full: the folder keeps the steps on disk
+                status, error = "failed", f"step {writer.steps}: {exc}"
             except HQPBenchError as exc:  # e.g. a CAN bus error in the step callback
                 status, error, interrupt = "failed", f"step {rec.done}: {exc}", exc
             except Exception as exc:  # noqa: BLE001 - recorded in the folder, then re-raised
                 status, error = "failed", f"step {rec.done}: {exc}\n{traceback.format_exc()}"
                 interrupt = exc
             signals.hold()
-            writer.manifest["steps_completed"] = rec.done
             late = writer.finish(status, error, rf.summarize) or signals.noted
         if late is not None and interrupt is None:  # the run was whole: nothing left to stop
             log.info("%s received while the run folder was written; the run is %s", signal_name(late), status)
         if interrupt is not None:
             raise interrupt
         summary = rf.RunFolder.open(writer.path, verify=False).summary or {}
-        return RunResult(writer.path, writer.manifest["status"], rec.done, summary, writer.manifest["error"])
+        return RunResult(writer.path, writer.manifest["status"], writer.steps, summary, writer.manifest["error"])
     finally:
         exp.close()
 

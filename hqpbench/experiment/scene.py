@@ -24,8 +24,12 @@ class Scene:
     data: dict  # scene.json
     shape_names: list[str]
     frame_names: list[str]
-    shapes: PoseRecorder
-    frames: PoseRecorder
+    recorder: PoseRecorder  # the shapes, then the frames: one vectorised pass a step
+
+    def poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """(shapes, 7) and (frames, 7) world poses at the model's current configuration."""
+        poses = self.recorder.poses()
+        return poses[: len(self.shape_names)], poses[len(self.shape_names):]
 
 
 def _obstacle(o: dict) -> dict:
@@ -80,9 +84,5 @@ def build_scene(exp: Experiment) -> Scene:
         "vision_fields": fields,
         "camera": None if camera is None else {"frame": camera.frame, "axis": camera.axis.tolist()},
     }
-    return Scene(data, [s.name for s in shapes], frames, PoseRecorder.for_shapes(model, shapes),
-                 PoseRecorder.for_frames(model, frames))
-
-
-def pose_row(recorder: PoseRecorder) -> np.ndarray:
-    return recorder.poses().reshape(-1)
+    return Scene(data, [s.name for s in shapes], frames,
+                 PoseRecorder.for_shapes(model, shapes).joined(PoseRecorder.for_frames(model, frames)))

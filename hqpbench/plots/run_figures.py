@@ -48,7 +48,8 @@ def fig7(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     """Cost of preparing and solving the stack per step; saturated inequalities per step."""
     plt = pyplot()
     step = run.timing["step"]
-    prepare = (run.timing["kinematics"] + run.timing["build"]) * 1e3
+    # preparing: FK, task rows, and the residual pass that makes the step's closest-point query
+    prepare = sum(run.timing[p] for p in ("kinematics", "build", "residuals") if p in run.timing.header) * 1e3
     solve = run.timing["solve"] * 1e3
     level = next((h for h in run.levels.header if h.startswith("saturated:") and h != "saturated:total"), None)
     if level is None:
@@ -57,7 +58,7 @@ def fig7(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     rows = {t["task"]: t["inequality_rows"] for t in run.manifest.get("tasks", [])}
     n_collision, n_limits = rows.get("collision", 0), rows.get("joint_limits", 0)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH, 3.4), sharex=True)
-    top.plot(step, prepare, label="prepare (kinematics + build)")
+    top.plot(step, prepare, label="prepare (kinematics, distances, rows)")
     top.plot(step, solve, label="solve")
     top.set_ylabel("time per step [ms]")
     top.legend(loc="upper right")
@@ -109,7 +110,7 @@ def overview(run: RunFolder, out_dir: Path, formats) -> list[Path]:
         columns[name] = run.levels[name]
     axes[1].set_ylabel("level optimal value")
     axes[1].legend(fontsize=5, loc="best")
-    for part in ("kinematics", "build", "solve"):
+    for part in (p for p in ("kinematics", "build", "residuals", "solve", "record") if p in run.timing.header):
         axes[2].plot(t_lv[: len(run.timing[part])], run.timing[part] * 1e3, label=part)
         columns[f"{part}_ms"] = run.timing[part] * 1e3
     axes[2].set_ylabel("time per step [ms]")

@@ -41,7 +41,9 @@ rows once the run completed), step streams one row per solved step 0 .. N-1:
 | levels  | step  | float64 | value:<level> (optimal value), saturated:<level> (inequality rows  |
 |         |       |         | with C qdot >= d - 1e-6), saturated:total, worst_margin:<level>    |
 |         |       |         | (min of d - C qdot over the level's inequality rows; nan if none)  |
-| timing  | step  | float64 | kinematics, build, solve, record, total [s] (not deterministic)    |
+| timing  | step  | float64 | kinematics, build, solve, residuals (every task's residual, with   |
+|         |       |         | the step's closest-point query), record (margins, poses, appending |
+|         |       |         | to the streams), total [s] (not deterministic)                     |
 
 The CSV files add the time ``t = k dt`` [s] as their first column (timing.csv: ``step``).
 
@@ -70,7 +72,7 @@ FLUSH_STEPS = 256  # and at most this many steps
 STALE_SECONDS = 120.0  # [s] a running folder whose heartbeat is older than this is crashed
 STATUSES = ("running", "completed", "failed", "interrupted")
 ENDED = ("completed", "failed", "interrupted")
-TIMING_COLUMNS = ("kinematics", "build", "solve", "record", "total")
+TIMING_COLUMNS = ("kinematics", "build", "solve", "residuals", "record", "total")
 POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 MAX_MANIFEST_BYTES = 16 * 2**20  # a manifest is a few kB; anything larger is not one
 CSV_EXPORTS = ("q", "qdot", "tasks", "margins", "levels", "timing")

@@ -321,7 +321,7 @@ class RunFolder:
             bad &= ~(np.isnan(data) & nan_ok[None, :])
         if bad.any():
             row, col = (int(v) for v in np.argwhere(bad)[0])
-            raise RunFolderError(f"{where}: row {row}, column {header[col]!r} is {data[row, col]!r}, not a finite "
+            raise RunFolderError(f"{where}: row {row}, column {header[col]!r} is {float(data[row, col])}, not a finite "
                                  "number; the file is damaged")
 
     def series(self, name: str) -> Series:

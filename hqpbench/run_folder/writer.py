@@ -143,6 +143,7 @@ class RunWriter:
         self._last_flush = time.monotonic()
         self.states = 0  # rows appended to the state streams
         self.steps = 0  # rows appended to the step streams
+        self._flushed = (0, 0)  # (states, steps) on disk
         self.finished = False
 
     @classmethod
@@ -193,7 +194,11 @@ class RunWriter:
             self.flush()
 
     def flush(self) -> None:
-        """Hand every pending row to the operating system (it survives the process), touch the heartbeat."""
+        """Hand every pending row to the operating system (it survives the process), touch the heartbeat.
+
+        If the disk refuses a write, every stream is cut back to the last flush, so that the
+        folder always holds whole, equally long rows, and ``DiskFullError`` is raised.
+        """
         try:
             for name, chunks in self._pending.items():
                 if chunks:
@@ -204,11 +209,21 @@ class RunWriter:
                         view = view[self._files[name].write(view):]
             os.utime(self.path / "heartbeat")
         except OSError as exc:
-            for chunks in self._pending.values():
-                chunks.clear()
+            self._roll_back()
             raise _disk_error(exc, self.path) from None
         self._pending_steps = 0
+        self._flushed = (self.states, self.steps)
         self._last_flush = time.monotonic()
+
+    def _roll_back(self) -> None:
+        for chunks in self._pending.values():
+            chunks.clear()
+        self.states, self.steps = self._flushed
+        for spec in self.streams.values():
+            rows = self.states if spec.rows == "state" else self.steps
+            width = len(spec.columns) * np.dtype(spec.dtype).itemsize
+            with contextlib.suppress(OSError):
+                os.truncate(self.path / spec.file, rows * width)
 
     def _close_files(self) -> None:
         for f in self._files.values():
@@ -234,6 +249,7 @@ class RunWriter:
             except RunFolderError as exc:
                 status, error = "failed", _joined(error, str(exc))
             self._close_files()
+            self.manifest["steps_completed"] = self.steps
             try:
                 run = RunFolder.open(self.path, verify=False)
                 self._write_exports(run)
