@@ -1,22 +1,84 @@
-"""The layering of ARCHITECTURE.md, checked on what each package really imports."""
+"""The layering of ARCHITECTURE.md, checked on every import in every module's source: at the top,
+inside functions, relative or absolute (an import inside a function runs only when called, so
+importing the package alone would miss it)."""
 
-import subprocess
-import sys
+import ast
+from pathlib import Path
 
 import pytest
 
+PACKAGE = Path(__file__).resolve().parents[1] / "hqpbench"
+READERS_MUST_NOT = ("hqpbench.experiment", "hqpbench.robot", "hqpbench.hqp", "hqpbench.tasks", "hqpbench.paper",
+                    "hqpbench.illustrations", "cvxpy", "daqp", "osqp")
 FORBIDDEN = {
-    "hqpbench.hqp": ("pybullet", "yaml", "click", "hqpbench.robot", "hqpbench.tasks", "hqpbench.experiment"),
-    "hqpbench.robot": ("hqpbench.tasks", "hqpbench.hqp", "hqpbench.experiment"),
-    "hqpbench.plots": ("hqpbench.experiment",),
-    "hqpbench.can": ("hqpbench.hqp", "hqpbench.experiment", "cvxpy"),
+    # a numerical library: matrices in, solutions out
+    "hqpbench.hqp": ("pybullet", "yaml", "click", "hqpbench.robot", "hqpbench.tasks", "hqpbench.experiment",
+                     "hqpbench.run_folder", "hqpbench.plots", "hqpbench.can", "hqpbench.cli"),
+    "hqpbench.robot": ("hqpbench.tasks", "hqpbench.hqp", "hqpbench.experiment", "hqpbench.run_folder", "cvxpy"),
+    "hqpbench.tasks": ("hqpbench.experiment", "hqpbench.run_folder", "yaml", "click"),
+    # readers of run folders: never re-simulate, reload the robot or solve
+    "hqpbench.plots": READERS_MUST_NOT,
+    "hqpbench.can": READERS_MUST_NOT,
+    # the contract itself: nothing of hqpbench but its exceptions
+    "hqpbench.run_folder": ("hqpbench.experiment", "hqpbench.robot", "hqpbench.hqp", "hqpbench.tasks",
+                            "hqpbench.plots", "hqpbench.can", "hqpbench.cli", "hqpbench.paper", "pybullet", "cvxpy"),
 }
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def imports_of(path: Path) -> set[str]:
+    """Every module a source file imports anywhere, as absolute dotted names."""
+    module = _module_name(path)
+    package = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module
+            names.add(target)
+            names.update(f"{target}.{alias.name}" for alias in node.names)  # `from . import robot`
+    return names
+
+
+def _violations(package: str, forbidden) -> list[str]:
+    root = PACKAGE.parent.joinpath(*package.split("."))
+    files = sorted(root.rglob("*.py")) if root.is_dir() else [root.with_suffix(".py")]
+    out = []
+    for path in files:
+        for name in sorted(imports_of(path)):
+            for bad in forbidden:
+                if name == bad or name.startswith(bad + "."):
+                    out.append(f"{path.relative_to(PACKAGE.parent)} imports {name}")
+    return out
 
 
 @pytest.mark.parametrize("package", sorted(FORBIDDEN))
 def test_package_does_not_import_what_it_must_not(package):
-    code = f"import sys, {package}; print(' '.join(sorted(sys.modules)))"
-    loaded = set(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                                timeout=120).stdout.split())
-    for name in FORBIDDEN[package]:
-        assert name not in loaded, f"{package} imports {name}"
+    assert _violations(package, FORBIDDEN[package]) == []
+
+
+def test_the_checker_sees_imports_inside_functions(tmp_path):
+    """A function-level relative import is resolved and caught (the old check missed these)."""
+    source = PACKAGE / "plots" / "figures.py"
+    names = imports_of(source)
+    assert "hqpbench.run_folder.RunFolder" in names and "hqpbench.plots.illustrations" in names
+    fake = PACKAGE / "plots" / "_probe_for_test.py"
+    fake.write_text("def f():\n    from ..robot import load_robot\n    import cvxpy\n")
+    try:
+        found = _violations("hqpbench.plots", READERS_MUST_NOT)
+    finally:
+        fake.unlink()
+    assert "hqpbench/plots/_probe_for_test.py imports hqpbench.robot" in found
+    assert "hqpbench/plots/_probe_for_test.py imports cvxpy" in found
