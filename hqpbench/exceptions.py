@@ -57,11 +57,14 @@ class InputFileError(HQPBenchError, ValueError):
     The message names the file, the key path inside it and what would be valid.
     """
 
+    MAX_CHARS = 2000  # a few lines (a list of valid names fits), whatever the input holds
+
     def __init__(self, path: str, key: str | None, message: str) -> None:
         self.path = path
         self.key = key
         where = f"{path}: {key}: " if key else f"{path}: "
-        super().__init__(where + message)
+        text = where + message
+        super().__init__(text if len(text) <= self.MAX_CHARS else text[: self.MAX_CHARS - 3] + "...")
 
 
 class RobotModelError(HQPBenchError, ValueError):
@@ -80,6 +83,12 @@ class RunFolderError(HQPBenchError, ValueError):
 
 class CanProtocolError(HQPBenchError, ValueError):
     """A joint command the DBC refuses (out of range, unmapped joint) or an unreadable DBC."""
+
+
+class CanConfigError(HQPBenchError, ValueError):
+    """A CAN configuration that cannot work: an unreadable DBC, a mapping onto unknown messages or
+    signals, two joints on one frame, a joint the robot lacks, a resolution or range that would
+    distort the commands. Found before anything is sent; bad input (exit code 2)."""
 
 
 class CanBusError(HQPBenchError, OSError):

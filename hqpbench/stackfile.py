@@ -18,10 +18,13 @@ from pathlib import Path
 from .exceptions import InputFileError, InvalidStackError
 from .hqp.level import Level
 from .hqp.stack import validate_stack
-from .yamlio import parse_yaml, read_text
+from .yamlio import parse_yaml, read_text, show
 
 _TOP_KEYS = {"n", "min_norm", "levels", "description"}
 _LEVEL_KEYS = {"name", "A", "b", "C", "d", "rho"}
+MAX_VARIABLES = 2000  # a dense QP of n = 2000 already takes 32 MB per level and seconds to solve
+MAX_LEVELS = 1000
+MAX_ROWS = 20_000  # over all levels
 
 
 @dataclass(frozen=True)
@@ -35,22 +38,36 @@ class StackFile:
 def _parse_text(path: Path, text: str):
     if path.suffix.lower() == ".json":
         try:
-            return json.loads(text)
+            data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise InputFileError(str(path), None, f"invalid JSON at line {exc.lineno}: {exc.msg}") from None
+        except RecursionError:
+            raise InputFileError(str(path), None, "nested too deeply to be a stack") from None
+        except ValueError as exc:  # e.g. an integer of more than 4300 digits
+            raise InputFileError(str(path), None, f"invalid JSON: {str(exc)[:100]}") from None
+        return data
     return parse_yaml(path, text)
 
 
-def _check_matrix(value, key: str, path: str, vector: bool):
+def _check_matrix(value, key: str, path: str, vector: bool) -> int:
+    """Check the shape and kinds before any array is made; returns the number of rows."""
     want = "a list of numbers" if vector else "a list of rows (lists of numbers)"
     if not isinstance(value, list):
         raise InputFileError(path, key, f"expected {want}, got {type(value).__name__}")
-    items = value if vector else [v for row in value for v in (row if isinstance(row, list) else [row])]
     if not vector and not all(isinstance(row, list) for row in value):
         raise InputFileError(path, key, f"expected {want}")
+    if len(value) > MAX_ROWS:
+        raise InputFileError(path, key, f"{len(value)} rows; at most {MAX_ROWS} in a stack")
+    if not vector and value and max(len(row) for row in value) > MAX_VARIABLES:
+        raise InputFileError(path, key, f"rows of {max(len(row) for row in value)} entries; at most "
+                                        f"{MAX_VARIABLES} variables")
+    items = value if vector else [v for row in value for v in row]
     for v in items:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise InputFileError(path, key, f"expected {want}; found {v!r}")
+            raise InputFileError(path, key, f"expected {want}; found {show(v)}")
+        if isinstance(v, int) and abs(v) > 10**300:
+            raise InputFileError(path, key, f"the integer {str(v)[:12]}... is beyond double precision")
+    return len(value)
 
 
 def load_stack(path: str | Path) -> StackFile:
@@ -68,12 +85,15 @@ def load_stack(path: str | Path) -> StackFile:
     raw_levels = data["levels"]
     if not isinstance(raw_levels, list) or not raw_levels:
         raise InputFileError(p, "levels", "expected a non-empty list of levels")
+    if len(raw_levels) > MAX_LEVELS:
+        raise InputFileError(p, "levels", f"{len(raw_levels)} levels; at most {MAX_LEVELS}")
     n = data.get("n")
-    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n <= 0):
-        raise InputFileError(p, "n", f"expected a positive integer, got {n!r}")
+    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or not 0 < n <= MAX_VARIABLES):
+        raise InputFileError(p, "n", f"expected an integer in [1, {MAX_VARIABLES}], got {show(n)}")
     min_norm = data.get("min_norm", True)
     if not isinstance(min_norm, bool):
-        raise InputFileError(p, "min_norm", f"expected true or false, got {min_norm!r}")
+        raise InputFileError(p, "min_norm", f"expected true or false, got {show(min_norm)}")
+    rows = 0
     levels = []
     for i, raw in enumerate(raw_levels):
         key = f"levels[{i}]"
@@ -88,14 +108,16 @@ def load_stack(path: str | Path) -> StackFile:
                 missing = vec if mat in raw else mat
                 raise InputFileError(p, f"{key}.{missing}", f"missing; {mat} and {vec} go together")
             if mat in raw:
-                _check_matrix(raw[mat], f"{key}.{mat}", p, vector=False)
+                rows += _check_matrix(raw[mat], f"{key}.{mat}", p, vector=False)
                 _check_matrix(raw[vec], f"{key}.{vec}", p, vector=True)
+        if rows > MAX_ROWS:
+            raise InputFileError(p, key, f"more than {MAX_ROWS} rows in the stack up to here")
         rho = raw.get("rho", 0.0)
-        if isinstance(rho, bool) or not isinstance(rho, (int, float)):
-            raise InputFileError(p, f"{key}.rho", f"expected a number >= 0, got {rho!r}")
+        if isinstance(rho, bool) or not isinstance(rho, (int, float)) or (isinstance(rho, int) and rho > 10**300):
+            raise InputFileError(p, f"{key}.rho", f"expected a number >= 0, got {show(rho)}")
         try:
             levels.append(Level(A=raw.get("A"), b=raw.get("b"), C=raw.get("C"), d=raw.get("d"),
-                                name=raw.get("name", f"level {i}"), rho=rho))
+                                name=str(raw.get("name", f"level {i}"))[:100], rho=rho))
         except InvalidStackError as exc:
             raise InputFileError(p, key, str(exc)) from None
     try:

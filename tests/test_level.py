@@ -28,7 +28,7 @@ def test_value_is_equality_residual_plus_inequality_violation():
         (dict(A=[[1, 0]], b=[1], C=[[1, 0, 0]], d=[1]), "A has 2 columns but C has 3"),
         (dict(A=[[1, np.nan]], b=[1]), "A[0, 1] is nan"),
         (dict(A=[[1, 0]], b=[np.inf]), "b[0] is inf"),
-        (dict(A=[[1, 0]], b=[1], rho=-0.1), "rho=-0.1 must be finite and >= 0"),
+        (dict(A=[[1, 0]], b=[1], rho=-0.1), "rho=-0.1 must be in [0, 1000]"),
         (dict(A=[["a", 0]], b=[1]), "A is not numeric"),
         (dict(A=[[[1]]], b=[1]), "must be a 2-D matrix"),
     ],

@@ -104,6 +104,19 @@ def _at_key(path: str, key: str):
         raise InputFileError(path, key, str(exc)) from None
 
 
+def _check_initial_distances(task: CollisionTask, path: str, key: str) -> None:
+    """A pair already closer than d_min at t = 0 means the scene is placed wrong: refuse it
+    rather than run an experiment whose first steps only push the shapes apart."""
+    distances = task.distances()
+    worst = int(distances.argmin())
+    if distances[worst] < task.d_min:
+        a, b = task.pairs[worst]
+        how = f"overlaps by {-distances[worst]:.3g} m" if distances[worst] < 0 else \
+            f"is {distances[worst]:.3g} m apart, closer than d_min {task.d_min:g} m"
+        raise InputFileError(path, key, f"at the initial posture, pair ({a}, {b}) {how}; move the obstacle or "
+                                        "change initial_posture")
+
+
 def build_experiment(config: ExperimentConfig) -> Experiment:
     """Load the robot at the initial posture, place the obstacles, build every task."""
     path = config.path
@@ -124,6 +137,10 @@ def build_experiment(config: ExperimentConfig) -> Experiment:
                 with _at_key(path, spec.key):
                     tasks.append(make_task(spec, model, world))
             levels.append(TaskLevel(level.name, tasks, level.rho))
+        for level in config.levels:
+            for spec, task in zip(level.tasks, next(lv.tasks for lv in levels if lv.name == level.name)):
+                if isinstance(task, CollisionTask):
+                    _check_initial_distances(task, path, spec.key)
     except BaseException:
         model.close()
         raise

@@ -12,8 +12,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..yamlio import Node, read_yaml
+from ..hqp.level import MAX_RHO
+from ..yamlio import Node, read_yaml, show
 from .overrides import apply_overrides
+
+WORKSPACE = 1e3  # [m] |coordinate| of a target, position or obstacle beyond this is refused
+MAX_STEPS = 10_000_000
+NAME_CHARS = 100  # task and level names label CSV columns and figures
 
 TOP_KEYS = ("name", "description", "robot", "initial_posture", "dt", "steps", "duration", "obstacles",
             "constraints", "levels", "solver", "output", "can")
@@ -42,6 +47,20 @@ TASK_SCHEMAS: dict[str, dict[str, tuple[str, Any]]] = {
 }
 SHAPE_KEYS = ("name", "shape", "position", "rpy", "radius", "length", "half_extents")
 BACKENDS = ("direct", "cvxpy")
+POSTURE_FORMS = "half_sitting, neutral, or {base: half_sitting or neutral, joints: {JOINT: value [rad or m]}}"
+# the valid forms of each value kind, for the schema table and the error messages
+KIND_FORMS = {
+    "string": "text", "vec3": "[x, y, z], each within +-1000", "vec2": "[x, y], each within +-1000",
+    "gain": "number in (0, 1/dt] [1/s]", "positive": "number > 0", "nonnegative": "number >= 0",
+    "boolean": "true or false", "strings": "list of names", "com_mode": "polygon or point",
+    "pairs": "list of [link, link or obstacle]", "posture": POSTURE_FORMS,
+}
+# every default the loader applies, by key path: the schema table in the README is made from it
+DEFAULTS: dict[str, Any] = {
+    "name": "the file name without .yaml", "description": "", "initial_posture": "half_sitting",
+    "obstacles": [], "constraints": [], "levels[].name": "level <i> (1-based)", "levels[].rho": 0.0,
+    "solver.backend": "cvxpy", "solver.solver": None, "solver.min_norm": True, "output.dir": "runs",
+}
 
 
 @dataclass(frozen=True)
@@ -82,9 +101,9 @@ def _value(node: Node, kind: str, dt: float):
     if kind == "string":
         return node.string()
     if kind == "vec3":
-        return node.vector(3)
+        return node.vector(3, bound=WORKSPACE)
     if kind == "vec2":
-        return node.vector(2)
+        return node.vector(2, bound=WORKSPACE)
     if kind == "gain":
         return node.number(0.0, 1.0 / dt, lo_open=True)  # lambda dt <= 1 keeps the discrete ODI stable
     if kind == "positive":
@@ -102,8 +121,11 @@ def _value(node: Node, kind: str, dt: float):
         for item in node.items():
             names = item.items()
             if len(names) != 2:
-                raise item.error(f"expected a pair [link, link_or_obstacle], got {item.value!r}")
-            pairs.append([names[0].string(), names[1].string()])
+                raise item.error(f"expected a pair [link, link_or_obstacle], got {show(item.value)}")
+            a, b = names[0].string(), names[1].string()
+            if a == b:
+                raise item.error(f"a pair of {a!r} with itself: a link is always at distance 0 from itself")
+            pairs.append([a, b])
         return pairs
     if kind == "posture":
         return _posture(node)
@@ -112,7 +134,11 @@ def _value(node: Node, kind: str, dt: float):
 
 def _posture(node: Node):
     if isinstance(node.value, str):
-        return node.string(("half_sitting", "neutral"))
+        if node.value not in ("half_sitting", "neutral"):
+            raise node.error(f"expected {POSTURE_FORMS}; got {show(node.value)}")
+        return node.value
+    if not isinstance(node.value, dict):
+        raise node.error(f"expected {POSTURE_FORMS}; got {show(node.value)}")
     node.mapping(("base", "joints"))
     base = node.get("base", "half_sitting").string(("half_sitting", "neutral"))
     joints = {name: value.number() for name, value in node.get("joints", {}).entries()}
@@ -136,24 +162,24 @@ def _task(node: Node, dt: float) -> TaskSpec:
             and params["lower"] > params["upper"]:
         raise node.error(f"lower ({params['lower']}) must not exceed upper ({params['upper']})",
                          node.child_key("lower"))
-    name = node.get("name", f"{kind} {params.get('frame') or ''}".strip()).string()
+    name = node.get("name", f"{kind} {params.get('frame') or ''}".strip()).string(max_length=NAME_CHARS)
     return TaskSpec(kind, name, params, node.key)
 
 
 def _obstacle(node: Node) -> dict:
     node.mapping(SHAPE_KEYS, required=("name", "shape"))
-    out = {"name": node["name"].string(),
+    out = {"name": node["name"].string(max_length=NAME_CHARS),
            "shape": node["shape"].string(("sphere", "capsule", "cylinder", "box", "plane"))}
     if node.has("position"):
-        out["position"] = tuple(node["position"].vector(3))
+        out["position"] = tuple(node["position"].vector(3, bound=WORKSPACE))
     if node.has("rpy"):
-        out["rpy"] = tuple(node["rpy"].vector(3))
+        out["rpy"] = tuple(node["rpy"].vector(3, bound=100.0))
     for key in ("radius", "length"):
         if node.has(key):
-            out[key] = node[key].number(0.0, lo_open=True)
+            out[key] = node[key].number(0.0, WORKSPACE, lo_open=True)
     if node.has("half_extents"):
         he = node["half_extents"]
-        out["half_extents"] = tuple(he.vector(3))
+        out["half_extents"] = tuple(he.vector(3, bound=WORKSPACE))
         if min(out["half_extents"]) <= 0:
             raise he.error("half extents must be > 0")
     needs = {"sphere": ("radius",), "capsule": ("radius", "length"), "cylinder": ("radius", "length"),
@@ -164,7 +190,7 @@ def _obstacle(node: Node) -> dict:
     return out
 
 
-CAN_KEYS = ("interface", "channel", "bitrate", "fd", "dbc", "mapping", "log", "speed", "reply_every")
+CAN_KEYS = ("interface", "channel", "bitrate", "fd", "dbc", "mapping", "log", "speed", "reply_every", "allow_coarse")
 MAPPING_KEYS = ("command", "state", "position", "velocity", "counter")
 
 
@@ -179,15 +205,25 @@ def can_section(node: Node) -> dict:
         out["bitrate"] = int(node["bitrate"].number(1, 20_000_000, integer=True))
     if node.has("fd"):
         out["fd"] = node["fd"].boolean()
+    if node.has("allow_coarse"):
+        out["allow_coarse"] = node["allow_coarse"].boolean()
     if node.has("speed"):
         out["speed"] = None if node.value["speed"] is None else node["speed"].number(0.0, lo_open=True)
     if node.has("reply_every"):
         out["reply_every"] = int(node["reply_every"].number(1, 1_000_000, integer=True))
     if node.has("mapping"):
         out["mapping"] = {}
+        commands: dict[str, str] = {}
         for joint, spec in node["mapping"].entries():
             spec.mapping(MAPPING_KEYS, required=("command",))
-            out["mapping"][joint] = {k: spec[k].string() for k in MAPPING_KEYS if spec.has(k)}
+            # null: the message has no such signal (velocity, counter) or the joint no state frame
+            out["mapping"][joint] = {k: None if spec.value[k] is None and k != "command" else spec[k].string()
+                                     for k in MAPPING_KEYS if spec.has(k)}
+            command = out["mapping"][joint]["command"]
+            if command in commands:
+                raise spec.error(f"joints {commands[command]!r} and {joint!r} are both mapped onto message "
+                                 f"{command}; each joint needs its own command message", spec.child_key("command"))
+            commands[command] = joint
     if "dbc" in out and not Path(out["dbc"]).is_absolute():
         out["dbc"] = str((Path(node.file).parent / out["dbc"]).resolve())
     return out
@@ -206,13 +242,18 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
     if root.has("steps") == root.has("duration"):
         raise root.error("give exactly one of steps (an integer) or duration [s]", "steps")
     if root.has("steps"):
-        steps = int(root["steps"].number(1, 10_000_000, integer=True))
+        steps = int(root["steps"].number(1, MAX_STEPS, integer=True))
     else:
-        steps = max(1, int(math.ceil(root["duration"].number(0.0, lo_open=True) / dt - 1e-9)))
+        duration = root["duration"].number(0.0, lo_open=True)
+        planned = duration / dt  # may be inf: 1e308 / 1e-300
+        if not planned <= MAX_STEPS:
+            raise root.error(f"duration / dt = {planned:.3g} steps; at most {MAX_STEPS} (duration <= "
+                             f"{MAX_STEPS * dt:g} s at dt = {dt:g} s)", "duration")
+        steps = max(1, int(math.ceil(planned - 1e-9)))
     robot = root["robot"].string()
     if robot.endswith((".yaml", ".yml", ".urdf")) and not Path(robot).is_absolute():
         robot = str((path.parent / robot).resolve())
-    posture = _posture(root.get("initial_posture", "half_sitting"))
+    posture = _posture(root.get("initial_posture", DEFAULTS["initial_posture"]))
     obstacles = tuple(_obstacle(n) for n in root.get("obstacles", []).items())
     names = [o["name"] for o in obstacles]
     if len(set(names)) != len(names):
@@ -231,15 +272,19 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
         tasks = tuple(_task(n, dt) for n in node["tasks"].items())
         if not tasks:
             raise node["tasks"].error("a level needs at least one task")
-        rho = node.get("rho", 0.0).number(0.0)
-        levels.append(LevelSpec(node.get("name", f"level {i + 1}").string(), rho, tasks, node.key))
+        rho = node.get("rho", DEFAULTS["levels[].rho"]).number(0.0, MAX_RHO)
+        name = node.get("name", f"level {i + 1}").string(max_length=NAME_CHARS)
+        if name in [lv.name for lv in levels]:
+            raise node.error(f"level name {name!r} is used twice (or is the permanent constraints' name); give the "
+                             "levels distinct names", node.child_key("name"))
+        levels.append(LevelSpec(name, rho, tasks, node.key))
     task_names = [t.name for lv in levels for t in lv.tasks]
     for lv in levels:
         for t in lv.tasks:
             if task_names.count(t.name) > 1:
                 raise root.error(f"task name {t.name!r} is used twice; give the tasks distinct names", f"{t.key}.name")
 
-    solver = {"backend": "cvxpy", "solver": None, "min_norm": True}  # the design's formulation
+    solver = {key: DEFAULTS[f"solver.{key}"] for key in ("backend", "solver", "min_norm")}  # the design's QPs
     if root.has("solver"):
         node = root["solver"].mapping(("backend", "solver", "min_norm"))
         if node.has("backend"):
@@ -248,7 +293,7 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
             solver["solver"] = node["solver"].string()
         if node.has("min_norm"):
             solver["min_norm"] = node["min_norm"].boolean()
-    output = {"dir": "runs"}
+    output = {"dir": DEFAULTS["output.dir"]}
     if root.has("output"):
         node = root["output"].mapping(("dir",))
         if node.has("dir"):
@@ -260,7 +305,7 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
     if "dbc" in can:
         data["can"] = {**data["can"], "dbc": can["dbc"]}
     return ExperimentConfig(
-        path=str(path), data=data, overrides=overrides, name=root.get("name", path.stem).string(),
-        description=root.get("description", "").string(), robot=robot, posture=posture, dt=dt, steps=steps,
-        obstacles=obstacles, levels=tuple(levels), solver=solver, output=output, can=can,
+        path=str(path), data=data, overrides=overrides, name=root.get("name", path.stem).string(max_length=NAME_CHARS),
+        description=root.get("description", DEFAULTS["description"]).string(), robot=robot, posture=posture, dt=dt,
+        steps=steps, obstacles=obstacles, levels=tuple(levels), solver=solver, output=output, can=can,
     )

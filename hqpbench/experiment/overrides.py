@@ -8,6 +8,9 @@ import re
 import yaml
 
 from ..exceptions import InputFileError
+from ..yamlio import load_yaml_text, show
+
+MAX_OVERRIDE_CHARS = 10_000
 
 _TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
 
@@ -16,12 +19,15 @@ def parse_override(text: str) -> tuple[str, object]:
     """``levels[1].tasks[0].gain=0.3`` -> (path, 0.3); the value is read as YAML (safely)."""
     if "=" not in text:
         raise InputFileError("--set", text, "expected KEY.PATH=VALUE, e.g. levels[1].tasks[0].gain=0.3")
+    if len(text) > MAX_OVERRIDE_CHARS:
+        raise InputFileError("--set", show(text), f"longer than {MAX_OVERRIDE_CHARS} characters")
     path, raw = text.split("=", 1)
     path = path.strip()
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
-    except yaml.YAMLError as exc:
-        raise InputFileError("--set", path, f"cannot read the value {raw!r}: {exc}") from None
+        value = load_yaml_text(raw) if raw.strip() else ""
+    except (yaml.YAMLError, ValueError, RecursionError) as exc:
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise InputFileError("--set", path, f"cannot read the value {show(raw)}: {problem}") from None
     return path, value
 
 

@@ -8,13 +8,20 @@ import numpy as np
 
 from ..exceptions import InvalidStackError
 
+# |entry| of A, b, C, d above this is refused: with n ~ 34 variables, a row's round-off in double
+# precision (2.2e-16 x 1e6 x n ~ 1e-8) would reach the solvers' primal tolerance (1e-7), so the
+# level's optimum and the set kept below it would no longer mean anything. Scale such rows.
+MAX_ENTRY = 1e6
+MAX_RHO = 1e3  # rho^2 = 1e6 already outweighs any task row within MAX_ENTRY
+
+
 
 def _as_matrix(value, n: int | None, what: str, level: str) -> np.ndarray:
     if value is None:
         return np.zeros((0, n if n is not None else 0))
     try:
         arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InvalidStackError(f"level {level!r}: {what} is not numeric ({exc})") from None
     if arr.size == 0:
         return np.zeros((0, n if n is not None else (arr.shape[-1] if arr.ndim == 2 else 0)))
@@ -30,7 +37,7 @@ def _as_vector(value, what: str, level: str) -> np.ndarray:
         return np.zeros(0)
     try:
         arr = np.array(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InvalidStackError(f"level {level!r}: {what} is not numeric ({exc})") from None
     return arr
 
@@ -89,17 +96,23 @@ class Level:
                 f"level {name!r}: C has {C.shape[0]} rows but d has {d.shape[0]} entries"
             )
         for key, arr in (("A", A), ("b", b), ("C", C), ("d", d)):
-            if not np.all(np.isfinite(arr)):
-                bad = np.argwhere(~np.isfinite(arr))[0].tolist()
+            if not np.abs(arr).max(initial=0.0) <= MAX_ENTRY:  # also false for NaN
+                if not np.all(np.isfinite(arr)):
+                    bad = np.argwhere(~np.isfinite(arr))[0].tolist()
+                    raise InvalidStackError(
+                        f"level {name!r}: {key}{bad} is {arr[tuple(bad)]}; every entry must be finite"
+                    )
+                bad = np.argwhere(np.abs(arr) > MAX_ENTRY)[0].tolist()
                 raise InvalidStackError(
-                    f"level {name!r}: {key}{bad} is {arr[tuple(bad)]}; every entry must be finite"
+                    f"level {name!r}: {key}{bad} is {arr[tuple(bad)]:g}; entries beyond +-{MAX_ENTRY:g} make the "
+                    "QP meaningless in double precision: scale the rows"
                 )
         try:
             rho = float(self.rho)
-        except (TypeError, ValueError):
-            raise InvalidStackError(f"level {name!r}: rho={self.rho!r} is not a number") from None
-        if not np.isfinite(rho) or rho < 0:
-            raise InvalidStackError(f"level {name!r}: rho={rho} must be finite and >= 0")
+        except (TypeError, ValueError, OverflowError):
+            raise InvalidStackError(f"level {name!r}: rho={str(self.rho)[:40]} is not a number") from None
+        if not 0 <= rho <= MAX_RHO:
+            raise InvalidStackError(f"level {name!r}: rho={rho:g} must be in [0, {MAX_RHO:g}]")
         for key, arr in (("A", A), ("b", b), ("C", C), ("d", d)):
             object.__setattr__(self, key, _frozen(np.ascontiguousarray(arr)))
         object.__setattr__(self, "name", name)

@@ -165,6 +165,9 @@ class RobotModel:
     def _check_description(self) -> None:
         """Every name in the description exists in the URDF (error names the file and key)."""
         d, source = self.description, self.description.source
+        if self.nq == 0:
+            raise InputFileError(str(d.urdf), "joint", "the URDF has no movable joint (revolute, continuous or "
+                                 "prismatic) and is fixed: nothing to control; give it joints or load it floating")
         for name, spec in d.frames.items():
             if spec.link not in self._link_row:
                 raise InputFileError(source, f"frames.{name}.link",
