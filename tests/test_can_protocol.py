@@ -9,7 +9,7 @@ import pytest
 
 from hqpbench.can import CommandProtocol, JointTrajectory
 from hqpbench.can.protocol import COMMAND_BASE_ID, SYNC_ID, robot_database, shipped_dbc
-from hqpbench.exceptions import CanProtocolError
+from hqpbench.exceptions import CanConfigError, CanProtocolError
 from hqpbench.experiment import load_experiment, run_experiment
 from hqpbench.robot import load_robot
 
@@ -93,5 +93,5 @@ def test_a_users_dbc_with_a_mapping(tmp_path, trajectory):
     assert frames[0][0] == 0x300 and frames[-1][0] == 0x7F
     index, pos, vel, counter = protocol.decode_joint(*frames[5])
     assert index == 5 and abs(pos - trajectory.positions[3, 5]) <= 0.5e-5 + 1e-12 and np.isnan(vel)
-    with pytest.raises(CanProtocolError, match=r"joint 'RLEG_JOINT0': no message 'NOPE' in the DBC"):
+    with pytest.raises(CanConfigError, match=r"joint 'RLEG_JOINT0': no message 'NOPE' in the DBC"):
         CommandProtocol.from_dbc(path, trajectory.joints, {"RLEG_JOINT0": {"command": "NOPE"}})

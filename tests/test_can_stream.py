@@ -4,6 +4,7 @@ sees every step once, the statistics are right, and bus problems give one clear 
 import subprocess
 import sys
 import threading
+import time
 import uuid
 from pathlib import Path
 
@@ -65,7 +66,9 @@ def test_end_to_end_with_the_joint_emulator(trajectory, channel):
     thread.start()
     streamer = Streamer(open_bus(BusConfig("virtual", channel)), protocol, reply_every=1)
     try:
+        started = time.perf_counter()
         streamer.replay(trajectory, speed=4.0)  # dt = 10 ms / 4
+        elapsed = time.perf_counter() - started
         streamer.wait_for_replies(timeout=5.0)
     finally:
         streamer.close()
@@ -79,8 +82,10 @@ def test_end_to_end_with_the_joint_emulator(trajectory, channel):
     assert seen["frames"] == n * 29 and seen["cycles"] == n and (seen["first_step"], seen["last_step"]) == (0, n - 1)
     assert seen["missing_steps"] == seen["repeated_steps"] == seen["incomplete_cycles"] == seen["unknown_frames"] == 0
     assert sent["answered_cycles"] == n and sent["missing_replies"] == 0 and sent["repeated_replies"] == 0
-    assert 0 < sent["latency_ms"]["median"] < 100
-    assert sent["jitter_ms"]["median"] < 2.5  # pacing works (not a timing test: a loose bound)
+    assert sent["latency_ms"] is not None and sent["latency_ms"]["median"] > 0  # every answer was timed
+    # paced, not flooded: never ahead of the schedule (a lower bound a loaded machine cannot break;
+    # how close to it the stream stays is measured by `hqpbench bench can`)
+    assert elapsed >= (n - 1) * trajectory.dt / 4.0 * (1 - 1e-3)
     np.testing.assert_allclose(sim.position, trajectory.positions[-1], atol=0.5e-6 + 1e-12)  # applied the last step
 
 
@@ -114,7 +119,10 @@ def test_cli_stream_and_bus_errors(run_dir, tmp_path, channel):
                          capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "missing_steps        0" in out.stdout and "cycles               30" in out.stdout
-    assert len((tmp_path / "s.log").read_text().splitlines()) == 30 * 29
+    lines = (tmp_path / "s.log").read_text().splitlines()
+    assert len(lines) == 30 * 29
+    assert all(line.endswith(" T") for line in lines)  # candump marks frames this side sent T, received R
+    assert all(not m.is_rx for m in can.LogReader(str(tmp_path / "s.log")))
     bad = subprocess.run([sys.executable, "-m", "hqpbench.cli", "stream", str(run_dir), "--interface", "socketcan",
                           "--channel", "nosuchcan9"], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert bad.returncode == 5 and "Traceback" not in bad.stderr
@@ -190,5 +198,5 @@ def test_can_section_mistakes_name_the_key(tmp_path):
     data["can"] = {"interface": "virtual", "bitrat": 500000}
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(data))
-    with pytest.raises(InputFileError, match=r"bad.yaml: can.bitrat: unknown key; valid keys: bitrate"):
+    with pytest.raises(InputFileError, match=r"bad.yaml: can.bitrat: unknown key; valid keys: allow_coarse, bitrate"):
         load_experiment(path)

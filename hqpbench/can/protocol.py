@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import CanProtocolError
+from ..exceptions import CanConfigError, CanProtocolError
 
 COMMAND_BASE_ID = 0x100
 STATE_BASE_ID = 0x200
@@ -28,6 +28,10 @@ SYNC_ID = 0x080
 POSITION_SCALE = 1e-6  # [rad] per bit
 VELOCITY_SCALE = 1e-3  # [rad/s] per bit
 SYNC_MESSAGE = "SYNC"
+# Coarsest position step accepted without allow_coarse: 1e-3 rad (0.06 deg). A joint moving at
+# 1 rad/s covers 5e-3 rad in one 5 ms step, so a coarser step would quantise a step's motion
+# into fewer than five levels; drive encoders resolve far below it (1e-5 rad and finer).
+COARSEST_POSITION_STEP = 1e-3
 
 
 def _cantools():
@@ -99,20 +103,59 @@ class CommandProtocol:
         for joint in self.joints:
             spec = signals.get(joint)
             if spec is None:
-                raise CanProtocolError(f"no CAN mapping for joint {joint!r}")
+                raise CanConfigError(f"no CAN mapping for joint {joint!r}")
             for message in (spec.command, spec.state):
                 if message is not None and message not in names:
-                    raise CanProtocolError(f"joint {joint!r}: no message {message!r} in the DBC; messages: "
-                                           f"{', '.join(sorted(names))}")
+                    raise CanConfigError(f"joint {joint!r}: no message {message!r} in the DBC; messages: "
+                                         f"{', '.join(sorted(names)[:12])}{' ...' if len(names) > 12 else ''}")
         if sync not in names:
-            raise CanProtocolError(f"no sync message {sync!r} in the DBC")
+            raise CanConfigError(f"no sync message {sync!r} in the DBC")
         self._command = [database.get_message_by_name(signals[j].command) for j in self.joints]
         self._state = [database.get_message_by_name(signals[j].state) if signals[j].state else None
                        for j in self.joints]
         self._sync = database.get_message_by_name(sync)
+        self._check_layout()
         self._by_id = {m.frame_id: m for m in database.messages}
         self._command_index = {m.frame_id: i for i, m in enumerate(self._command)}
         self._state_index = {m.frame_id: i for i, m in enumerate(self._state) if m is not None}
+
+    def _check_layout(self) -> None:
+        """One frame per joint and direction, every mapped signal present, the sync apart."""
+        for kind, messages in (("command", self._command), ("state", self._state)):
+            seen: dict[int, str] = {}
+            for joint, message in zip(self.joints, messages):
+                if message is None:
+                    continue
+                if message.frame_id in seen:
+                    raise CanConfigError(f"joints {seen[message.frame_id]!r} and {joint!r} share the {kind} frame "
+                                         f"{message.name} (id {message.frame_id:#x}); each joint needs its own")
+                seen[message.frame_id] = joint
+                spec = self.signals[joint]
+                for signal in (spec.position, spec.velocity, spec.counter):
+                    if signal is not None and signal not in {sig.name for sig in message.signals}:
+                        raise CanConfigError(f"joint {joint!r}: message {message.name} has no signal {signal!r}; "
+                                             f"signals: {', '.join(sig.name for sig in message.signals)}")
+            if self._sync.frame_id in seen:
+                raise CanConfigError(f"the sync message {self._sync.name} shares id {self._sync.frame_id:#x} with "
+                                     f"joint {seen[self._sync.frame_id]!r}'s {kind} frame")
+
+    def check_commands(self, lower, upper, allow_coarse: bool = False) -> None:
+        """Refuse a position signal that cannot carry a joint's range, or (unless ``allow_coarse``)
+        whose step is coarser than COARSEST_POSITION_STEP; called before anything is sent."""
+        for i, (joint, message) in enumerate(zip(self.joints, self._command)):
+            signal = message.get_signal_by_name(self.signals[joint].position)
+            step = abs(float(signal.scale))
+            if step > COARSEST_POSITION_STEP and not allow_coarse:
+                raise CanConfigError(f"joint {joint!r}: position signal {message.name}.{signal.name} steps "
+                                     f"{step:g} rad a bit, coarser than {COARSEST_POSITION_STEP:g}; say "
+                                     "allow_coarse: true in can: if that is intended")
+            raw = (-(2 ** (signal.length - 1)), 2 ** (signal.length - 1) - 1) if signal.is_signed \
+                else (0, 2 ** signal.length - 1)
+            span = sorted(signal.scale * r + signal.offset for r in raw)
+            lo, hi = float(lower[i]), float(upper[i])
+            if (np.isfinite(lo) and lo < span[0]) or (np.isfinite(hi) and hi > span[1]):
+                raise CanConfigError(f"joint {joint!r}: position signal {message.name}.{signal.name} carries "
+                                     f"[{span[0]:g}, {span[1]:g}] rad, the joint moves in [{lo:g}, {hi:g}]")
 
     @classmethod
     def default(cls, joints, lower, upper, velocity_limit) -> CommandProtocol:
@@ -126,9 +169,15 @@ class CommandProtocol:
 
         try:
             db = cantools.database.load_file(str(path), strict=True)
-        except (OSError, cantools.database.UnsupportedDatabaseFormatError, ValueError) as exc:
-            raise CanProtocolError(f"{path}: cannot read the DBC: {exc}") from None
+        except (OSError, cantools.database.UnsupportedDatabaseFormatError, ValueError, KeyError, IndexError,
+                UnicodeDecodeError, RecursionError) as exc:
+            first = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+            raise CanConfigError(f"{path}: cannot read the DBC: {first}") from None
         mapping = mapping or {}
+        unknown = sorted(set(mapping) - set(joints))
+        if unknown:
+            raise CanConfigError(f"mapping names {', '.join(map(repr, unknown[:5]))}, not a joint of the robot; "
+                                 f"joints: {', '.join(list(joints)[:8])}{' ...' if len(joints) > 8 else ''}")
         signals = {}
         for joint in joints:
             spec = dict(mapping.get(joint, {}))

@@ -23,6 +23,7 @@ class CanSettings:
     log: str | None = None  # record the frames sent: .log (candump), .asc, .blf
     speed: float | None = 1.0  # real time x speed; None: as fast as possible
     reply_every: int | None = None  # expect joint-state answers every n-th step (latency)
+    allow_coarse: bool = False  # accept a position step coarser than protocol.COARSEST_POSITION_STEP
 
     def overridden(self, **values) -> CanSettings:
         bus = {k: values.pop(k) for k in ("interface", "channel", "bitrate", "fd") if values.get(k) is not None}
@@ -31,8 +32,11 @@ class CanSettings:
 
 
 def protocol_for(joints, lower, upper, velocity, settings: CanSettings) -> CommandProtocol:
+    """The protocol of the settings, checked against the joints' ranges before anything is sent."""
     if settings.dbc:
-        return CommandProtocol.from_dbc(settings.dbc, joints, settings.mapping)
+        protocol = CommandProtocol.from_dbc(settings.dbc, joints, settings.mapping)
+        protocol.check_commands(lower, upper, settings.allow_coarse)
+        return protocol
     return CommandProtocol.default(joints, np.asarray(lower, float), np.asarray(upper, float),
                                    np.asarray(velocity, float))
 

@@ -113,8 +113,8 @@ class Streamer:
     def _send(self, frames, step: int) -> None:
         can = self._can
         for i, (frame_id, payload) in enumerate(frames):
-            msg = can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False,
-                              timestamp=time.time(), channel=self.channel)
+            msg = can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False, is_rx=False,
+                              timestamp=time.time(), channel=self.channel)  # is_rx=False: logged as sent (T)
             if i == len(frames) - 1:
                 with self._lock:
                     self._sync_sent[step % 256] = (step, time.perf_counter())
