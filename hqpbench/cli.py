@@ -12,6 +12,7 @@ import click
 from . import __version__
 from .exceptions import (
     CanBusError,
+    CanConfigError,
     CanProtocolError,
     HQPBenchError,
     InputFileError,
@@ -33,7 +34,8 @@ def _interrupted_code(exc: BaseException) -> int:
 
 
 def _exit_code(exc: HQPBenchError) -> int:
-    if isinstance(exc, (InputFileError, InvalidStackError, RobotModelError, TaskError, RunFolderError)):
+    if isinstance(exc, (InputFileError, InvalidStackError, RobotModelError, TaskError, RunFolderError,
+                        CanConfigError)):
         return EXIT_BAD_INPUT
     if isinstance(exc, (LevelSolveError, RuntimeError)):
         return EXIT_SOLVE_FAILED
@@ -111,7 +113,8 @@ def _can_settings(section: dict, **cli):
 
     bus = BusConfig(**{k: section[k] for k in ("interface", "channel", "bitrate", "fd") if k in section})
     base = CanSettings(bus=bus, dbc=section.get("dbc"), mapping=section.get("mapping", {}), log=section.get("log"),
-                       speed=section.get("speed", 1.0), reply_every=section.get("reply_every"))
+                       speed=section.get("speed", 1.0), reply_every=section.get("reply_every"),
+                       allow_coarse=section.get("allow_coarse", False))
     return base.overridden(**cli)
 
 
@@ -136,10 +139,11 @@ _SET_HELP = "Override a key of the experiment, e.g. --set dt=0.005 --set levels[
 @click.argument("experiment", type=click.Path(dir_okay=False))
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help=_SET_HELP)
 def validate(experiment: str, sets: tuple[str, ...]) -> None:
-    """Check an experiment file (schema, robot names, initial posture) without running it."""
+    """Check an experiment file (or a shipped one by name) without running it."""
     from .experiment import build_experiment, load_experiment
+    from .experiment.shipped import experiment_path
 
-    config = load_experiment(experiment, _overrides(sets))
+    config = load_experiment(experiment_path(experiment), _overrides(sets))
     exp = build_experiment(config)
     try:
         rows = [(lv.name, t.name, t.kind) for lv in exp.levels for t in lv.tasks]
@@ -163,10 +167,11 @@ def validate(experiment: str, sets: tuple[str, ...]) -> None:
 @_can_options
 def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: str | None, quiet: bool,
         stream_can: bool, interface, channel, bitrate, fd, dbc, log_file) -> None:
-    """Run EXPERIMENT (YAML) and write a new run folder."""
+    """Run EXPERIMENT (a YAML file, or a shipped experiment by name) and write a new run folder."""
     from .experiment import load_experiment, run_experiment
+    from .experiment.shipped import experiment_path
 
-    config = load_experiment(experiment, _overrides(sets))
+    config = load_experiment(experiment_path(experiment), _overrides(sets))
     live = _live_stream(config, interface=interface, channel=channel, bitrate=bitrate, fd=fd, dbc=dbc,
                         log=log_file) if stream_can else None
     try:
@@ -245,6 +250,12 @@ def _residual_text(info) -> str:
     return "  ".join(f"{name} {value:.3g}" for name, value in list(info.residuals.items())[-3:])
 
 
+def _finite_option(value, name: str):
+    if value is not None and value != value:  # FloatRange lets nan through
+        raise click.BadParameter(f"{value!r} is not a number > 0", param_hint=name)
+    return value
+
+
 def _formats(text: str) -> tuple[str, ...]:
     formats = tuple(f.strip().lower() for f in text.split(",") if f.strip())
     bad = [f for f in formats if f not in ("pdf", "png", "svg")]
@@ -273,17 +284,35 @@ def plot(run_dirs: tuple[str, ...], out_dir: str, fmt: str, illustrations: bool)
 
 
 @cli.command()
+def schema() -> None:
+    """Print every key of an experiment file with its valid forms and default (Markdown)."""
+    from .experiment.schema import schema_table
+
+    click.echo(schema_table(), nl=False)
+
+
+@cli.command()
+def experiments() -> None:
+    """List the shipped experiments (run one by name: hqpbench run NAME)."""
+    from .experiment.shipped import describe, shipped_experiments
+
+    for name, path in shipped_experiments().items():
+        click.echo(f"{name:<26} {describe(path)}")
+
+
+@cli.command()
 @click.option("-o", "--output", "out_dir", default="plots", show_default=True, type=click.Path(file_okay=False))
 @click.option("--runs", "runs_dir", default="runs", show_default=True, type=click.Path(file_okay=False))
-@click.option("--experiments", "experiments_dir", default="experiments", show_default=True,
-              type=click.Path(file_okay=False))
+@click.option("--experiments", "experiments_dir", default=None, type=click.Path(file_okay=False),
+              help="Folder of the paper's experiment files (default: the shipped ones).")
 @click.option("--format", "fmt", default="pdf,png", show_default=True)
 @click.option("--rerun", is_flag=True, help="Run every experiment again instead of reusing matching runs.")
 def paper(out_dir: str, runs_dir: str, experiments_dir: str, fmt: str, rerun: bool) -> None:
     """Run (or reuse) the paper's experiments and regenerate every figure into plots/."""
+    from .experiment.shipped import experiments_dir as shipped
     from .paper import make_paper
 
-    written = make_paper(experiments_dir, runs_dir, out_dir, _formats(fmt), rerun=rerun,
+    written = make_paper(experiments_dir or shipped(), runs_dir, out_dir, _formats(fmt), rerun=rerun,
                          report=lambda text: click.echo(text, err=True))
     click.echo(f"{len(written)} files in {out_dir}")
 
@@ -291,7 +320,8 @@ def paper(out_dir: str, runs_dir: str, experiments_dir: str, fmt: str, rerun: bo
 @cli.command()
 @click.argument("run_dir", type=click.Path())
 @_can_options
-@click.option("--speed", type=float, default=1.0, show_default=True, help="Real time x SPEED.")
+@click.option("--speed", type=click.FloatRange(min=0.0, min_open=True, max=1e6), default=1.0, show_default=True,
+              callback=lambda ctx, param, value: _finite_option(value, "--speed"), help="Real time x SPEED (> 0).")
 @click.option("--fast", is_flag=True, help="As fast as possible, no pacing.")
 @click.option("--with-joint-sim", is_flag=True, help="Answer on the same bus with the joint emulator "
               "(in this process; for the virtual bus).")
@@ -447,7 +477,7 @@ def bench_kinematics(repeats: int, seed: int) -> None:
 
 
 @bench.command("run")
-@click.argument("experiment", type=click.Path(dir_okay=False), default="experiments/scenario1_prioritized.yaml")
+@click.argument("experiment", type=click.Path(dir_okay=False), default="scenario1_prioritized")
 @click.option("--steps", default=300, show_default=True, help="Control steps per backend.")
 @click.option("--backend", "backends", multiple=True, type=click.Choice(["direct", "cvxpy"]),
               help="Backends to time (default: both).")
@@ -455,8 +485,9 @@ def bench_kinematics(repeats: int, seed: int) -> None:
 def bench_run(experiment: str, steps: int, backends: tuple[str, ...], as_json: bool) -> None:
     """Per-step cost of EXPERIMENT (default Scenario 1) with both solver backends."""
     from .bench import run_bench
+    from .experiment.shipped import experiment_path
 
-    results = run_bench.run_step_benchmark(experiment, steps, backends or ("direct", "cvxpy"))
+    results = run_bench.run_step_benchmark(experiment_path(experiment), steps, backends or ("direct", "cvxpy"))
     click.echo(json.dumps(run_bench.as_json(experiment, results), indent=2) if as_json
                else run_bench.format_report(experiment, results))
 

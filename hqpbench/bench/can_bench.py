@@ -24,8 +24,9 @@ def _scenario1_trajectory(tmp: str) -> tuple[Path, JointTrajectory]:
         except (RunFolderError, OSError, ValueError):
             continue
     from ..experiment import load_experiment, run_experiment
+    from ..experiment.shipped import experiment_path
 
-    config = load_experiment(Path("experiments") / "scenario1_prioritized.yaml")
+    config = load_experiment(experiment_path("scenario1_prioritized"))
     path = run_experiment(config, out_dir=tmp, backend="direct").path  # only its trajectory is needed
     return path, JointTrajectory.from_run(path)
 

@@ -83,7 +83,7 @@ def naive_cascade(levels, solver: str) -> np.ndarray:
 
 
 def daqp_hierarchical(levels) -> np.ndarray:
-    """DAQP's own hierarchical solve; equalities as two-sided rows (hqp_numerics.md item 6)."""
+    """DAQP's own hierarchical solve; equalities as two-sided rows (its API has no equality type)."""
     import daqp
 
     n = levels[0].n

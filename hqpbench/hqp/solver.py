@@ -38,7 +38,7 @@ class HierarchicalSolver:
         min_norm: Finish with the minimal-norm point of the last optimal set.
         violation_tol: Rows with ``c x - d`` above this at the final x are reported violated.
         band: Relative half-width of the band around propagated right-hand sides
-            (hqp_numerics.md item 3); None takes the backend's measured default.
+            (a band tolerates round-off in dependent rows); None takes the backend's measured default.
         options: Backend options (see each backend).
     """
 

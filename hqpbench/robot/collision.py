@@ -4,7 +4,7 @@ For a pair (A, B) with closest points p_A, p_B and unit normal n from B toward A
 d = n^T (p_A - p_B) has gradient ``n^T (J_A(p_A) - J_B(p_B))`` (J_B = 0 for an obstacle), the
 row of the velocity damper of eq. (19)-(20).
 
-PyBullet facts handled here (reference doc, measured on 3.2.7 and re-checked in the tests):
+PyBullet facts handled here (measured on 3.2.7 and re-checked in the tests):
 - ``normalOnB`` points from B toward A; the distance is negative when the shapes penetrate,
   and nothing comes back beyond the query distance, so the query distance is large;
 - for two links of one body where exactly one has a compound shape (several shapes or an

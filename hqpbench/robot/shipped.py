@@ -16,10 +16,20 @@ SHIPPED_ROBOTS = {
 }
 
 
+def shipped_dir(name: str) -> Path:
+    """The ``robots/`` or ``experiments/`` folder: the source checkout's, or the copy an installed
+    wheel carries as ``hqpbench/_robots`` and ``hqpbench/_experiments``."""
+    package = Path(__file__).resolve().parents[1]
+    checkout = package.parent / name
+    if (package.parent / "pyproject.toml").is_file() and checkout.is_dir():
+        return checkout
+    return package / f"_{name}"
+
+
 def robots_dir() -> Path:
-    """``$HQPBENCH_ROBOTS`` if set, else the ``robots/`` folder of the source checkout."""
+    """``$HQPBENCH_ROBOTS`` if set, else the shipped robots (checkout or wheel)."""
     env = os.environ.get("HQPBENCH_ROBOTS")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "robots"
+    return Path(env) if env else shipped_dir("robots")
 
 
 def robot_path(name: str) -> Path:

@@ -2,7 +2,8 @@
 
 PyBullet gives a fixed base mass 0 and gives links without ``<inertial>`` 1 kg, so masses and
 CoM offsets are read here; and a free-floating base is added as a world root link followed by
-six virtual joints, so that PyBullet's Jacobians come out in the world frame (reference doc).
+six virtual joints, so that PyBullet's Jacobians come out in the world frame (a free base in
+PyBullet gives them in the base frame).
 """
 
 from __future__ import annotations

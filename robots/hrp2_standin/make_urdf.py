@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-# --- published (../shared/reference/hrp2_public_data.md) ---------------------------------
+# --- published (sot-torque-control, sot-hrp2; LAAS-CNRS) ---------------------------------
 THIGH = 0.30
 SHANK = 0.30
 ANKLE_TO_SOLE = 0.105

@@ -17,7 +17,7 @@ class PriorSet:
 
     ``|E x - e| <= e_tol`` stacks every equality row of the levels above (``e_tol`` is
     zero unless a band is configured), ``G x <= g`` every inequality row, with
-    ``g = d + w*`` (hqp_numerics.md item 1), band included: the same shape at every
+    ``g = d + w*`` (a violated row is kept at its attained value), band included: the same shape at every
     control step, whatever rows are violated.
     """
 

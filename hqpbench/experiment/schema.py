@@ -1,0 +1,65 @@
+"""The experiment file's schema as a table (``hqpbench schema``), made from the loader's own
+tables (TASK_SCHEMAS, DEFAULTS, KIND_FORMS), so that the README's copy cannot drift."""
+
+from __future__ import annotations
+
+from .config import CAN_KEYS, DEFAULTS, KIND_FORMS, POSTURE_FORMS, REQUIRED, TASK_SCHEMAS, TOP_KEYS
+
+TOP = {  # key -> (forms, meaning)
+    "name": ("text", "names the run folder and the figures"),
+    "description": ("text", "one line shown by `hqpbench experiments`"),
+    "robot": ("hrp2_standin, panda, kuka_iiwa, or a description .yaml / .urdf path (relative to the file)",
+              "the robot"),
+    "initial_posture": (POSTURE_FORMS, "q at t = 0; half_sitting is the description's pose, which is neutral "
+                        "for a bare URDF; neutral puts every joint at 0 clipped into its limits (Panda's joint 4 "
+                        "lands on its limit)"),
+    "dt": ("number in (0, 1] [s]", "control period"),
+    "steps": ("integer in [1, 10000000]", "steps to run (give steps or duration)"),
+    "duration": ("number > 0 [s], at most 10000000 dt", "time to run (give steps or duration)"),
+    "obstacles": ("list of {name, shape: sphere, capsule, cylinder, box or plane, position, rpy, radius, length, "
+                  "half_extents}", "static obstacles"),
+    "constraints": ("list of tasks", "the permanent level 0 (rho 0)"),
+    "levels": ("list of {name, rho (number in [0, 1000]), tasks}", "levels by decreasing priority"),
+    "solver": ("{backend: cvxpy or direct, solver: a QP solver name, min_norm: true or false}", "the solver"),
+    "output": ("{dir: folder}", "parent folder of the run folder"),
+    "can": (f"{{{', '.join(CAN_KEYS)}}}", "CAN streaming (see the CAN section)"),
+}
+SUBKEYS = {  # key -> {sub key: meaning}
+    "levels": {"levels[].name": "labels columns and figures",
+               "levels[].rho": "regularisation of eq. (49), cost rho^2 ||x||^2; 0: none (the paper's Algorithm 1)"},
+    "solver": {"solver.backend": "cvxpy (the design's formulation) or direct (dense QP data, faster)",
+               "solver.solver": "none: the backend's default (DAQP for cvxpy, daqp for direct)",
+               "solver.min_norm": "a final minimal-norm step among all optimal solutions"},
+    "output": {"output.dir": "relative to the working directory"},
+}
+REQUIRED_TOP = ("robot", "dt", "levels")
+
+
+def _default(value) -> str:
+    if value is REQUIRED:
+        return "required"
+    if value is None:
+        return "none"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if value == "" or value == []:
+        return "empty"
+    return f"`{value}`" if not isinstance(value, str) or " " not in value else value
+
+
+def schema_table() -> str:
+    """Markdown: every key of an experiment file, its valid forms and its default."""
+    lines = ["| key | valid forms | default | meaning |", "|---|---|---|---|"]
+    for key in TOP_KEYS:
+        forms, meaning = TOP[key]
+        default = "required" if key in REQUIRED_TOP else ("one of steps, duration" if key in ("steps", "duration")
+                                                          else _default(DEFAULTS.get(key)))
+        lines.append(f"| `{key}` | {forms} | {default} | {meaning} |")
+        for sub, sub_meaning in SUBKEYS.get(key, {}).items():
+            lines.append(f"| `{sub}` | | {_default(DEFAULTS[sub])} | {sub_meaning} |")
+    lines += ["", "| task type | key | valid forms | default |", "|---|---|---|---|"]
+    for kind, schema in TASK_SCHEMAS.items():
+        lines.append(f"| `{kind}` | `name` | text | `<type> <frame>` |")
+        for key, (value_kind, default) in schema.items():
+            lines.append(f"| | `{key}` | {KIND_FORMS[value_kind]} | {_default(default)} |")
+    return "\n".join(lines) + "\n"

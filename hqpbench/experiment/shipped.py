@@ -1,0 +1,42 @@
+"""The experiments that ship with hqpbench, known by name (``hqpbench run scenario1_prioritized``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..exceptions import InputFileError
+from ..robot.shipped import shipped_dir
+from ..yamlio import parse_yaml, read_text
+
+
+def experiments_dir() -> Path:
+    return shipped_dir("experiments")
+
+
+def shipped_experiments() -> dict[str, Path]:
+    """Name (the file's stem) -> path of every shipped experiment file (stack files excluded)."""
+    folder = experiments_dir()
+    return {p.stem: p for p in sorted(folder.glob("*.yaml")) if not p.stem.startswith("stack_")}
+
+
+def describe(path: Path) -> str:
+    """The first line of an experiment's description, or its name."""
+    try:
+        data = parse_yaml(path, read_text(path))
+    except InputFileError as exc:
+        return f"(unreadable: {exc})"
+    text = data.get("description", "") if isinstance(data, dict) else ""
+    text = text.strip().splitlines()[0] if isinstance(text, str) and text.strip() else ""
+    return text or (data.get("name", path.stem) if isinstance(data, dict) else path.stem)
+
+
+def experiment_path(name_or_path: str) -> Path:
+    """A path as given when the file exists, else the shipped experiment of that name."""
+    path = Path(name_or_path)
+    if path.exists() or path.suffix.lower() in (".yaml", ".yml", ".json") or "/" in name_or_path:
+        return path
+    shipped = shipped_experiments()
+    if name_or_path in shipped:
+        return shipped[name_or_path]
+    raise InputFileError(name_or_path, None, f"no such file, and no shipped experiment of that name; shipped: "
+                                             f"{', '.join(shipped)} (`hqpbench experiments` lists them)")

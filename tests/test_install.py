@@ -1,0 +1,86 @@
+"""hqpbench beyond its checkout: a wheel built from the source, installed into a fresh virtual
+environment, runs the shipped experiments by name from any folder."""
+
+import shutil
+import subprocess
+import sys
+import sysconfig
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TOP_SKIP = {".git", ".venv", "runs", "plots", "build", "dist", "hqpbench.egg-info"}  # at the top only
+SKIP = shutil.ignore_patterns("__pycache__", ".pytest_cache", ".ruff_cache")
+
+
+def _ignore(folder, names):
+    return (TOP_SKIP & set(names) if Path(folder) == ROOT else set()) | SKIP(folder, names)
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("install")
+    source = tmp / "source"  # a clean copy: an in-tree build/ could carry stale modules into the wheel
+    shutil.copytree(ROOT, source, ignore=_ignore)
+    wheels = tmp / "wheels"
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", "-w",
+                            str(wheels), str(source)], capture_output=True, text=True, timeout=300)
+    assert build.returncode == 0, build.stderr
+    (wheel,) = wheels.glob("hqpbench-*.whl")
+    venv = tmp / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
+    python = venv / "bin" / "python"
+    site = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    # the dependencies come from this environment (no download); hqpbench itself only from the wheel
+    Path(site, "dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    install = subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
+                              str(wheel)], capture_output=True, text=True, timeout=300)
+    assert install.returncode == 0, install.stderr
+    elsewhere = tmp / "elsewhere"
+    elsewhere.mkdir()
+    return wheel, venv, elsewhere
+
+
+def _hqpbench(installed, *args):
+    _, venv, elsewhere = installed
+    return subprocess.run([str(venv / "bin" / "hqpbench"), *args], capture_output=True, text=True, cwd=elsewhere,
+                          timeout=300)
+
+
+def test_the_wheel_carries_the_robots_and_the_experiments(installed):
+    wheel, _, _ = installed
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for path in (ROOT / "robots").rglob("*"):
+        if path.suffix in (".urdf", ".yaml"):
+            assert f"hqpbench/_robots/{path.relative_to(ROOT / 'robots').as_posix()}" in names
+    for path in (ROOT / "experiments").glob("*.yaml"):
+        assert f"hqpbench/_experiments/{path.name}" in names
+    assert "hqpbench/data/hrp2_standin.dbc" in names
+    packages = {p.parent.relative_to(ROOT).as_posix() for p in (ROOT / "hqpbench").rglob("__init__.py")}
+    assert all(f"{package}/__init__.py" in names for package in packages)
+
+
+def test_the_installed_package_is_the_wheels_not_the_checkout(installed):
+    _, venv, elsewhere = installed
+    out = subprocess.run([str(venv / "bin" / "python"), "-c", "import hqpbench; print(hqpbench.__file__)"],
+                         capture_output=True, text=True, cwd=elsewhere, timeout=60)
+    assert out.stdout.strip().startswith(str(venv)), out.stdout
+
+
+def test_shipped_experiments_are_listed_and_run_by_name(installed):
+    listing = _hqpbench(installed, "experiments")
+    assert listing.returncode == 0, listing.stderr
+    names = [line.split()[0] for line in listing.stdout.splitlines()]
+    assert names == sorted(p.stem for p in (ROOT / "experiments").glob("scenario*.yaml"))
+    run = _hqpbench(installed, "run", "scenario1_prioritized", "--set", "steps=5", "--backend", "direct", "--quiet")
+    assert run.returncode == 0, run.stderr
+    assert "status: completed after 5 of 5 steps" in run.stdout
+    _, _, elsewhere = installed
+    (folder,) = (elsewhere / "runs").iterdir()
+    assert (folder / "scene.json").is_file()
+    unknown = _hqpbench(installed, "run", "scenario9")
+    assert unknown.returncode == 2 and "no shipped experiment of that name; shipped: scenario1_prioritized" in \
+        unknown.stderr
