@@ -57,16 +57,19 @@ def cli(verbose: int) -> None:
 
 def _solution_table(sol) -> str:
     lines = [f"backend {sol.backend}, solver {sol.solver}", "x = [" + ", ".join(f"{v:.6g}" for v in sol.x) + "]", ""]
-    header = f"{'level':<16}{'value':>14}{'|A x - b|':>12}{'viol/ineq':>11}{'status':>20}{'solve ms':>10}"
+    header = (f"{'level':<16}{'value':>14}{'|A x - b|':>12}{'viol/ineq':>11}{'status':>20}{'solver':>10}"
+              f"{'solve ms':>10}")
     lines += [header, "-" * len(header)]
     for r in sol.levels:
         res = float((r.equality_residual @ r.equality_residual) ** 0.5)
         n_in = len(r.satisfied) + len(r.violated)
+        solver = r.solver + ("*" if r.fallback else "")
         lines.append(f"{r.name[:15]:<16}{r.value:>14.6g}{res:>12.3g}{f'{len(r.violated)}/{n_in}':>11}"
-                     f"{r.status:>20}{1e3 * (r.build_time + r.solve_time):>10.3f}")
+                     f"{r.status:>20}{solver:>10}{1e3 * (r.build_time + r.solve_time):>10.3f}")
         if len(r.violated):
             lines.append(f"{'':<16}violated rows: {r.violated.tolist()}")
-    lines.append(f"total {1e3 * sol.total_time:.3f} ms (min-norm step {1e3 * sol.min_norm_time:.3f} ms)")
+    lines.append(f"total {1e3 * sol.total_time:.3f} ms (min-norm step {1e3 * sol.min_norm_time:.3f} ms)"
+                 + (f"; * {sol.fallbacks} level(s) answered by a fallback solver" if sol.fallbacks else ""))
     return "\n".join(lines)
 
 
@@ -164,9 +167,10 @@ def validate(experiment: str, sets: tuple[str, ...]) -> None:
               help="Override the experiment's solver backend.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--can", "stream_can", is_flag=True, help="Stream every step's joint commands on CAN, live.")
+@click.option("--record-stacks", is_flag=True, help="Also store every step's levels (A, b, C, d) in the run folder.")
 @_can_options
 def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: str | None, quiet: bool,
-        stream_can: bool, interface, channel, bitrate, fd, dbc, log_file) -> None:
+        stream_can: bool, record_stacks: bool, interface, channel, bitrate, fd, dbc, log_file) -> None:
     """Run EXPERIMENT (a YAML file, or a shipped experiment by name) and write a new run folder."""
     from .experiment import load_experiment, run_experiment
     from .experiment.shipped import experiment_path
@@ -183,7 +187,8 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
                 bar.update(1, info)
 
             try:
-                result = run_experiment(config, out_dir=out_dir, command=sys.argv, on_step=on_step, backend=backend)
+                result = run_experiment(config, out_dir=out_dir, command=sys.argv, on_step=on_step, backend=backend,
+                                        record_stacks=record_stacks)
             except KeyboardInterrupt as exc:
                 what = getattr(exc, "signal_name", "SIGINT")
                 click.echo(f"\ninterrupted ({what}); the run folder keeps every step computed so far", err=True)
@@ -196,6 +201,9 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
     click.echo(f"status: {result.status} after {result.steps} of {config.steps} steps")
     for name, res in result.summary.get("tasks", {}).items():
         click.echo(f"  {name:<24} residual {res['initial']:.4g} -> {res['final']:.4g} (max {res['max']:.4g})")
+    fallbacks = {name: n for name, n in result.summary.get("fallbacks", {}).items() if n}
+    if fallbacks:
+        click.echo("  steps answered by a fallback solver: " + ", ".join(f"{k} {v}" for k, v in fallbacks.items()))
     timing = result.summary.get("timing_ms", {})
     if timing:
         click.echo("  per step [ms], median (p95): " + ", ".join(
@@ -464,6 +472,20 @@ def bench_solver(repeats: int, seed: int, cvxpy_solver: str | None) -> None:
     from .bench.solver_bench import format_report, run_solver_benchmark
 
     click.echo(format_report(run_solver_benchmark(repeats=repeats, seed=seed, cvxpy_solver=cvxpy_solver)))
+
+
+@bench.command("corpus")
+@click.option("--steps", default=40, show_default=True, help="Steps recorded per run of the grid.")
+@click.option("--every", default=1, show_default=True, help="Keep every N-th recorded stack.")
+@click.option("--random", "random_count", default=1000, show_default=True, help="Random hard stacks.")
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+def bench_corpus(steps: int, every: int, random_count: int, as_json: bool) -> None:
+    """Every solver configuration on real stacks (3 robots, a grid of rho, gains, d_min) and
+    random hard ones: failures, fallback share, worst error against the reference."""
+    from .bench.corpus import format_report, run_corpus
+
+    result = run_corpus(steps, every, random_count)
+    click.echo(json.dumps(result, indent=2) if as_json else format_report(result))
 
 
 @bench.command("kinematics")

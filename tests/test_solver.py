@@ -5,7 +5,7 @@ import logging
 import numpy as np
 import pytest
 from conftest import CONFIGS
-from reference_hqp import algorithm1_literal, level_cost, pinv_cascade
+from hqpbench.bench.reference import algorithm1_literal, level_cost, pinv_cascade
 from stacks import random_stack
 
 from hqpbench.exceptions import LevelSolveError, SolverNotAvailableError
@@ -179,7 +179,7 @@ def test_unknown_backend_and_solver_list_the_valid_ones():
         HierarchicalSolver(backend="nope")
     with pytest.raises(SolverNotAvailableError, match="installed: .*CLARABEL"):
         HierarchicalSolver(backend="cvxpy", solver="NOPE").solve([Level(A=[[1.0]], b=[1.0])])
-    with pytest.raises(SolverNotAvailableError, match="valid: daqp, osqp"):
+    with pytest.raises(SolverNotAvailableError, match="valid: clarabel, daqp, osqp"):
         HierarchicalSolver(backend="direct", solver="nope").solve([Level(A=[[1.0]], b=[1.0])])
 
 

@@ -56,8 +56,8 @@ class StepInfo:
 class _Recorder:
     """Appends each state and step to the run folder's streams as it is computed."""
 
-    def __init__(self, exp: Experiment, writer: rf.RunWriter, scene: Scene):
-        self.exp, self.writer, self.scene = exp, writer, scene
+    def __init__(self, exp: Experiment, writer: rf.RunWriter, scene: Scene, record_stacks: bool = False):
+        self.exp, self.writer, self.scene, self.record_stacks = exp, writer, scene, record_stacks
         self.tasks = [task for _, task in exp.tasks]
         self.inequalities = [i for i, task in enumerate(self.tasks) if task.kind == "inequality"]
         self.names = [task.name for task in self.tasks]
@@ -75,27 +75,38 @@ class _Recorder:
         self.residual_time, self.record_time = t1 - t0, time.perf_counter() - t1
         return dict(zip(self.names, residuals))
 
-    def step(self, qdot, levels, values, timing) -> None:
+    def step(self, qdot, levels, values, fallbacks, timing) -> None:
         t0 = time.perf_counter()
         room = [lv.d - lv.C @ qdot for lv in levels]  # d - C qdot: >= 0 where a row holds
         saturated = [int(np.count_nonzero(r <= SATURATION_TOL)) for r in room]
         worst = [float(r.min()) if r.size else float("nan") for r in room]
         record = self.record_time + (time.perf_counter() - t0)
         parts = (*timing, self.residual_time, record)  # kinematics, build, solve, residuals, record
-        self.writer.step(qdot=qdot, levels=[*values, *saturated, sum(saturated), *worst], timing=(*parts, sum(parts)))
+        extra = {"stacks": np.concatenate([a.ravel() for lv in levels for a in (lv.A, lv.b, lv.C, lv.d)])} \
+            if self.record_stacks else {}
+        self.writer.step(qdot=qdot, levels=[*values, *saturated, sum(saturated), *worst, *fallbacks],
+                         timing=(*parts, sum(parts)), **extra)
         self.done += 1
 
 
-def _streams(exp: Experiment, scene: Scene) -> dict:
+def _streams(exp: Experiment, scene: Scene, record_stacks: bool) -> dict:
     tasks = [task for _, task in exp.tasks]
-    return rf.stream_specs(exp.model.joint_names, [t.name for t in tasks],
-                           [t.name for t in tasks if t.kind == "inequality"], [lv.name for lv in exp.levels],
-                           scene.shape_names, scene.frame_names)
+    specs = rf.stream_specs(exp.model.joint_names, [t.name for t in tasks],
+                            [t.name for t in tasks if t.kind == "inequality"], [lv.name for lv in exp.levels],
+                            scene.shape_names, scene.frame_names)
+    if record_stacks:
+        levels = build_levels(exp.levels, exp.model.nq)
+        specs["stacks"] = rf.stacks_spec(exp.model.nq, [(lv.name, lv.rho, lv.m_eq, lv.m_in) for lv in levels])
+    return specs
 
 
 def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, command: list[str] | None = None,
-                   on_step: Callable[[StepInfo], None] | None = None, backend: str | None = None) -> RunResult:
+                   on_step: Callable[[StepInfo], None] | None = None, backend: str | None = None,
+                   record_stacks: bool = False) -> RunResult:
     """Run an experiment and write its run folder; returns even when the run fails.
+
+    ``record_stacks`` also stores every step's levels (A, b, C, d), for studying the solver
+    on real stacks (``RunFolder.stacks``).
 
     Steps reach the folder as they are computed (at most ``FLUSH_SECONDS`` late). Ctrl-C,
     SIGTERM and SIGHUP are recorded as status "interrupted" and re-raised (as
@@ -122,9 +133,9 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
                         actuated_joints=_actuated(exp.model))
         writer = rf.RunWriter.create(out_dir if out_dir is not None else config.output["dir"], config.name,
                                      manifest, config.data, [f"{k}={v!r}" for k, v in config.overrides],
-                                     _streams(exp, scene), scene.data)
+                                     _streams(exp, scene, record_stacks), scene.data)
         log.info("run folder %s", writer.path)
-        rec = _Recorder(exp, writer, scene)
+        rec = _Recorder(exp, writer, scene, record_stacks)
         status, error, interrupt = "completed", None, None
         with interrupt_signals() as signals:
             try:
@@ -166,7 +177,9 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
         t2 = time.perf_counter()
         if not np.all(np.isfinite(sol.x)):
             raise LevelSolveError(len(levels) - 1, levels[-1].name, "non-finite velocity", hqp.solver_name or "")
-        rec.step(sol.x, levels, [lv.value for lv in sol.levels[: len(levels)]], (t_kin, t1 - t0, t2 - t1))
+        reports = sol.levels[: len(levels)]
+        rec.step(sol.x, levels, [r.value for r in reports], [float(r.fallback) for r in reports],
+                 (t_kin, t1 - t0, t2 - t1))
         t3 = time.perf_counter()
         model.update(model.q + dt * sol.x, check_limits=False)
         t_kin = time.perf_counter() - t3

@@ -19,6 +19,8 @@ class LevelReport:
         satisfied: Indices of inequality rows with ``c x <= d`` (within tolerance) at the final point.
         violated: Indices of inequality rows with ``c x > d`` beyond tolerance at the final point.
         status: Normalised solver status (``"optimal"`` or ``"optimal_inaccurate"``).
+        solver: The solver whose answer this is (``"none"`` when no free direction was left).
+        fallback: True when the primary solver failed and ``solver`` is a fallback.
         build_time: Seconds spent writing the level's numbers into its QP.
         solve_time: Seconds spent in the QP solve (cvxpy path included for that backend).
     """
@@ -32,6 +34,8 @@ class LevelReport:
     status: str
     build_time: float
     solve_time: float
+    solver: str = ""
+    fallback: bool = False
 
     def as_dict(self) -> dict:
         return {
@@ -42,6 +46,8 @@ class LevelReport:
             "satisfied": self.satisfied.tolist(),
             "violated": self.violated.tolist(),
             "status": self.status,
+            "solver": self.solver,
+            "fallback": self.fallback,
             "build_time": self.build_time,
             "solve_time": self.solve_time,
         }
@@ -72,6 +78,11 @@ class Solution:
         return self.min_norm_time + sum(r.build_time + r.solve_time for r in self.levels)
 
     @property
+    def fallbacks(self) -> int:
+        """Levels answered by a fallback solver (the primary failed)."""
+        return sum(r.fallback for r in self.levels)
+
+    @property
     def values(self) -> np.ndarray:
         return np.array([r.value for r in self.levels])
 
@@ -81,6 +92,7 @@ class Solution:
             "backend": self.backend,
             "solver": self.solver,
             "levels": [r.as_dict() for r in self.levels],
+            "fallbacks": self.fallbacks,
             "min_norm_time": self.min_norm_time,
             "total_time": self.total_time,
         }

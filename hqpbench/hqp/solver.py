@@ -5,12 +5,13 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
 from ..exceptions import InvalidStackError
 from .backends import get_backend_class
-from .backends.base import CascadeBackend, PriorSet
+from .backends.base import CascadeBackend, LevelOutcome, LevelQP
 from .level import Level
 from .solution import LevelReport, Solution
 from .stack import StackShape, stack_shape, validate_stack
@@ -20,14 +21,90 @@ log = logging.getLogger(__name__)
 DEFAULT_BACKEND = "cvxpy"
 
 
+def split_rank(AZ: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """(AZ with its round-off rank removed, orthonormal basis of its null space), by SVD.
+
+    A singular value counts as zero below ZERO_ROW max(1, scale), scale the norm of the rows
+    in x: a row that depends on the levels above leaves only round-off in AZ (measured: 4.7e-16
+    for a row of norm 1.9), which must neither count as rank (it would pin z) nor be inverted
+    (1e-16 then steers z by 1e16).
+    """
+    m, p = AZ.shape
+    u, s, vt = np.linalg.svd(AZ, full_matrices=True)
+    tol = ZERO_ROW * max(1.0, scale)
+    rank = int(np.count_nonzero(s > tol))
+    clean = (u[:, :rank] * s[:rank]) @ vt[:rank]
+    return clean, vt[rank:].T.copy()
+
+
+ACTIVE = 1e-9  # a kept row with less room than this (relative) at the anchor is active there
+ZERO_ROW = 1e-10  # a row (or singular value) below this, relative to the rows in x, is round-off
+
+
+def implicit_equalities_eliminated(x, Z, G, g):
+    """(Z, G, g) with the implicit equalities of {x + Z z : G (x + Z z) <= g} eliminated.
+
+    Kept inequality rows can pin the set below to lower dimension without any of them being an
+    equality: a violated row kept as ``c x <= c x*`` beside the rows that made it violated, or
+    several rows active at a degenerate vertex of a rho = 0 level. The set then has no interior,
+    and DAQP (a dual active-set method, which needs linearly independent active rows) called
+    such feasible levels infeasible (measured on a KUKA iiwa stack: 4 rows active in 3
+    dimensions). Only when the rows active at x are linearly dependent, a small LP finds which
+    of them hold with equality on the whole set; those become equalities, eliminated like the
+    levels' own, and leave G.
+    """
+    p = Z.shape[1]
+    if p == 0 or G.shape[0] < 2:
+        return Z, G, g
+    Gz = G @ Z
+    room = g - G @ x
+    live = np.linalg.norm(Gz, axis=1) > ZERO_ROW * np.maximum(1.0, np.linalg.norm(G, axis=1))
+    active = np.flatnonzero((room <= ACTIVE * np.maximum(1.0, np.abs(g))) & live)
+    if len(active) < 2:
+        return Z, G, g
+    R = Gz[active]
+    if np.linalg.matrix_rank(R) == len(active):
+        return Z, G, g  # independent: the set has an interior near x
+    implicit = _implicit_rows(R)
+    if not implicit.any():
+        return Z, G, g
+    rows = active[implicit]
+    Z = Z @ split_rank(R[implicit], float(np.linalg.norm(G[rows])))[1]
+    keep = np.ones(G.shape[0], dtype=bool)
+    keep[rows] = False
+    return Z, G[keep], g[keep]
+
+
+def _implicit_rows(R: np.ndarray) -> np.ndarray:
+    """Rows i of the cone {z : R z <= 0} with r_i z = 0 on all of it: repeated LPs
+    max sum s_i, R z + s <= 0, 0 <= s <= 1, |z| <= 1, until no row can be made strict."""
+    from scipy.optimize import linprog
+
+    k, p = R.shape
+    undecided = np.ones(k, dtype=bool)
+    while undecided.any():
+        c = np.concatenate([np.zeros(p), -undecided.astype(float)])
+        res = linprog(c, A_ub=np.hstack([R, np.eye(k)]), b_ub=np.zeros(k),
+                      bounds=[(-1.0, 1.0)] * p + [(0.0, 1.0)] * k, method="highs")
+        if res.status != 0:
+            return np.zeros(k, dtype=bool)  # undecided: keep every row an inequality
+        strict = res.x[p:] > 1e-9
+        if not (strict & undecided).any():
+            break
+        undecided &= ~strict
+    return undecided
+
+
 class HierarchicalSolver:
     """Solves stacks of levels by strict priority (Kanoun et al. 2011, eq. 39-41, 49-50).
 
-    The optimal set of level k is propagated exactly as Propositions 4.1/4.2 state, in
-    the fixed-structure form ``A_k x = A_k x*``, ``C_k x <= d_k + w*`` (violated rows
-    thus keep ``c x <= c x*``, which with the level's optimality is ``c x = c x*``).
-    Before each level the right-hand sides are re-anchored at the last optimum x*, so
-    that the prior set contains x* exactly and solver round-off cannot make it empty.
+    The optimal set of level k is propagated exactly as Propositions 4.1/4.2 state: its
+    equalities ``A_k x = A_k x*`` by restricting every level below to ``x = x* + Z z``, Z an
+    orthonormal basis of their null space (as Algorithm 1 does), so that no solver ever sees
+    an equality constraint; its inequalities in the fixed-structure form ``C_k x <= d_k + w*``
+    (violated rows thus keep ``c x <= c x*``, which with the level's optimality is
+    ``c x = c x*``). Before each level the right-hand sides are re-anchored at the last
+    optimum x*, so that z = 0 lies in the prior set exactly and round-off cannot empty it.
 
     One backend instance is compiled per stack shape and reused, so calling
     :meth:`solve` every control step with new numbers only re-solves.
@@ -37,8 +114,8 @@ class HierarchicalSolver:
         solver: QP solver name for that backend; the backend's default when omitted.
         min_norm: Finish with the minimal-norm point of the last optimal set.
         violation_tol: Rows with ``c x - d`` above this at the final x are reported violated.
-        band: Relative half-width of the band around propagated right-hand sides
-            (a band tolerates round-off in dependent rows); None takes the backend's measured default.
+        band: Relative widening of the propagated inequality bounds (default 0: exact);
+            the propagated equalities are always exact.
         options: Backend options (see each backend).
     """
 
@@ -77,52 +154,86 @@ class HierarchicalSolver:
         """
         levels = validate_stack(levels, n)
         backend = self.backend_for(stack_shape(levels))
-        band = backend.band
         n = levels[0].n
         x = np.zeros(n)
-        E, G, g = np.zeros((0, n)), np.zeros((0, n)), np.zeros(0)
+        Z = np.eye(n)  # orthonormal basis of the directions the levels above leave free
+        G, g = np.zeros((0, n)), np.zeros(0)
         outcomes = []
         for k, level in enumerate(levels):
-            out = backend.solve_level(k, level, self._prior(E, G, g, x, band))
-            outcomes.append(out)
-            x = out.x
-            E = np.vstack([E, level.A])
+            out, x, Z = self._solve_reduced(backend, k, level.name, x, Z, G, g, level)
+            outcomes.append((out, x))  # the level's own optimum x_k*, for its report
             G = np.vstack([G, level.C])
             # the slack x* implies, not the solver's w: an interior-point w is only accurate
             # to the square root of its tolerance, and would loosen S_k+1 by as much
             g = np.concatenate([g, np.maximum(level.d, level.C @ x)])
+            Z, G, g = implicit_equalities_eliminated(x, Z, G, g)
         min_norm_time = 0.0
         if self.min_norm:
-            out = backend.solve_min_norm(self._prior(E, G, g, x, band))
-            x = out.x
+            out, x, _ = self._solve_reduced(backend, len(levels), "min-norm", x, Z, G, g, None)
             min_norm_time = out.build_time + out.solve_time
-        reports = [self._report(level, out, x) for level, out in zip(levels, outcomes)]
+        reports = [self._report(level, out, x_k, x) for level, (out, x_k) in zip(levels, outcomes)]
         return Solution(x=x, levels=reports, backend=backend.name, solver=backend.solver,
                         min_norm_time=min_norm_time)
 
     @staticmethod
-    def _prior(E, G, g, x, band) -> PriorSet:
-        """S_k anchored at the last optimum x*, so that x* lies in it despite round-off."""
-        e = E @ x
-        g = np.maximum(g, G @ x)
-        return PriorSet(E=E, e=e, e_tol=band * np.maximum(1.0, np.abs(e)), G=G,
-                        g=g + band * np.maximum(1.0, np.abs(g)))
+    def _solve_reduced(backend, key: int, name: str, x_last, Z, G, g, level: Level | None):
+        """Level QP in z, x = x0 + Z z: its outcome, the x it gives, and the basis Z the levels
+        below keep (A_k x = A_k x* from there on, exactly); ``level`` None is the min-norm step.
 
-    def _report(self, level: Level, out, x: np.ndarray) -> LevelReport:
-        r_opt = level.A @ out.x - level.b
-        w_opt = np.maximum(0.0, level.C @ out.x - level.d)
+        The inequality bounds are re-anchored at x_last, which the set contains exactly despite
+        round-off. With no free direction left a level has nothing to choose.
+        """
+        t0 = time.perf_counter()
+        n, p = Z.shape
+        if level is None:
+            A, b, C, d, rho = np.zeros((0, n)), np.zeros(0), np.zeros((0, n)), np.zeros(0), 1.0
+        else:
+            A, b, C, d, rho = level.A, level.b, level.C, level.d, level.rho
+        # levels: anchored at x_last, so that z = 0 is feasible (DAQP, started from an infeasible
+        # origin with a singular Hessian, called 16 of 16 feasible Panda levels infeasible); the
+        # min-norm step: at the point nearest the origin, so that the objective has no linear
+        # term (an interior-point solver that drifted in a flat direction of a rho = 0 level
+        # carried the drift into a min-norm term q of that size: 4e-5 off on Fig. 4b)
+        x0 = x_last - Z @ (Z.T @ x_last) if level is None else x_last
+        anchored = np.maximum(g, G @ x_last)
+        room = anchored - G @ x0
+        if backend.band:
+            room = room + backend.band * np.maximum(1.0, np.abs(anchored))
+        d_z = d - C @ x0
+        if p == 0:
+            out = LevelOutcome(z=np.zeros(0), w=np.maximum(-d_z, 0.0), status="optimal", solver="none",
+                               fallback=False, build_time=time.perf_counter() - t0, solve_time=0.0)
+            return out, x0, Z
+        Az, Z_next = A @ Z, Z
+        if A.shape[0]:
+            Az, null = split_rank(Az, float(np.linalg.norm(A)))
+            Z_next = Z @ null
+        Gz = G @ Z
+        # a kept row with no component left in z (e.g. a violated row frozen by an equality
+        # below it) holds by construction; dropped, since 0 z <= 0 leaves an interior-point
+        # solver no interior (Clarabel stopped 4e-5 off on Fig. 4b)
+        live = np.linalg.norm(Gz, axis=1) > ZERO_ROW * np.maximum(1.0, np.linalg.norm(G, axis=1))
+        qp = LevelQP(A=Az, b=b - A @ x0, C=C @ Z, d=d_z, G=np.ascontiguousarray(Gz[live]), g=room[live],
+                     rho=float(rho), q=(2.0 * rho * rho) * (Z.T @ x0))
+        reduce_time = time.perf_counter() - t0
+        out = backend.solve_qp(key, name, qp)
+        return replace(out, build_time=out.build_time + reduce_time), x0 + Z @ out.z, Z_next
+
+    def _report(self, level: Level, out: LevelOutcome, x_k: np.ndarray, x: np.ndarray) -> LevelReport:
+        r_opt = level.A @ x_k - level.b
+        w_opt = np.maximum(0.0, level.C @ x_k - level.d)
         excess = level.C @ x - level.d
         tol = self.violation_tol * np.maximum(1.0, np.abs(level.d))
-        violated = np.flatnonzero(excess > tol)
-        satisfied = np.flatnonzero(excess <= tol)
         return LevelReport(
             name=level.name,
             value=float(r_opt @ r_opt + w_opt @ w_opt),
             equality_residual=level.A @ x - level.b,
             slack=w_opt,
-            satisfied=satisfied,
-            violated=violated,
+            satisfied=np.flatnonzero(excess <= tol),
+            violated=np.flatnonzero(excess > tol),
             status=out.status,
+            solver=out.solver,
+            fallback=out.fallback,
             build_time=out.build_time,
             solve_time=out.solve_time,
         )

@@ -5,7 +5,7 @@ control loop writes with ``RunWriter``; plots, CAN replay, paper, benchmarks and
 read with ``RunFolder``, without importing the loop.
 """
 
-from .format import FORMAT_VERSION, StreamSpec, stream_specs
+from .format import FORMAT_VERSION, StreamSpec, stacks_spec, stream_specs
 from .listing import RunEntry, list_runs
 from .reader import RunFolder, Series, read_csv
 from .summary import summarize
@@ -24,6 +24,7 @@ __all__ = [
     "new_run_dir",
     "now",
     "read_csv",
+    "stacks_spec",
     "stream_specs",
     "summarize",
     "write_json",

@@ -40,7 +40,8 @@ rows once the run completed), step streams one row per solved step 0 .. N-1:
 | qdot    | step  | float64 | qdot per joint [m/s or rad/s]                                      |
 | levels  | step  | float64 | value:<level> (optimal value), saturated:<level> (inequality rows  |
 |         |       |         | with C qdot >= d - 1e-6), saturated:total, worst_margin:<level>    |
-|         |       |         | (min of d - C qdot over the level's inequality rows; nan if none)  |
+|         |       |         | (min of d - C qdot over the level's inequality rows; nan if none), |
+|         |       |         | fallback:<level> (1 when a fallback solver answered the level)     |
 | timing  | step  | float64 | kinematics, build, solve, residuals (every task's residual, with   |
 |         |       |         | the step's closest-point query), record (margins, poses, appending |
 |         |       |         | to the streams), total [s] (not deterministic)                     |
@@ -80,19 +81,40 @@ CSV_EXPORTS = ("q", "qdot", "tasks", "margins", "levels", "timing")
 
 @dataclass(frozen=True)
 class StreamSpec:
-    """One stream of the index: name, numpy dtype string, column names, "state" or "step" rows."""
+    """One stream of the index: name, numpy dtype string, column names, "state" or "step" rows.
+
+    A stream of structured rows (the recorded stacks) has no column names but a ``layout``
+    saying how a row is cut, and its width there.
+    """
 
     name: str
     dtype: str
     columns: tuple[str, ...]
     rows: str
+    layout: dict | None = None
 
     @property
     def file(self) -> str:
         return f"series/{self.name}.bin"
 
+    @property
+    def width(self) -> int:
+        return int(self.layout["width"]) if self.layout is not None else len(self.columns)
+
     def as_dict(self) -> dict:
-        return {"file": self.file, "dtype": self.dtype, "columns": list(self.columns), "rows": self.rows}
+        out = {"file": self.file, "dtype": self.dtype, "columns": list(self.columns), "rows": self.rows}
+        if self.layout is not None:
+            out["layout"] = self.layout
+        return out
+
+
+def stacks_spec(n: int, levels) -> StreamSpec:
+    """The ``stacks`` stream of ``run --record-stacks``: per step, every level's A, b, C, d
+    (row-major) one after the other; ``levels`` gives (name, rho, m_eq, m_in) each."""
+    entries = [{"name": name, "rho": float(rho), "m_eq": int(m_eq), "m_in": int(m_in)}
+               for name, rho, m_eq, m_in in levels]
+    width = sum((e["m_eq"] + e["m_in"]) * (n + 1) for e in entries)
+    return StreamSpec("stacks", "<f8", (), "step", {"n": int(n), "levels": entries, "width": width})
 
 
 def pose_columns(names) -> tuple[str, ...]:
@@ -102,7 +124,7 @@ def pose_columns(names) -> tuple[str, ...]:
 def stream_specs(joints, tasks, inequality_tasks, levels, shapes, frames) -> dict[str, StreamSpec]:
     """The streams of a run with these joints, tasks, levels, shapes and frames."""
     level_cols = ([f"value:{n}" for n in levels] + [f"saturated:{n}" for n in levels] + ["saturated:total"]
-                  + [f"worst_margin:{n}" for n in levels])
+                  + [f"worst_margin:{n}" for n in levels] + [f"fallback:{n}" for n in levels])
     specs = [
         StreamSpec("q", "<f8", tuple(joints), "state"),
         StreamSpec("tasks", "<f8", tuple(tasks), "state"),

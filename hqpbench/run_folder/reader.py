@@ -220,10 +220,14 @@ class RunFolder:
             ok = (isinstance(entry, dict) and entry.get("dtype") in ("<f8", "<f4") and entry.get("rows") in
                   ("state", "step") and isinstance(entry.get("columns"), list)
                   and all(isinstance(c, str) for c in entry["columns"]) and entry.get("file") == f"series/{name}.bin")
+            layout = entry.get("layout") if isinstance(entry, dict) else None
+            if layout is not None and not (isinstance(layout, dict) and type(layout.get("width")) is int
+                                           and layout["width"] > 0):
+                ok = False
             if not ok:
                 raise RunFolderError(f"{where}: series.{name}: expected file series/{name}.bin, dtype <f8 or <f4, "
                                      "rows state or step and a list of column names; the manifest is damaged")
-            streams[name] = StreamSpec(name, entry["dtype"], tuple(entry["columns"]), entry["rows"])
+            streams[name] = StreamSpec(name, entry["dtype"], tuple(entry["columns"]), entry["rows"], layout)
         for required in ("q", "qdot", "tasks", "levels", "timing"):
             if required not in streams:
                 raise RunFolderError(f"{where}: the series index has no {required}; the manifest is damaged")
@@ -236,8 +240,8 @@ class RunFolder:
             size = path.stat().st_size
         except FileNotFoundError:
             raise RunFolderError(f"{self.path}: missing {spec.file}; the folder is incomplete") from None
-        width = max(1, len(spec.columns)) * np.dtype(spec.dtype).itemsize
-        return (size // width if spec.columns else -1), size % width
+        width = max(1, spec.width) * np.dtype(spec.dtype).itemsize
+        return (size // width if spec.width else -1), size % width
 
     def _row_counts(self) -> tuple[int, int]:
         if self.version == 1:
@@ -299,7 +303,7 @@ class RunFolder:
     def _raw(self, name: str) -> np.ndarray:
         spec = self.streams[name]
         rows = self.states if spec.rows == "state" else self.steps
-        width = len(spec.columns)
+        width = spec.width
         if width == 0:
             return np.zeros((rows, 0))
         path = self.path / spec.file
@@ -372,6 +376,28 @@ class RunFolder:
         self._check_values(name, list(spec.columns), raw, str(self.path / spec.file))
         names = [c.rsplit(":", 1)[0] for c in spec.columns[::7]]
         return names, raw.reshape(len(raw), len(names), 7).astype(float)
+
+    def stacks(self) -> tuple[int, list[list[dict]]]:
+        """(n, per step the levels {name, rho, A, b, C, d}) of a run made with --record-stacks."""
+        spec = self.streams.get("stacks")
+        if spec is None or spec.layout is None:
+            raise RunFolderError(f"{self.path}: no recorded stacks; run the experiment with --record-stacks")
+        raw = self._raw("stacks")
+        self._check_values("stacks", ["stacks"] * raw.shape[1], raw, str(self.path / spec.file))
+        n = int(spec.layout["n"])
+        steps = []
+        for row in raw:
+            levels, at = [], 0
+            for entry in spec.layout["levels"]:
+                m_eq, m_in = entry["m_eq"], entry["m_in"]
+                parts = []
+                for size in (m_eq * n, m_eq, m_in * n, m_in):
+                    parts.append(row[at:at + size])
+                    at += size
+                levels.append({"name": entry["name"], "rho": entry["rho"], "A": parts[0].reshape(m_eq, n),
+                               "b": parts[1], "C": parts[2].reshape(m_in, n), "d": parts[3]})
+            steps.append(levels)
+        return n, steps
 
     @cached_property
     def summary(self) -> dict | None:

@@ -28,6 +28,8 @@ def summarize(run: RunFolder, status: str | None = None) -> dict:
         values = levels[name][~np.isnan(levels[name])]
         worst[f"level {name.split(':', 1)[1]}"] = float(values.min()) if values.size else None
     out["worst_margins"] = worst
+    # steps at which a fallback solver answered, per level (the primary solver failed there)
+    out["fallbacks"] = {h.split(":", 1)[1]: int(np.sum(levels[h])) for h in levels.header if h.startswith("fallback:")}
     if len(timing):
         out["timing_ms"] = {part: _stats(timing[part]) for part in timing.header[1:]}
     return out

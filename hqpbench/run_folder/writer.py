@@ -176,8 +176,8 @@ class RunWriter:
             if spec.rows != kind:
                 raise ValueError(f"stream {name} has {spec.rows} rows, not {kind} rows")
             row = np.ascontiguousarray(values, dtype=spec.dtype).reshape(-1)
-            if len(row) != len(spec.columns):
-                raise ValueError(f"stream {name}: {len(row)} values for {len(spec.columns)} columns")
+            if len(row) != spec.width:
+                raise ValueError(f"stream {name}: {len(row)} values for a row of {spec.width}")
             self._pending[name].append(row.tobytes())
 
     def state(self, **rows: np.ndarray) -> None:
@@ -221,7 +221,7 @@ class RunWriter:
         self.states, self.steps = self._flushed
         for spec in self.streams.values():
             rows = self.states if spec.rows == "state" else self.steps
-            width = len(spec.columns) * np.dtype(spec.dtype).itemsize
+            width = spec.width * np.dtype(spec.dtype).itemsize
             with contextlib.suppress(OSError):
                 os.truncate(self.path / spec.file, rows * width)
 

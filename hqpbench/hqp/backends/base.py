@@ -1,4 +1,18 @@
-"""The boundary every cascade backend implements: solve one level QP inside a prior set."""
+"""The boundary every cascade backend implements: solve one level QP in reduced coordinates.
+
+The cascade (``solver.py``) eliminates the equalities kept from the levels above exactly, as
+Algorithm 1 does: every x of the prior set is ``x = x0 + Z z`` with x0 the last optimum and Z an
+orthonormal basis of the null space of those equalities. What reaches a backend is a QP in z
+with inequality rows only::
+
+    minimise   ||A z - b||^2 + ||w||^2 + rho^2 ||z||^2
+    subject to G z <= g          (the inequalities kept from the levels above)
+               C z - w <= d,  w >= 0
+
+(x0 is orthogonal to Z, so ``rho^2 ||x0 + Z z||^2 = rho^2 ||z||^2 + const``). No
+equality constraint ever reaches a solver: a propagated equality held as immutable beside
+nearly dependent active inequalities is what made DAQP call feasible stacks infeasible.
+"""
 
 from __future__ import annotations
 
@@ -7,34 +21,37 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..level import Level
 from ..stack import StackShape
 
 
 @dataclass(frozen=True)
-class PriorSet:
-    """The optimal set S_k of the levels above, in fixed-structure form.
+class LevelQP:
+    """One level QP in reduced coordinates z (dimension p); all arrays C-contiguous floats."""
 
-    ``|E x - e| <= e_tol`` stacks every equality row of the levels above (``e_tol`` is
-    zero unless a band is configured), ``G x <= g`` every inequality row, with
-    ``g = d + w*`` (a violated row is kept at its attained value), band included: the same shape at every
-    control step, whatever rows are violated.
-    """
+    A: np.ndarray  # (m_eq, p)
+    b: np.ndarray  # (m_eq,)
+    C: np.ndarray  # (m_in, p)
+    d: np.ndarray  # (m_in,)
+    G: np.ndarray  # (m_prior, p)
+    g: np.ndarray  # (m_prior,)
+    rho: float
+    q: np.ndarray  # (p,) linear term of rho^2 ||x0 + Z z||^2: 2 rho^2 Z' x0
 
-    E: np.ndarray  # (sum m_eq above, n)
-    e: np.ndarray  # (sum m_eq above,)
-    e_tol: np.ndarray  # (sum m_eq above,) half-width of the band, >= 0
-    G: np.ndarray  # (sum m_in above, n)
-    g: np.ndarray  # (sum m_in above,)
+    @property
+    def dims(self) -> tuple[int, int, int, int]:
+        """(p, m_eq, m_in, m_prior): what a compiled problem depends on."""
+        return self.A.shape[1], self.A.shape[0], self.C.shape[0], self.G.shape[0]
 
 
 @dataclass(frozen=True)
 class LevelOutcome:
     """What a backend returns for one level QP."""
 
-    x: np.ndarray  # (n,)
+    z: np.ndarray  # (p,)
     w: np.ndarray  # (m_in,) optimal slack
     status: str  # "optimal" or "optimal_inaccurate"
+    solver: str  # the solver whose answer this is
+    fallback: bool  # True when the primary solver failed and a fallback answered
     build_time: float  # [s]
     solve_time: float  # [s]
 
@@ -42,33 +59,29 @@ class LevelOutcome:
 class CascadeBackend(ABC):
     """Solves the level QPs of one stack shape, re-used across control steps.
 
-    A backend is constructed once per stack shape (building and compiling whatever
-    it can) and then called with new numbers every step.
+    A backend is constructed once per stack shape (building and compiling whatever it can)
+    and then called with new numbers every step; ``key`` (the level's index, or -1 for the
+    min-norm step) lets it keep per-level state such as warm starts.
     """
 
     name: str = "abstract"
-    #: relative band on propagated right-hand sides used when the user sets none
-    default_band: float = 0.0
 
     def __init__(self, shape: StackShape, min_norm: bool, solver: str | None, options: dict):
         self.shape = shape
         self.min_norm = min_norm
         self.options = dict(options)
-        self.band = float(options.get("band", self.default_band))
+        self.band = float(options.get("band", 0.0))
 
     @property
     @abstractmethod
     def solver(self) -> str:
-        """Name of the QP solver in use."""
+        """Name of the primary QP solver."""
 
     @abstractmethod
-    def solve_level(self, k: int, level: Level, prior: PriorSet) -> LevelOutcome:
-        """Solve level k: eq. (49)-(50) restricted to the prior set.
+    def solve_qp(self, key: int, name: str, qp: LevelQP) -> LevelOutcome:
+        """Solve one level QP (or the min-norm step: A empty, rho = 1).
 
         Raises:
-            LevelSolveError: when the QP solver does not return an optimal point.
+            LevelSolveError: when no solver of the policy returns an optimal point; its
+                message names every solver tried and what each said.
         """
-
-    @abstractmethod
-    def solve_min_norm(self, prior: PriorSet) -> LevelOutcome:
-        """Return the minimal-norm point of the prior set (the last optimal set)."""

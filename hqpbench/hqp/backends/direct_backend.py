@@ -1,15 +1,16 @@
 """The fast backend: the same level QPs as the cvxpy backend, handed straight to a solver.
 
-Each level QP is assembled as dense matrices over ``y = (w, x)``::
+A level QP in reduced coordinates (``base.LevelQP``) is assembled as dense matrices. With
+DAQP, the level's inequality rows are given as soft constraints (``C z <= d + s``, cost
+``s^2 / 2``, DAQP's ``sense`` bit 8 with unit weights): exactly the slack term of eq. (49)-(50)
+with p variables instead of p + m_in. Otherwise, and when DAQP fails, the explicit slack QP
+over ``y = (w, z)``::
 
     minimise   1/2 y' H y + f' y,   H = diag(I, A'A + rho^2 I),  f = (0, -A'b)
-    subject to w >= 0,  e - band <= E x <= e + band,  G x <= g,  C x - w <= d
+    subject to w >= 0,  G z <= g,  C z - w <= d
 
-which is eq. (49)-(50) divided by two, and handed to the solver's own Python API,
-warm-started from the previous control step's active set (DAQP) or iterate (OSQP). No modelling
-layer sits in between. With DAQP, a level's inequality rows are first given as soft
-constraints over x alone (``C x <= d + s``, cost ``s^2 / 2``): the same QP with n variables
-instead of n + m_in; the explicit form above is the fallback.
+(eq. 49-50 divided by two) goes to the solvers of the shared policy (``hqp.policy``), each
+through its own Python API, warm-started from the previous control step where it can.
 """
 
 from __future__ import annotations
@@ -22,41 +23,44 @@ import numpy as np
 
 from ..._c_output import c_output_silenced
 from ...exceptions import LevelSolveError, SolverNotAvailableError
-from ..level import Level
-from .base import CascadeBackend, LevelOutcome, PriorSet
+from .. import policy
+from .base import CascadeBackend, LevelOutcome, LevelQP
 
 log = logging.getLogger(__name__)
 
-DEFAULT_SOLVER = "daqp"
 _INF = 1e30  # DAQP's own infinity
-ETA_PROX = 1e-12  # proximal-point convergence tolerance, for every level with rho = 0
+INTERIOR_POINT_RHO2 = 1e-12  # see cvxpy_backend.INTERIOR_POINT_RHO2
 
 
 class _QP:
-    """Dense QP data ``min 1/2 y'Hy + f'y, lo <= M y <= hi`` (first m_box rows are bounds on y)."""
+    """Dense QP data ``min 1/2 y'Hy + f'y, lo <= M y <= hi`` (first m_box entries of lo/hi bound y)."""
 
-    __slots__ = ("H", "f", "M", "lo", "hi", "m_box", "n_var")
+    __slots__ = ("H", "f", "M", "lo", "hi", "m_box")
 
     def __init__(self, H, f, M, lo, hi, m_box):
         self.H, self.f, self.M, self.lo, self.hi, self.m_box = H, f, M, lo, hi, m_box
-        self.n_var = H.shape[0]
 
-    def full_rows(self) -> np.ndarray:
-        """Constraint matrix with the simple bounds written as identity rows."""
-        box = np.eye(self.m_box, self.n_var)
-        return np.vstack([box, self.M])
+    def inequality_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """(R, r) with every constraint as ``R y <= r`` (bounds and two-sided rows split)."""
+        n = self.H.shape[0]
+        box = np.eye(self.m_box, n)
+        full = np.vstack([box, self.M])
+        rows, rhs = [], []
+        finite_hi, finite_lo = self.hi < _INF / 2, self.lo > -_INF / 2
+        rows.append(full[finite_hi])
+        rhs.append(self.hi[finite_hi])
+        rows.append(-full[finite_lo])
+        rhs.append(-self.lo[finite_lo])
+        return np.vstack(rows), np.concatenate(rhs)
 
 
 class _Daqp:
     name = "daqp"
+    interior_point = False
 
     def __init__(self, settings):
         self.daqp = importlib.import_module("daqp")
-        # eps_prox < 0 (DAQP's default) regularises only when the Hessian is singular (rho = 0);
-        # eta_prox then iterates the proximal point to convergence (with DAQP's default a rho = 0
-        # level of equalities stopped 4e-7 short). primal_tol 1e-7 and exact equalities: no
-        # failure on the test stacks, where a band of 1e-9 moved x by 3e-6 (README)
-        self.settings = {"primal_tol": 1e-7, "eta_prox": ETA_PROX, **settings}
+        self.settings = settings
         self.dual: dict[int, np.ndarray] = {}
         self.models: dict[int, tuple] = {}
 
@@ -105,35 +109,33 @@ _DAQP_STATUS = {-1: "infeasible", -2: "cycling", -3: "unbounded", -4: "iteration
 
 class _Osqp:
     name = "osqp"
+    interior_point = False  # ADMM: converges to some optimal point, no drift to infinity
 
     def __init__(self, settings):
         self.osqp = importlib.import_module("osqp")
         self.sparse = importlib.import_module("scipy.sparse")
-        self.settings = {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True, "max_iter": 200000,
-                         "verbose": False, "eps_prim_inf": 1e-12, "eps_dual_inf": 1e-12, **settings}
+        self.settings = {"verbose": False, **settings}
         self.cache: dict[int, object] = {}
 
     def _csc(self, dense, upper=False):
         # A full pattern, so that updates with new numbers keep OSQP's factorisation structure.
         pattern = np.triu(np.ones_like(dense)) if upper else np.ones_like(dense)
         rows, cols = np.nonzero(pattern.T)
-        mat = self.sparse.csc_matrix((dense[cols, rows], (cols, rows)), shape=dense.shape)
-        return mat
+        return self.sparse.csc_matrix((dense[cols, rows], (cols, rows)), shape=dense.shape)
 
     def solve(self, key, qp: _QP, warm: bool):
-        M = qp.full_rows()
-        P = self._csc(qp.H, upper=True)
-        Ac = self._csc(M)
+        M = np.vstack([np.eye(qp.m_box, qp.H.shape[0]), qp.M])
+        P, Ac = self._csc(qp.H, upper=True), self._csc(M)
         solver = self.cache.get(key) if warm else None
-        if solver is None:
-            solver = self.osqp.OSQP()
-            solver.setup(P, qp.f, Ac, qp.lo, qp.hi, **self.settings)
+        if solver is None or solver[1] != M.shape:
+            solver = (self.osqp.OSQP(), M.shape)
+            solver[0].setup(P, qp.f, Ac, qp.lo, qp.hi, **self.settings)
             if warm:
                 self.cache[key] = solver
         else:
-            solver.update(q=qp.f, l=qp.lo, u=qp.hi, Px=P.data, Ax=Ac.data)
-        with c_output_silenced():
-            res = solver.solve()
+            solver[0].update(q=qp.f, l=qp.lo, u=qp.hi, Px=P.data, Ax=Ac.data)
+        with c_output_silenced():  # "Polishing not needed", printed from C
+            res = solver[0].solve()
         status = res.info.status
         if status == "solved":
             return np.asarray(res.x, dtype=float), "optimal"
@@ -143,37 +145,63 @@ class _Osqp:
         return None, status
 
 
-_SOLVERS = {"daqp": _Daqp, "osqp": _Osqp}
+class _Clarabel:
+    name = "clarabel"
+    interior_point = True
+
+    def __init__(self, settings):
+        self.clarabel = importlib.import_module("clarabel")
+        self.sparse = importlib.import_module("scipy.sparse")
+        self.settings = {"verbose": False, **settings}
+
+    def solve(self, key, qp: _QP, warm: bool):
+        R, r = qp.inequality_rows()
+        settings = self.clarabel.DefaultSettings()
+        for name, value in self.settings.items():
+            setattr(settings, name, value)
+        P = self.sparse.csc_matrix(np.triu(qp.H))
+        solver = self.clarabel.DefaultSolver(P, qp.f, self.sparse.csc_matrix(R), r,
+                                             [self.clarabel.NonnegativeConeT(R.shape[0])], settings)
+        res = solver.solve()
+        status = str(res.status)
+        if status == "Solved":
+            return np.asarray(res.x, dtype=float), "optimal"
+        if status == "AlmostSolved":
+            return np.asarray(res.x, dtype=float), "optimal_inaccurate"
+        return None, status
+
+
+_SOLVERS = {"daqp": _Daqp, "clarabel": _Clarabel, "osqp": _Osqp}
 
 
 class DirectBackend(CascadeBackend):
-    """Level QPs assembled by hand and solved through the solver's own API.
+    """Level QPs assembled by hand and solved through the solvers' own APIs.
 
     Options:
         warm_start: Reuse the previous step's active set or iterate (default True).
-        fallback: Second solver tried when the first fails (default "osqp" behind "daqp").
-        solver_settings: Settings passed to the solver, over the defaults.
+        fallback: Solver name, or list of names, tried in order when the solver fails
+            (default: the shared policy's, ``hqp.policy.DEFAULT_FALLBACKS``); None: none.
+        soft_rows: Give DAQP the level's inequality rows as soft constraints (default True).
+        solver_settings: Settings passed to the primary solver, over the policy's.
     """
 
     name = "direct"
 
     def __init__(self, shape, min_norm, solver, options):
         super().__init__(shape, min_norm, solver, options)
-        name = (solver or DEFAULT_SOLVER).lower()
+        name = (solver or policy.DEFAULT_SOLVER).lower()
         if name not in _SOLVERS:
             raise SolverNotAvailableError(
                 f"direct backend has no solver {name!r}; valid: {', '.join(sorted(_SOLVERS))}"
             )
-        fallback = options.get("fallback", "osqp" if name == DEFAULT_SOLVER else None)
-        if fallback is not None and fallback not in _SOLVERS:
-            raise SolverNotAvailableError(
-                f"direct backend has no fallback solver {fallback!r}; valid: {', '.join(sorted(_SOLVERS))}"
-            )
+        chain = policy.fallbacks(name, options.get("fallback", "default"), set(_SOLVERS))
+        user = options.get("solver_settings", {})
         try:
-            self._impl = _SOLVERS[name](options.get("solver_settings", {}))
-            self._fallback = _SOLVERS[fallback]({}) if fallback else None
+            self._chain = [_SOLVERS[s](policy.settings_for(s, name, user)) for s in (name, *chain)]
         except ImportError as exc:
             raise SolverNotAvailableError(f"solver {name!r} is not installed ({exc})") from None
+        self._impl = self._chain[0]
+        self.fallbacks = tuple(chain)
         self.warm = bool(options.get("warm_start", True))
         self.soft_rows = bool(options.get("soft_rows", True)) and hasattr(self._impl, "solve_soft")
 
@@ -181,79 +209,67 @@ class DirectBackend(CascadeBackend):
     def solver(self) -> str:
         return self._impl.name
 
-    def _assemble(self, prior: PriorSet, H_x, f_x, C, d) -> _QP:
-        n = H_x.shape[0]
-        m = C.shape[0]
-        nv = m + n
-        H = np.zeros((nv, nv))
+    def solve_qp(self, key: int, name: str, qp: LevelQP) -> LevelOutcome:
+        t0 = time.perf_counter()
+        p, m = qp.A.shape[1], qp.C.shape[0]
+        H_z = qp.A.T @ qp.A
+        H_z[np.diag_indices(p)] += qp.rho * qp.rho
+        f_z = 0.5 * qp.q - qp.A.T @ qp.b
+        if m == 0 and qp.G.shape[0] == 0:
+            # no inequality at all: a least-squares problem, solved in closed form (DAQP's
+            # proximal point on a singular unconstrained Hessian is neither needed nor exact)
+            t1 = time.perf_counter()
+            stacked = np.vstack([qp.A, qp.rho * np.eye(p)]) if qp.rho else qp.A
+            rhs = np.concatenate([qp.b, np.zeros(p)]) if qp.rho else qp.b
+            # the cascade removed AZ's round-off rank already: no cut-off beyond machine precision
+            z = np.linalg.lstsq(stacked, rhs, rcond=None)[0] if stacked.shape[0] else np.zeros(p)
+            return LevelOutcome(z=z, w=np.zeros(0), status="optimal", solver="lstsq", fallback=False,
+                                build_time=t1 - t0, solve_time=time.perf_counter() - t1)
+        tried = []
+        if m and self.soft_rows:
+            soft = _QP(H_z, f_z, np.vstack([qp.G, qp.C]), np.full(qp.G.shape[0] + m, -_INF),
+                       np.concatenate([qp.g, qp.d]), 0)
+            t1 = time.perf_counter()
+            z, status = self._impl.solve_soft(key, soft, m, self.warm)
+            if z is not None:
+                return LevelOutcome(z=z, w=np.maximum(qp.C @ z - qp.d, 0.0), status=status, solver=self.solver,
+                                    fallback=False, build_time=t1 - t0, solve_time=time.perf_counter() - t1)
+            tried.append(f"{self.solver} (soft rows): {status}")
+            log.info("level %s (%s): DAQP with soft rows says %s; solving the explicit slack QP", key, name, status)
+        qp_y = self._explicit(H_z, f_z, qp)
+        qp_ip = None
+        t1 = time.perf_counter()
+        for i, impl in enumerate(self._chain):
+            if impl.interior_point and qp.rho**2 < INTERIOR_POINT_RHO2:
+                # the same least-norm pull as the cvxpy backend gives interior-point solvers
+                # on the flat directions of a rho = 0 level (cvxpy_backend.INTERIOR_POINT_RHO2)
+                if qp_ip is None:
+                    H = qp_y.H.copy()
+                    H[m:, m:] += INTERIOR_POINT_RHO2 * np.eye(p)
+                    qp_ip = _QP(H, qp_y.f, qp_y.M, qp_y.lo, qp_y.hi, qp_y.m_box)
+                y, status = impl.solve(key, qp_ip, self.warm)
+            else:
+                y, status = impl.solve(key, qp_y, self.warm)
+            if y is not None:
+                if tried:
+                    log.warning("level %s (%s): %s; %s answered", key, name, "; ".join(tried), impl.name)
+                return LevelOutcome(z=y[m:], w=np.maximum(y[:m], 0.0), status=status, solver=impl.name,
+                                    fallback=i > 0, build_time=t1 - t0, solve_time=time.perf_counter() - t1)
+            tried.append(f"{impl.name}: {status}")
+        data = {"H": qp_y.H, "f": qp_y.f, "M": qp_y.M, "lo": qp_y.lo, "hi": qp_y.hi, "m_box": qp_y.m_box}
+        raise LevelSolveError(key, name, "; ".join(tried), " then ".join(impl.name for impl in self._chain), data)
+
+    @staticmethod
+    def _explicit(H_z, f_z, qp: LevelQP) -> _QP:
+        """The slack QP over y = (w, z): w >= 0 as bounds, then G z <= g, C z - w <= d."""
+        p, m, mg = qp.A.shape[1], qp.C.shape[0], qp.G.shape[0]
+        H = np.zeros((m + p, m + p))
         H[:m, :m] = np.eye(m)
-        H[m:, m:] = H_x
-        f = np.concatenate([np.zeros(m), f_x])
-        blocks, lo, hi = [], [np.zeros(m)], [np.full(m, np.inf)]
-        if prior.E.shape[0]:
-            blocks.append(np.hstack([np.zeros((prior.E.shape[0], m)), prior.E]))
-            lo.append(prior.e - prior.e_tol)
-            hi.append(prior.e + prior.e_tol)
-        if prior.G.shape[0]:
-            blocks.append(np.hstack([np.zeros((prior.G.shape[0], m)), prior.G]))
-            lo.append(np.full(prior.G.shape[0], -_INF))
-            hi.append(prior.g)
-        if m:
-            blocks.append(np.hstack([-np.eye(m), C]))
-            lo.append(np.full(m, -_INF))
-            hi.append(d)
-        M = np.vstack(blocks) if blocks else np.zeros((0, nv))
-        return _QP(H, f, M, np.concatenate(lo), np.concatenate(hi), m)
-
-    def solve_level(self, k: int, level: Level, prior: PriorSet) -> LevelOutcome:
-        t0 = time.perf_counter()
-        n = level.n
-        H_x = level.A.T @ level.A + level.rho**2 * np.eye(n)
-        f_x = -level.A.T @ level.b
-        if level.m_in and self.soft_rows:
-            outcome = self._try_soft(k, level, prior, H_x, f_x, t0)
-            if outcome is not None:
-                return outcome
-        qp = self._assemble(prior, H_x, f_x, level.C, level.d)
-        return self._run(k, level.name, qp, t0)
-
-    def _try_soft(self, k, level, prior, H_x, f_x, t0) -> LevelOutcome | None:
-        """The same slack QP with the slacks inside DAQP: n variables instead of n + m_in.
-
-        DAQP's soft rows ``C x <= d + s``, ``s >= 0``, cost ``s^2 / (2 rho_u)`` with rho_u = 1
-        and no linear weight (in the original scale) are exactly the level's ``||w||^2 / 2``.
-        None (e.g. DAQP failed) falls back to the explicit slack QP and its fallback solver.
-        """
-        m = level.m_in
-        qp = self._assemble(prior, H_x, f_x, np.zeros((0, level.n)), np.zeros(0))
-        qp = _QP(qp.H, qp.f, np.vstack([qp.M, level.C]), np.concatenate([qp.lo, np.full(m, -_INF)]),
-                 np.concatenate([qp.hi, level.d]), 0)
-        t1 = time.perf_counter()
-        y, status = self._impl.solve_soft(k, qp, m, self.warm)
-        t2 = time.perf_counter()
-        if y is None:
-            log.info("level %d (%s): DAQP soft rows say %s; solving the explicit slack QP", k, level.name, status)
-            return None
-        return LevelOutcome(x=y, w=np.maximum(level.C @ y - level.d, 0.0), status=status,
-                            build_time=t1 - t0, solve_time=t2 - t1)
-
-    def solve_min_norm(self, prior: PriorSet) -> LevelOutcome:
-        t0 = time.perf_counter()
-        n = prior.E.shape[1]
-        qp = self._assemble(prior, np.eye(n), np.zeros(n), np.zeros((0, n)), np.zeros(0))
-        return self._run(len(self.shape[1]), "min-norm", qp, t0)
-
-    def _run(self, k, name, qp: _QP, t0) -> LevelOutcome:
-        t1 = time.perf_counter()
-        y, status = self._impl.solve(k, qp, self.warm)
-        if y is None and self._fallback is not None:
-            log.warning("level %d (%s): %s says %s, trying %s", k, name, self.solver, status,
-                        self._fallback.name)
-            y, status = self._fallback.solve(k, qp, self.warm)
-        t2 = time.perf_counter()
-        if y is None:
-            data = {"H": qp.H, "f": qp.f, "M": qp.M, "lo": qp.lo, "hi": qp.hi, "m_box": qp.m_box}
-            raise LevelSolveError(k, name, status, self.solver, data)
-        m = qp.m_box
-        return LevelOutcome(x=y[m:], w=np.maximum(y[:m], 0.0), status=status,
-                            build_time=t1 - t0, solve_time=t2 - t1)
+        H[m:, m:] = H_z
+        M = np.zeros((mg + m, m + p))
+        M[:mg, m:] = qp.G
+        M[mg:, :m] = -np.eye(m)
+        M[mg:, m:] = qp.C
+        lo = np.concatenate([np.zeros(m), np.full(mg + m, -_INF)])
+        hi = np.concatenate([np.full(m, _INF), qp.g, qp.d])
+        return _QP(H, np.concatenate([np.zeros(m), f_z]), M, lo, hi, m)

@@ -1,6 +1,7 @@
-"""Independent computations of the lexicographic optimum, for the tests only.
+"""Independent computations of the lexicographic optimum, for the tests and the stack corpus.
 
-None of them reuses hqpbench's propagation, its backends or its cached problems:
+None of them reuses hqpbench's propagation, its backends or its cached problems (this module
+imports nothing of ``hqpbench.hqp``):
 
 - :func:`pinv_cascade` is the classical recursive pseudo-inverse solution (eq. 7, 9, 13).
 - :func:`algorithm1_literal` is the paper's Algorithm 1 as printed: each level's rows are
@@ -70,8 +71,9 @@ def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost):
 def algorithm1_literal(levels, min_norm=True, threshold=1e-7):
     """Algorithm 1 of the paper with eq. (49) regularisation; returns (x, values).
 
-    Frozen equalities are eliminated with an SVD null-space basis (hqp_numerics.md item 3),
-    so this reference shares neither the propagation nor the formulation of hqpbench.
+    Frozen equalities are eliminated with an SVD null-space basis, as hqpbench now does too,
+    but here every row is classified at x* with a threshold (hqpbench keeps every row in a
+    fixed structure), each QP is a fresh non-parametric problem, and nothing else is shared.
     """
     n = levels[0].A.shape[1]
     Abar, bbar, Cbar, dbar = [], [], [], []

@@ -1,0 +1,154 @@
+"""A corpus of real stacks and random hard ones, and how each solver configuration does on it.
+
+Real stacks come from short runs of the shipped scenarios (hrp2_standin) and of the corpus
+experiments (Panda, KUKA iiwa), recorded with ``record_stacks`` over a grid of rho, gains and
+d_min; random stacks add rank-deficient Hessians (fewer rows than variables, rho = 0),
+duplicated and conflicting rows. Every stack is solved by each configuration and by the
+independent reference (``bench.reference.algorithm1_literal``): failures (no answer even after
+the fallbacks), the share of levels a fallback answered, and the worst relative error of the
+level values against the reference.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import tempfile
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from cvxpy.error import SolverError
+
+from ..exceptions import LevelSolveError
+from ..experiment import load_experiment, run_experiment
+from ..experiment.shipped import experiments_dir
+from ..hqp import HierarchicalSolver, Level
+from ..run_folder import RunFolder
+from .reference import algorithm1_literal
+
+log = logging.getLogger(__name__)
+CONFIGS = {"cvxpy (DAQP)": {"backend": "cvxpy"}, "direct (daqp)": {"backend": "direct"}}
+RHOS = (0.0, 1e-3, 0.1)
+#: experiment -> (robot label, [(key path, values)] varied on top of rho)
+SOURCES = {
+    "scenario1_prioritized.yaml": ("hrp2_standin", [("constraints[1].gain", (0.5, 2.0)),
+                                                    ("constraints[1].d_min", (0.005, 0.01))]),
+    "scenario2.yaml": ("hrp2_standin", [("levels[0].tasks[0].gain", (0.5, 2.0))]),
+    "corpus/panda_sphere.yaml": ("panda", [("constraints[1].gain", (0.5, 5.0)),
+                                           ("constraints[1].d_min", (0.01, 0.03))]),
+    "corpus/kuka_sphere.yaml": ("kuka_iiwa", [("constraints[1].gain", (0.5, 2.0)),
+                                              ("constraints[1].d_min", (0.01, 0.03))]),
+}
+
+
+@dataclass(frozen=True)
+class CorpusStack:
+    source: str  # robot label, or "random"
+    rho: float
+    levels: list[Level]
+
+
+def _levels(entries) -> list[Level]:
+    return [Level(A=e["A"], b=e["b"], C=e["C"], d=e["d"], name=e["name"], rho=e["rho"]) for e in entries]
+
+
+def recorded_stacks(steps: int, every: int = 1, sources=SOURCES, rhos=RHOS) -> list[CorpusStack]:
+    """Run every source over the grid (direct backend, ``steps`` steps) and keep every
+    ``every``-th recorded stack."""
+    out = []
+    with tempfile.TemporaryDirectory(prefix="hqpbench-corpus-") as tmp:
+        for name, (robot, grid) in sources.items():
+            path = experiments_dir() / name
+            keys = [key for key, _ in grid]
+            for rho, values in itertools.product(rhos, itertools.product(*(v for _, v in grid))):
+                config = load_experiment(path, [("steps", steps), *zip(keys, values)])
+                overrides = [(f"levels[{i}].rho", rho) for i in range(len(config.data["levels"]))]
+                config = load_experiment(path, [("steps", steps), *zip(keys, values), *overrides])
+                result = run_experiment(config, out_dir=tmp, backend="direct", record_stacks=True)
+                _, steps_levels = RunFolder.open(result.path, verify=False).stacks()
+                out += [CorpusStack(robot, rho, _levels(e)) for e in steps_levels[::every]]
+    return out
+
+
+def random_stacks(count: int, seed: int = 0) -> list[CorpusStack]:
+    """Stacks with rank-deficient Hessians, duplicated rows and conflicting inequalities."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(count):
+        n = int(rng.integers(3, 12))
+        rho = float(RHOS[i % len(RHOS)])
+        levels, previous = [], []
+        for k in range(int(rng.integers(2, 5))):
+            m_eq = int(rng.integers(0, max(1, n // 2)))  # fewer rows than variables: singular A'A
+            m_in = int(rng.integers(1 if not m_eq else 0, 2 * n))
+            A, C = rng.standard_normal((m_eq, n)), rng.standard_normal((m_in, n))
+            b, d = rng.standard_normal(m_eq), np.abs(rng.standard_normal(m_in)) * rng.choice([0.0, 1.0], m_in)
+            if previous and m_in >= 2:
+                C[0] = previous[int(rng.integers(len(previous)))]  # a row duplicated from above
+                C[1], d[1] = -C[0], -d[0] - 0.5  # and its conflicting mirror
+            if m_eq >= 2:
+                A[1] = A[0]  # a duplicated equality row
+            previous += list(A) + list(C)
+            levels.append(Level(A=A, b=b, C=C, d=d, name=f"L{k}", rho=rho))
+        out.append(CorpusStack("random", rho, levels))
+    return out
+
+
+def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True) -> dict:
+    """Per configuration, per (source, rho): stacks, failures, fallback share, worst error."""
+    solvers = {name: HierarchicalSolver(**kw) for name, kw in configs.items()}
+    rows: dict = {}
+    references = []
+    t_ref = time.perf_counter()
+    for stack in stacks:
+        values = None
+        if reference:
+            try:
+                values = algorithm1_literal(stack.levels)[1]
+            except (AssertionError, SolverError):  # its classification or Clarabel can fail on degenerate stacks
+                values = None
+        references.append(values)
+    t_ref = time.perf_counter() - t_ref
+    for name, hqp in solvers.items():
+        for stack, ref in zip(stacks, references):
+            row = rows.setdefault((name, stack.source, stack.rho), {"stacks": 0, "levels": 0, "failures": 0,
+                                                                     "fallback_levels": 0, "compared": 0,
+                                                                     "above_1e-6": 0, "worst_error": 0.0})
+            row["stacks"] += 1
+            row["levels"] += len(stack.levels)
+            try:
+                sol = hqp.solve(stack.levels)
+            except LevelSolveError as exc:
+                row["failures"] += 1
+                log.warning("%s: %s", name, exc)
+                continue
+            row["fallback_levels"] += sol.fallbacks
+            if ref is not None:
+                err = max(abs(v - r) / max(1.0, abs(r)) for v, r in zip(sol.values, ref))
+                row["compared"] += 1
+                row["above_1e-6"] += int(err > 1e-6)
+                row["worst_error"] = max(row["worst_error"], float(err))
+    return {"stacks": len(stacks), "reference_failures": sum(r is None for r in references) if reference else None,
+            "reference_seconds": t_ref,
+            "rows": [{"config": c, "source": s, "rho": r, **v} for (c, s, r), v in sorted(rows.items())]}
+
+
+def format_report(result: dict) -> str:
+    lines = [f"stack corpus: {result['stacks']} stacks; the reference failed on "
+             f"{result['reference_failures']} (threshold classification), not compared there",
+             f"  {'configuration':<15}{'source':<14}{'rho':>7}{'stacks':>8}{'failed':>8}{'fallback %':>12}"
+             f"{'worst err':>11}{'> 1e-6':>8}"]
+    for row in result["rows"]:
+        share = 100.0 * row["fallback_levels"] / max(1, row["levels"])
+        lines.append(f"  {row['config']:<15}{row['source']:<14}{row['rho']:>7g}{row['stacks']:>8}{row['failures']:>8}"
+                     f"{share:>11.2f}%{row['worst_error']:>11.1e}{row['above_1e-6']:>8}")
+    return "\n".join(lines)
+
+
+def run_corpus(steps: int = 40, every: int = 1, random_count: int = 1000) -> dict:
+    stacks = recorded_stacks(steps, every) + random_stacks(random_count)
+    return evaluate(stacks)
+
+
+__all__ = ["CorpusStack", "evaluate", "format_report", "random_stacks", "recorded_stacks", "run_corpus"]
