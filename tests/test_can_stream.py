@@ -42,7 +42,8 @@ def _protocol(traj):
 
 
 @pytest.mark.parametrize("suffix", [".log", ".asc", ".blf"])
-def test_recorded_frames_read_back_equal_what_was_sent(tmp_path, trajectory, channel, suffix):
+def test_recorded_frames_read_back_equal_what_was_sent(tmp_path, trajectory, suffix):
+    channel = "rec-9999999"  # BLF stores channel numbers in 16 bits: a name ending in 9999999 must not matter
     path = tmp_path / f"frames{suffix}"
     protocol = _protocol(trajectory)
     settings = CanSettings(bus=BusConfig("virtual", channel), log=str(path))

@@ -50,9 +50,29 @@ def recorder(path: str | None):
         raise CanBusError(f"--log {path}: give a file ending in {', '.join(LOG_SUFFIXES)} "
                           "(candump .log, Vector .asc, .blf)")
     try:
-        return [can.Logger(path)]
+        logger = can.Logger(path)
     except (OSError, ValueError) as exc:
         raise CanBusError(f"cannot record to {path}: {exc}") from None
+    return [_NumberedChannel(logger) if Path(path).suffix.lower() == ".blf" else logger]
+
+
+class _NumberedChannel:
+    """BLF stores a channel as a number: python-can takes the digits a channel name ends with,
+    so a name like 'bench-2d323141' became 323142 and overflowed its 16 bits (a random test
+    failure). Frames reach the BLF writer without a channel name: it then writes channel 1."""
+
+    def __init__(self, writer):
+        self.writer = writer
+
+    def on_message_received(self, msg) -> None:
+        import can
+
+        self.writer.on_message_received(can.Message(
+            timestamp=msg.timestamp, arbitration_id=msg.arbitration_id, is_extended_id=msg.is_extended_id,
+            is_rx=msg.is_rx, dlc=msg.dlc, data=msg.data, is_fd=msg.is_fd, bitrate_switch=msg.bitrate_switch))
+
+    def stop(self) -> None:
+        self.writer.stop()
 
 
 def open_streamer(protocol: CommandProtocol, settings: CanSettings) -> Streamer:
