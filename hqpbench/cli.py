@@ -467,11 +467,13 @@ def bench() -> None:
 @click.option("--repeats", default=200, show_default=True, help="Timed solves per method.")
 @click.option("--seed", default=0, show_default=True)
 @click.option("--solver", "cvxpy_solver", default=None, help="cvxpy solver for the cvxpy and naive rows.")
-def bench_solver(repeats: int, seed: int, cvxpy_solver: str | None) -> None:
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+def bench_solver(repeats: int, seed: int, cvxpy_solver: str | None, as_json: bool) -> None:
     """Time both backends on an HRP-2-sized stack against a naive cascade and DAQP's own."""
-    from .bench.solver_bench import format_report, run_solver_benchmark
+    from .bench import solver_bench
 
-    click.echo(format_report(run_solver_benchmark(repeats=repeats, seed=seed, cvxpy_solver=cvxpy_solver)))
+    results = solver_bench.run_solver_benchmark(repeats=repeats, seed=seed, cvxpy_solver=cvxpy_solver)
+    click.echo(json.dumps(solver_bench.as_json(results), indent=2) if as_json else solver_bench.format_report(results))
 
 
 @bench.command("corpus")
@@ -491,11 +493,13 @@ def bench_corpus(steps: int, every: int, random_count: int, as_json: bool) -> No
 @bench.command("kinematics")
 @click.option("--repeats", default=2000, show_default=True, help="Timed updates.")
 @click.option("--seed", default=0, show_default=True)
-def bench_kinematics(repeats: int, seed: int) -> None:
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+def bench_kinematics(repeats: int, seed: int, as_json: bool) -> None:
     """Time one full kinematics update of the humanoid (FK, Jacobians, CoM, 33 pairs)."""
     from .bench.kinematics_bench import format_report, run_kinematics_benchmark
 
-    click.echo(format_report(run_kinematics_benchmark(repeats=repeats, seed=seed)))
+    result = run_kinematics_benchmark(repeats=repeats, seed=seed)
+    click.echo(json.dumps(result, indent=2, default=float) if as_json else format_report(result))
 
 
 @bench.command("run")
@@ -522,11 +526,13 @@ def bench_run(experiment: str, steps: int, backends: tuple[str, ...], as_json: b
               help="The emulator answers every N-th step (0: never).")
 @click.option("--reply-joints", type=int, default=1, show_default=True,
               help="Joint states per answer, taken in turn (0: all 28).")
-def bench_can(run_dir, rate, duration, reply_every, reply_joints):
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+def bench_can(run_dir, rate, duration, reply_every, reply_joints, as_json):
     """Stream a run's joints on the virtual bus at RATE to the emulator: losses, jitter, latency."""
     from .bench.can_bench import format_report, run_can_benchmark
 
-    click.echo(format_report(run_can_benchmark(run_dir, rate, duration, reply_every or None, reply_joints or None)))
+    result = run_can_benchmark(run_dir, rate, duration, reply_every or None, reply_joints or None)
+    click.echo(json.dumps(result, indent=2, default=float) if as_json else format_report(result))
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -5,9 +5,9 @@ import logging
 import numpy as np
 import pytest
 from conftest import CONFIGS
-from hqpbench.bench.reference import algorithm1_literal, level_cost, pinv_cascade
 from stacks import random_stack
 
+from hqpbench.bench.reference import algorithm1_literal, level_cost, pinv_cascade
 from hqpbench.exceptions import LevelSolveError, SolverNotAvailableError
 from hqpbench.hqp import HierarchicalSolver, Level
 

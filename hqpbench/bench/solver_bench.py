@@ -50,12 +50,14 @@ def naive_cascade(levels, solver: str) -> np.ndarray:
     """The same cascade with every cvxpy problem rebuilt from constants at every call."""
     import cvxpy as cp
 
-    from ..hqp.backends.cvxpy_backend import SOLVER_SETTINGS
+    from ..hqp import policy
+    from ..hqp.backends.cvxpy_backend import FORMULATION_SETTINGS, OTHER_SETTINGS
 
     n = levels[0].n
     x_star = np.zeros(n)
     E, G, g = np.zeros((0, n)), np.zeros((0, n)), np.zeros(0)
-    settings = SOLVER_SETTINGS.get(solver, {})
+    settings = {**policy.SETTINGS.get(solver.lower(), OTHER_SETTINGS.get(solver, {})),
+                **FORMULATION_SETTINGS.get(solver.lower(), {})}
     for lv in [*levels, None]:
         x = cp.Variable(n)
         cons = []
@@ -152,6 +154,11 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
         res["max_dx"] = float(np.max(np.abs(res["x"] - reference_x[:k])))
     results["_meta"] = {"repeats": repeats, "naive_repeats": n_naive, "seed": seed}
     return results
+
+
+def as_json(results: dict) -> dict:
+    """The figures without the arrays of x."""
+    return {label: {k: v for k, v in r.items() if k != "x"} for label, r in results.items()}
 
 
 def format_report(results: dict) -> str:

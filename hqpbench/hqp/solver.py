@@ -9,7 +9,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..exceptions import InvalidStackError
+from ..exceptions import InvalidStackError, LevelSolveError
 from .backends import get_backend_class
 from .backends.base import CascadeBackend, LevelOutcome, LevelQP
 from .level import Level
@@ -77,7 +77,7 @@ def implicit_equalities_eliminated(x, Z, G, g):
 
 def _implicit_rows(R: np.ndarray) -> np.ndarray:
     """Rows i of the cone {z : R z <= 0} with r_i z = 0 on all of it: repeated LPs
-    max sum s_i, R z + s <= 0, 0 <= s <= 1, |z| <= 1, until no row can be made strict."""
+    max sum s_i, R z + s <= 0, 0 <= s <= 1, |z| <= 1 (HiGHS), until no row can be made strict."""
     from scipy.optimize import linprog
 
     k, p = R.shape
@@ -87,7 +87,8 @@ def _implicit_rows(R: np.ndarray) -> np.ndarray:
         res = linprog(c, A_ub=np.hstack([R, np.eye(k)]), b_ub=np.zeros(k),
                       bounds=[(-1.0, 1.0)] * p + [(0.0, 1.0)] * k, method="highs")
         if res.status != 0:
-            return np.zeros(k, dtype=bool)  # undecided: keep every row an inequality
+            log.debug("implicit-equality test: %s; every row kept an inequality", res.message)
+            return np.zeros(k, dtype=bool)
         strict = res.x[p:] > 1e-9
         if not (strict & undecided).any():
             break
@@ -160,23 +161,53 @@ class HierarchicalSolver:
         G, g = np.zeros((0, n)), np.zeros(0)
         outcomes = []
         for k, level in enumerate(levels):
-            out, x, Z = self._solve_reduced(backend, k, level.name, x, Z, G, g, level)
+            out, x, Z, G, g = self._solve_level(backend, k, level.name, x, Z, G, g, level)
             outcomes.append((out, x))  # the level's own optimum x_k*, for its report
             G = np.vstack([G, level.C])
             # the slack x* implies, not the solver's w: an interior-point w is only accurate
             # to the square root of its tolerance, and would loosen S_k+1 by as much
             g = np.concatenate([g, np.maximum(level.d, level.C @ x)])
-            Z, G, g = implicit_equalities_eliminated(x, Z, G, g)
         min_norm_time = 0.0
         if self.min_norm:
-            out, x, _ = self._solve_reduced(backend, len(levels), "min-norm", x, Z, G, g, None)
+            out, x, *_ = self._solve_level(backend, len(levels), "min-norm", x, Z, G, g, None)
             min_norm_time = out.build_time + out.solve_time
         reports = [self._report(level, out, x_k, x) for level, (out, x_k) in zip(levels, outcomes)]
         return Solution(x=x, levels=reports, backend=backend.name, solver=backend.solver,
                         min_norm_time=min_norm_time)
 
+    def _solve_level(self, backend, key: int, name: str, x_last, Z, G, g, level: Level | None):
+        """One level: (outcome, x_k*, Z and G, g for the levels below).
+
+        The primary solver first; if it fails, the prior set's implicit equalities are found
+        and eliminated (``implicit_equalities_eliminated``: the degenerate sets a dual
+        active-set solver cannot start from) and the primary solver tries again; the
+        fallbacks come last. The search costs a rank test and a small LP (about 1 ms), so it
+        runs only there.
+        """
+        t0 = time.perf_counter()
+        try:
+            out, x, Z_next = self._solve_reduced(backend, key, name, x_last, Z, G, g, level, "primary")
+            return out, x, Z_next, G, g
+        except LevelSolveError as exc:
+            first = exc
+        Z2, G2, g2 = implicit_equalities_eliminated(x_last, Z, G, g)
+        if Z2.shape[1] < Z.shape[1]:
+            log.info("level %s (%s): %s; implicit equalities eliminated (%d free directions of %d)", key, name,
+                     first.status, Z2.shape[1], Z.shape[1])
+            Z, G, g = Z2, G2, g2
+            try:
+                out, x, Z_next = self._solve_reduced(backend, key, name, x_last, Z, G, g, level, "primary")
+                return replace(out, build_time=time.perf_counter() - t0 - out.solve_time), x, Z_next, G, g
+            except LevelSolveError as exc:
+                first = exc
+        if not backend.fallbacks:
+            raise first
+        out, x, Z_next = self._solve_reduced(backend, key, name, x_last, Z, G, g, level, "fallbacks", first.status)
+        return replace(out, build_time=time.perf_counter() - t0 - out.solve_time), x, Z_next, G, g
+
     @staticmethod
-    def _solve_reduced(backend, key: int, name: str, x_last, Z, G, g, level: Level | None):
+    def _solve_reduced(backend, key: int, name: str, x_last, Z, G, g, level: Level | None, solvers: str,
+                       failed: str | None = None):
         """Level QP in z, x = x0 + Z z: its outcome, the x it gives, and the basis Z the levels
         below keep (A_k x = A_k x* from there on, exactly); ``level`` None is the min-norm step.
 
@@ -216,7 +247,7 @@ class HierarchicalSolver:
         qp = LevelQP(A=Az, b=b - A @ x0, C=C @ Z, d=d_z, G=np.ascontiguousarray(Gz[live]), g=room[live],
                      rho=float(rho), q=(2.0 * rho * rho) * (Z.T @ x0))
         reduce_time = time.perf_counter() - t0
-        out = backend.solve_qp(key, name, qp)
+        out = backend.solve_qp(key, name, qp, solvers, failed)
         return replace(out, build_time=out.build_time + reduce_time), x0 + Z @ out.z, Z_next
 
     def _report(self, level: Level, out: LevelOutcome, x_k: np.ndarray, x: np.ndarray) -> LevelReport:

@@ -77,11 +77,19 @@ class CascadeBackend(ABC):
     def solver(self) -> str:
         """Name of the primary QP solver."""
 
+    #: names of the fallback solvers, in order (empty: none)
+    fallbacks: tuple[str, ...] = ()
+
     @abstractmethod
-    def solve_qp(self, key: int, name: str, qp: LevelQP) -> LevelOutcome:
+    def solve_qp(self, key: int, name: str, qp: LevelQP, solvers: str = "all",
+                 failed: str | None = None) -> LevelOutcome:
         """Solve one level QP (or the min-norm step: A empty, rho = 1).
 
+        Args:
+            solvers: "primary" (the primary solver only), "fallbacks" (the fallbacks only, in
+                order; ``failed`` says what the primary said, for the messages) or "all".
+
         Raises:
-            LevelSolveError: when no solver of the policy returns an optimal point; its
-                message names every solver tried and what each said.
+            LevelSolveError: when no solver tried returns an optimal point; its message names
+                every solver tried and what each said.
         """

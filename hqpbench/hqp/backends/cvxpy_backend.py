@@ -122,13 +122,17 @@ class CvxpyBackend(CascadeBackend):
             prob = self._problems[index] = _LevelProblem(*qp.dims)
         return prob
 
-    def solve_qp(self, key: int, name: str, qp: LevelQP) -> LevelOutcome:
+    def solve_qp(self, key: int, name: str, qp: LevelQP, solvers: str = "all",
+                 failed: str | None = None) -> LevelOutcome:
         t0 = time.perf_counter()
         prob = self.problem(key, qp)
         prob.assign(qp)
         t1 = time.perf_counter()
-        tried: list[str] = []
-        for solver in (self._solver, *self.fallbacks):
+        tried: list[str] = [f"{self._solver}: {failed}"] if failed else []
+        chain = ((self._solver,) if solvers == "primary" else self.fallbacks if solvers == "fallbacks"
+                 else (self._solver, *self.fallbacks))
+        status = failed
+        for solver in chain:
             if "rho2" in prob.params:
                 # an interior-point solver drifts along the flat directions of a rho = 0 level
                 # (its optimal face may be unbounded): a regulariser far below every tolerance
@@ -155,10 +159,11 @@ class CvxpyBackend(CascadeBackend):
         if status not in _ACCEPTED or (status == cp.OPTIMAL_INACCURATE and not self.accept_inaccurate):
             data = {key_: np.array(p.value) for key_, p in prob.params.items()}
             # the status names every solver tried and what each said
-            raise LevelSolveError(key, name, "; ".join(tried), " then ".join((self._solver, *self.fallbacks)), data)
+            names = (self._solver, *(s for s in chain if s != self._solver))
+            raise LevelSolveError(key, name, "; ".join(tried), " then ".join(names), data)
         if status == cp.OPTIMAL_INACCURATE:
             log.warning("level %d (%s): %s says optimal_inaccurate", key, name, solver)
         z = np.array(prob.z.value, dtype=float)
         w = np.maximum(np.array(prob.w.value, dtype=float), 0.0) if prob.w is not None else np.zeros(0)
-        return LevelOutcome(z=z, w=w, status=_ACCEPTED[status], solver=solver, fallback=bool(tried),
+        return LevelOutcome(z=z, w=w, status=_ACCEPTED[status], solver=solver, fallback=solver != self._solver,
                             build_time=t1 - t0, solve_time=t2 - t1)

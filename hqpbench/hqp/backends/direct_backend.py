@@ -209,7 +209,8 @@ class DirectBackend(CascadeBackend):
     def solver(self) -> str:
         return self._impl.name
 
-    def solve_qp(self, key: int, name: str, qp: LevelQP) -> LevelOutcome:
+    def solve_qp(self, key: int, name: str, qp: LevelQP, solvers: str = "all",
+                 failed: str | None = None) -> LevelOutcome:
         t0 = time.perf_counter()
         p, m = qp.A.shape[1], qp.C.shape[0]
         H_z = qp.A.T @ qp.A
@@ -225,8 +226,9 @@ class DirectBackend(CascadeBackend):
             z = np.linalg.lstsq(stacked, rhs, rcond=None)[0] if stacked.shape[0] else np.zeros(p)
             return LevelOutcome(z=z, w=np.zeros(0), status="optimal", solver="lstsq", fallback=False,
                                 build_time=t1 - t0, solve_time=time.perf_counter() - t1)
-        tried = []
-        if m and self.soft_rows:
+        tried = [f"{self.solver}: {failed}"] if failed else []
+        chain = self._chain[:1] if solvers == "primary" else self._chain[1:] if solvers == "fallbacks" else self._chain
+        if m and self.soft_rows and solvers != "fallbacks":
             soft = _QP(H_z, f_z, np.vstack([qp.G, qp.C]), np.full(qp.G.shape[0] + m, -_INF),
                        np.concatenate([qp.g, qp.d]), 0)
             t1 = time.perf_counter()
@@ -239,7 +241,7 @@ class DirectBackend(CascadeBackend):
         qp_y = self._explicit(H_z, f_z, qp)
         qp_ip = None
         t1 = time.perf_counter()
-        for i, impl in enumerate(self._chain):
+        for impl in chain:
             if impl.interior_point and qp.rho**2 < INTERIOR_POINT_RHO2:
                 # the same least-norm pull as the cvxpy backend gives interior-point solvers
                 # on the flat directions of a rho = 0 level (cvxpy_backend.INTERIOR_POINT_RHO2)
@@ -254,10 +256,12 @@ class DirectBackend(CascadeBackend):
                 if tried:
                     log.warning("level %s (%s): %s; %s answered", key, name, "; ".join(tried), impl.name)
                 return LevelOutcome(z=y[m:], w=np.maximum(y[:m], 0.0), status=status, solver=impl.name,
-                                    fallback=i > 0, build_time=t1 - t0, solve_time=time.perf_counter() - t1)
+                                    fallback=impl is not self._impl, build_time=t1 - t0,
+                                    solve_time=time.perf_counter() - t1)
             tried.append(f"{impl.name}: {status}")
         data = {"H": qp_y.H, "f": qp_y.f, "M": qp_y.M, "lo": qp_y.lo, "hi": qp_y.hi, "m_box": qp_y.m_box}
-        raise LevelSolveError(key, name, "; ".join(tried), " then ".join(impl.name for impl in self._chain), data)
+        names = [self.solver] + [impl.name for impl in chain if impl is not self._impl]
+        raise LevelSolveError(key, name, "; ".join(tried), " then ".join(dict.fromkeys(names)), data)
 
     @staticmethod
     def _explicit(H_z, f_z, qp: LevelQP) -> _QP:
