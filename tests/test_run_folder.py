@@ -205,3 +205,39 @@ def test_listing_names_every_folder_and_keeps_going_past_a_broken_one(tmp_path):
     assert entries["unit"].status == "completed" and entries["unit"].steps == 4
     assert entries["unit"].duration == pytest.approx(0.04)
     assert entries["broken"].status == "unreadable" and "not valid JSON" in entries["broken"].problem
+
+
+def _cli(*args):
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    return subprocess.run([sys.executable, "-m", "hqpbench.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=root, timeout=120)
+
+
+@pytest.mark.parametrize("damage, fragment", [
+    (lambda p: (p / "manifest.json").write_text("[]"), "manifest.json: expected a JSON object, got list"),
+    (lambda p: (p / "config.yaml").write_bytes(b"\xff\x00"), "config.yaml: not UTF-8 text"),
+    (lambda p: _flip_byte(p / "series" / "qdot.bin"), "qdot.bin: its SHA-256 differs"),
+])
+def test_plot_and_stream_refuse_a_damaged_folder_with_one_line(tmp_path, damage, fragment):
+    path = _ended(tmp_path)
+    damage(path)
+    for args in (("plot", path, "-o", tmp_path / "plots"), ("stream", path, "--fast", "--interface", "virtual")):
+        out = _cli(*args)
+        assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+        (line,) = out.stderr.strip().splitlines()
+        assert fragment in line
+
+
+def test_stream_sends_no_frame_built_from_a_non_finite_value(tmp_path):
+    path = _crash(tmp_path, 5)
+    manifest = json.loads((__import__("pathlib").Path(path) / "manifest.json").read_text())
+    manifest["actuated_joints"] = {"names": list(JOINTS), "first_column": 0, "lower": [-1, -1, -1],
+                                   "upper": [1, 1, 1], "velocity": [1, 1, 1]}
+    (__import__("pathlib").Path(path) / "manifest.json").write_text(json.dumps(manifest))
+    stream = np.fromfile(f"{path}/series/q.bin", dtype="<f8")
+    stream[4] = np.nan
+    stream.tofile(f"{path}/series/q.bin")
+    log = tmp_path / "sent.log"
+    out = _cli("stream", path, "--fast", "--interface", "virtual", "--log", log)
+    assert out.returncode == 2 and "not a finite number" in out.stderr, out.stderr
+    assert not log.exists() or log.read_text() == ""

@@ -407,6 +407,9 @@ class RunFolder:
 
 def _read_config(path: Path) -> dict:
     try:
+        if path.stat().st_size > MAX_MANIFEST_BYTES:
+            raise RunFolderError(f"{path}: {path.stat().st_size} bytes; a resolved experiment is a few kB, this is not "
+                                 "one")
         text = path.read_bytes().decode("utf-8")
         data = yaml.safe_load(text)
     except FileNotFoundError:
