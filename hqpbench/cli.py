@@ -490,6 +490,20 @@ def bench_corpus(steps: int, every: int, random_count: int, as_json: bool) -> No
     click.echo(json.dumps(result, indent=2) if as_json else format_report(result))
 
 
+@bench.command("scaling")
+@click.option("--repeats", default=30, show_default=True, help="Timed control steps per size.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, help="Also draw the figure here.")
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+def bench_scaling(repeats: int, plot_path: str | None, as_json: bool) -> None:
+    """How the solve cost grows with variables, collision rows and levels (both backends, DAQP's own)."""
+    from .bench import scaling
+
+    result = scaling.run_scaling(repeats)
+    if plot_path:
+        scaling.plot(result, plot_path)
+    click.echo(json.dumps(result, indent=2) if as_json else scaling.format_report(result))
+
+
 @bench.command("kinematics")
 @click.option("--repeats", default=2000, show_default=True, help="Timed updates.")
 @click.option("--seed", default=0, show_default=True)

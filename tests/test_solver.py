@@ -273,3 +273,15 @@ def test_both_backends_give_the_same_x_on_the_hrp2_sized_stack():
     for step in range(0, 40, 4):
         levels = hrp2_sized_stack(0, step)
         np.testing.assert_allclose(cv.solve(levels).x, di.solve(levels).x, atol=1e-7)
+
+
+def test_scaled_stacks_have_the_stated_sizes_and_are_solved_alike():
+    """The stacks of ``hqpbench bench scaling``: per humanoid 34 variables, 12 equalities and 56
+    joint-limit rows; both backends give the same x."""
+    from hqpbench.bench.scaling import scaled_stack
+
+    stack = scaled_stack(humanoids=2, collisions=100, levels=4)
+    assert stack[0].n == 68 and stack[0].m_eq == 24 and stack[0].m_in == 112 + 100 and len(stack) == 4
+    a = HierarchicalSolver(backend="cvxpy").solve(stack).x
+    b = HierarchicalSolver(backend="direct").solve(stack).x
+    np.testing.assert_allclose(a, b, atol=1e-7)

@@ -99,7 +99,7 @@ def daqp_hierarchical(levels) -> np.ndarray:
     x, _, flag, _ = daqp.solve(np.eye(n), np.zeros(n), A, np.concatenate(hi), np.concatenate(lo),
                                np.zeros(A.shape[0], dtype=np.int32),
                                break_points=np.array(breaks, dtype=np.int32))
-    if flag not in (1, 2):
+    if flag <= 0:  # DAQP: a positive exit flag is a solution (1 optimal, 2 and up: optimal with soft rows)
         raise RuntimeError(f"DAQP hierarchical exit flag {flag}")
     return np.asarray(x)
 
