@@ -159,8 +159,8 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
             log.info("%s received while the run folder was written; the run is %s", signal_name(late), status)
         if interrupt is not None:
             raise interrupt
-        summary = rf.RunFolder.open(writer.path, verify=False).summary or {}
-        return RunResult(writer.path, writer.manifest["status"], writer.steps, summary, writer.manifest["error"])
+        return RunResult(writer.path, writer.manifest["status"], writer.steps, writer.summary,
+                         writer.manifest["error"])
     finally:
         exp.close()
 

@@ -141,6 +141,7 @@ class RunWriter:
         self._pending: dict[str, list[bytes]] = {name: [] for name in streams}
         self._pending_steps = 0
         self._last_flush = time.monotonic()
+        self.summary: dict = {}  # summary.json, once the run has ended
         self.states = 0  # rows appended to the state streams
         self.steps = 0  # rows appended to the step streams
         self._flushed = (0, 0)  # (states, steps) on disk
@@ -253,7 +254,8 @@ class RunWriter:
             try:
                 run = RunFolder.open(self.path, verify=False)
                 self._write_exports(run)
-                write_json(self.path / "summary.json", _finite(summary_of(run, status)))
+                self.summary = _finite(summary_of(run, status))
+                write_json(self.path / "summary.json", self.summary)
             except OSError as exc:
                 status, error = "failed", _joined(error, str(_disk_error(exc, self.path)))
                 notes.append("exports not written")
