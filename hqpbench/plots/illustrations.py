@@ -58,9 +58,13 @@ def fig3(data, out_dir: Path, formats) -> list[Path]:
     ax.contourf(s, s, feasible.T, levels=[0.5, 1.5], colors=["C1"], alpha=0.25)
     _line(ax, data.fig3_line, color="k", lw=0.8)
     ax.scatter(pts[:, 0], pts[:, 1], s=5, color="C0", zorder=3, label="optimal set (solved)")
+    # M (0, 0) and P (1, 0) are 1 apart on the same line: M's label goes below-left, P's above-right
+    placement = {"M": ((-6, -12), "right"), "P": ((6, 8), "left")}
     for label, pt in (("M", m_point), ("P", p_point)):
         ax.plot(*pt, "o", color="C3" if label == "M" else "C2", zorder=4)
-        ax.annotate(f"{label}: cost {cost[label]:.2f}", pt, xytext=(4, 6), textcoords="offset points", fontsize=7)
+        offset, align = placement[label]
+        ax.annotate(f"{label}: cost {cost[label]:.2f}", pt, xytext=offset, textcoords="offset points", fontsize=7,
+                    ha=align)
     ax.plot(*solution, "x", color="k", zorder=5, label="hqpbench solution")
     _frame(ax)
     ax.legend(loc="upper left", fontsize=6)
@@ -81,11 +85,17 @@ def fig4(data, out_dir: Path, formats) -> list[Path]:
     region = (s[:, None] >= 1) & (s[None, :] >= 0)  # x >= 1, y >= 0, for shading
     for ax, (tag, title, pts, line) in zip(axes, data.fig4):
         ax.contourf(s, s, region.T, levels=[0.5, 1.5], colors=["C1"], alpha=0.25)
-        _line(ax, line, color="k", lw=0.8)
-        ax.scatter(pts[:, 0], pts[:, 1], s=3, color="C0", zorder=3)
+        # dashed and above the axes lines: in (b) and (c) the equality x1 = 0 lies on the x2 axis
+        _line(ax, line, color="C3", lw=1.2, ls="--", zorder=4, label="equality")
+        ax.scatter(pts[:, 0], pts[:, 1], s=3, color="C0", zorder=3, label="optimal set (solved)")
         _frame(ax)
         ax.set_title(title, fontsize=6)
         columns[f"{tag}:x1"] = pts[:, 0]
         columns[f"{tag}:x2"] = pts[:, 1]
-    fig.tight_layout()
+    from matplotlib.patches import Patch
+
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles + [Patch(color="C1", alpha=0.25)], labels + ["inequalities: x1 >= 1, x2 >= 0"],
+               loc="lower center", ncol=3, fontsize=6, frameon=False)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     return save(fig, out_dir, "fig4_optimal_sets", formats, columns)

@@ -65,7 +65,7 @@ def fig7(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     bottom.plot(step, saturated, color="C2")
     bottom.set_ylabel(r"saturated $N_c$")
     bottom.set_xlabel("iteration")
-    bottom.set_title(f"of {n_collision} collision and {n_limits} joint-limit inequalities "
+    bottom.set_title(f"saturated: of {n_collision} collision and {n_limits} joint-limit inequalities "
                      f"({level.split(':', 1)[1]} level)")
     fig.tight_layout()
     columns = {"step": step, "prepare_ms": prepare, "solve_ms": solve, "saturated": saturated,
@@ -83,7 +83,10 @@ def fig9(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     columns = {"iteration": iteration, "t": run.tasks["t"]}
     for ax, name in zip(axes, names):
         values = _task(run, name)
-        ax.plot(iteration, values)
+        if name == "attractor":  # P_a falls over three decades: on a linear axis its tail is invisible
+            ax.semilogy(iteration, _positive(values))
+        else:
+            ax.plot(iteration, values)
         ax.set_ylabel(units[name])
         ax.set_title(f"level {names.index(name) + 1}: {name}")
         columns[name] = values
@@ -101,7 +104,7 @@ def overview(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     for name in run.tasks.header[1:]:
         axes[0].semilogy(t, _positive(run.tasks[name]), label=name)
         columns[f"residual:{name}"] = run.tasks[name]
-    axes[0].set_ylabel("residual")
+    axes[0].set_ylabel("residual (task units)")  # m, m^2 or rad: each task's own, see the legend
     axes[0].legend(fontsize=5, ncol=2, loc="best")
     t_lv = run.levels["t"]
     columns["t_step"] = t_lv
