@@ -90,11 +90,19 @@ def test_csv_beside_each_figure_equals_the_stored_series(plotted, runs):
     for name, values in tasks["scenario2"].items():
         if name != "t":
             np.testing.assert_array_equal(overview[f"residual:{name}"], values)
-    snapshots = _columns(out / "fig5_scenario1_snapshots.csv")
+    snapshots = _columns(out / "fig5_scenario1_snapshots.csv")  # start, single-level trade-off, prioritized end
     q = _columns(runs["scenario1_prioritized"] / "q.csv")
-    last = len(q["t"]) - 1
-    np.testing.assert_array_equal(snapshots["step"], [0, last // 2, last])
-    np.testing.assert_array_equal(snapshots["RARM_JOINT0"], q["RARM_JOINT0"][[0, last // 2, last]])
+    q_single = _columns(runs["scenario1_single_level"] / "q.csv")
+    last, last_single = len(q["t"]) - 1, len(q_single["t"]) - 1
+    assert snapshots["run"] == ["scenario1_prioritized", "scenario1_single_level", "scenario1_prioritized"]
+    np.testing.assert_array_equal(snapshots["step"], [0, last_single, last])
+    np.testing.assert_array_equal(snapshots["RARM_JOINT0"], [q["RARM_JOINT0"][0], q_single["RARM_JOINT0"][-1],
+                                                             q["RARM_JOINT0"][-1]])
+    fig8 = _columns(out / "fig8_scenario2_snapshots.csv")  # the middle frame: the last state outside the field
+    vision = tasks["scenario2"]["vision field"]
+    inside = np.flatnonzero(vision > 0)
+    middle = inside[0] - 1 if inside.size else (len(vision) - 1) // 2
+    assert fig8["step"][1] == middle and (not inside.size or vision[int(middle)] == 0)
 
 
 def test_regenerating_gives_identical_csv(plotted, runs, tmp_path):

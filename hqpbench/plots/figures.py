@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ..run_folder import RunFolder
 from . import illustrations, run_figures
-from .snapshots import snapshots
+from .snapshots import fig5_frames, fig8_frames, snapshots
 
 PAPER_EXPERIMENTS = ("scenario1_prioritized", "scenario1_single_level", "scenario2")
 log = logging.getLogger(__name__)
@@ -46,13 +46,13 @@ def plot_runs(run_dirs, out_dir: str | Path, formats=("pdf", "png"),
         written += run_figures.overview(run, out_dir, formats)
     prioritized, single, scenario2 = (by_name.get(n) for n in PAPER_EXPERIMENTS)
     if prioritized is not None:
-        written += snapshots(prioritized, out_dir, formats, "fig5_scenario1_snapshots",
-                             "Scenario 1: reaching behind bars (prioritized)")
+        written += snapshots(fig5_frames(prioritized, single), out_dir, formats, "fig5_scenario1_snapshots",
+                             "Scenario 1: reaching behind bars")
         written += run_figures.fig7(prioritized, out_dir, formats)
         if single is not None:
             written += run_figures.fig6(single, prioritized, out_dir, formats)
     if scenario2 is not None:
-        written += snapshots(scenario2, out_dir, formats, "fig8_scenario2_snapshots",
+        written += snapshots(fig8_frames(scenario2), out_dir, formats, "fig8_scenario2_snapshots",
                              "Scenario 2: reaching while keeping the hand out of the vision field")
         written += run_figures.fig9(scenario2, out_dir, formats)
     return written

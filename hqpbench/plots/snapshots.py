@@ -114,27 +114,50 @@ class _Scene:
         self.pb.disconnect(self.cid)
 
 
-def snapshots(run: RunFolder, out_dir: Path, formats, name: str, title: str) -> list[Path]:
-    q = run.q.data
-    steps = [0, (len(q) - 1) // 2, len(q) - 1]
-    with c_output_silenced((1, 2)):
-        scene = _Scene(run)
+def snapshots(frames, out_dir: Path, formats, name: str, title: str) -> list[Path]:
+    """Three frames side by side; ``frames`` is [(run, state index, label)], runs may differ
+    (Fig. 5 sets the single-level trade-off beside the prioritized run)."""
+    images, scenes = [], {}
     try:
-        images = []
-        for k in steps:
-            scene.place(k)
-            images.append(scene.image())
+        for run, k, _ in frames:
+            if id(run) not in scenes:
+                with c_output_silenced((1, 2)):
+                    scenes[id(run)] = _Scene(run)
+            scenes[id(run)].place(k)
+            images.append(scenes[id(run)].image())
     finally:
-        scene.close()
+        for scene in scenes.values():
+            scene.close()
     plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(TEXT_WIDTH, 2.9))
-    for ax, image, k, label in zip(axes, images, steps, ("initial", "intermediate", "final")):
+    fig, axes = plt.subplots(1, len(frames), figsize=(TEXT_WIDTH, 2.9))
+    for i, (ax, image, (run, k, label)) in enumerate(zip(axes, images, frames)):
         ax.imshow(image)
-        ax.set_title(f"({'abc'[steps.index(k)]}) {label}, t = {q[k, 0]:.2f} s")
+        ax.set_title(f"({'abc'[i]}) {label}, t = {run.q.data[k, 0]:.2f} s")
         ax.axis("off")
     fig.suptitle(title)
     fig.tight_layout()
-    columns = {"step": np.array(steps, dtype=float)}
-    for j, joint in enumerate(run.q.header):
-        columns[joint] = q[steps, j]
+    columns = {"run": np.array([run.name for run, _, _ in frames]),
+               "step": np.array([k for _, k, _ in frames], dtype=float)}
+    header = frames[0][0].q.header
+    for j, joint in enumerate(header):
+        columns[joint] = np.array([run.q.data[k, j] for run, k, _ in frames])
     return save(fig, out_dir, name, formats, columns)
+
+
+def fig5_frames(prioritized: RunFolder, single: RunFolder | None):
+    """The paper's Fig. 5: the start, the single-level trade-off posture, the prioritized end."""
+    last = len(prioritized.q.data) - 1
+    if single is None:
+        return [(prioritized, 0, "initial"), (prioritized, last // 2, "intermediate"), (prioritized, last, "final")]
+    return [(prioritized, 0, "initial"), (single, len(single.q.data) - 1, "single level: trade-off"),
+            (prioritized, last, "prioritized: final")]
+
+
+def fig8_frames(run: RunFolder, field: str = "vision field"):
+    """Start, the last state before the hand enters the vision field (skirting it), end."""
+    last = len(run.q.data) - 1
+    residual = run.tasks[field] if field in run.tasks.header else np.zeros(last + 1)
+    inside = np.flatnonzero(residual > 0)
+    middle = int(inside[0]) - 1 if inside.size and inside[0] > 0 else last // 2
+    return [(run, 0, "initial"), (run, middle, "skirting the field" if inside.size else "intermediate"),
+            (run, last, "final")]
