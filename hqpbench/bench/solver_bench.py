@@ -56,8 +56,8 @@ def naive_cascade(levels, solver: str) -> np.ndarray:
     n = levels[0].n
     x_star = np.zeros(n)
     E, G, g = np.zeros((0, n)), np.zeros((0, n)), np.zeros(0)
-    settings = {**policy.SETTINGS.get(solver.lower(), OTHER_SETTINGS.get(solver, {})),
-                **FORMULATION_SETTINGS.get(solver.lower(), {})}
+    settings = policy.settings_for(solver.lower(), solver.lower(), {}, OTHER_SETTINGS.get(solver),
+                                   FORMULATION_SETTINGS.get(solver.lower()))
     for lv in [*levels, None]:
         x = cp.Variable(n)
         cons = []

@@ -41,6 +41,8 @@ def fallbacks(primary: str, option, valid) -> tuple[str, ...]:
     return chain
 
 
-def settings_for(name: str, primary: str, user: dict) -> dict:
-    """The settings a solver runs with: the policy's, and the user's over them for the primary."""
-    return {**SETTINGS.get(name, {}), **(user if name == primary else {})}
+def settings_for(name: str, primary: str, user: dict, base: dict | None = None,
+                 formulation: dict | None = None) -> dict:
+    """The settings a solver runs with: the policy's (or ``base`` for a solver beyond it), then
+    what a backend's formulation needs, then the user's for the primary."""
+    return {**SETTINGS.get(name, base or {}), **(formulation or {}), **(user if name == primary else {})}

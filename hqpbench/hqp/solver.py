@@ -19,6 +19,8 @@ from .stack import StackShape, stack_shape, validate_stack
 log = logging.getLogger(__name__)
 
 DEFAULT_BACKEND = "cvxpy"
+ACTIVE = 1e-9  # a kept row with less room than this (relative) at the anchor is active there
+ZERO_ROW = 1e-10  # a row (or singular value) below this, relative to the rows in x, is round-off
 
 
 def split_rank(AZ: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
@@ -36,9 +38,6 @@ def split_rank(AZ: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
     clean = (u[:, :rank] * s[:rank]) @ vt[:rank]
     return clean, vt[rank:].T.copy()
 
-
-ACTIVE = 1e-9  # a kept row with less room than this (relative) at the anchor is active there
-ZERO_ROW = 1e-10  # a row (or singular value) below this, relative to the rows in x, is round-off
 
 
 def implicit_equalities_eliminated(x, Z, G, g):

@@ -47,25 +47,49 @@ class Series:
         return len(self.data)
 
 
-def _load_json_object(path: Path, what: str) -> dict:
+class _Unparsable(Exception):
+    """The reason a document's text is not valid JSON or YAML."""
+
+
+def _json(text: str):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise _Unparsable(f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    except RecursionError:
+        raise _Unparsable("nested too deeply") from None
+
+
+def _yaml(text: str):
+    try:
+        return yaml.safe_load(text)
+    except (yaml.YAMLError, RecursionError) as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise _Unparsable(f"not valid YAML{f' (line {mark.line + 1})' if mark is not None else ''}") from None
+
+
+def _read_mapping(path: Path, what: str, parse, kind: str) -> dict:
+    """A small document of the folder (manifest, summary, scene, configuration) as a dict;
+    every problem is one RunFolderError naming the file."""
     try:
         if path.stat().st_size > MAX_MANIFEST_BYTES:
             raise RunFolderError(f"{path}: {path.stat().st_size} bytes; a {what} is a few kB, this is not one")
-        data = json.loads(path.read_bytes().decode("utf-8"))
+        data = parse(path.read_bytes().decode("utf-8"))
     except FileNotFoundError:
         raise RunFolderError(f"{path.parent}: missing {path.name}; the folder is incomplete. {MAKE_ONE}") from None
     except UnicodeDecodeError as exc:
         raise RunFolderError(f"{path}: not UTF-8 text (byte {exc.start}); the {what} is damaged") from None
-    except json.JSONDecodeError as exc:
-        raise RunFolderError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}); "
-                             f"the {what} is damaged") from None
-    except RecursionError:
-        raise RunFolderError(f"{path}: nested too deeply to be a {what}") from None
+    except _Unparsable as exc:
+        raise RunFolderError(f"{path}: {exc}; the {what} is damaged") from None
     except OSError as exc:
         raise RunFolderError(f"{path}: cannot read: {exc.strerror or exc}") from None
     if not isinstance(data, dict):
-        raise RunFolderError(f"{path}: expected a JSON object, got {type(data).__name__}; the {what} is damaged")
+        raise RunFolderError(f"{path}: expected {kind}, got {type(data).__name__}; the {what} is damaged")
     return data
+
+
+def _load_json_object(path: Path, what: str) -> dict:
+    return _read_mapping(path, what, _json, "a JSON object")
 
 
 def _pid_alive(pid: int) -> bool:
@@ -406,22 +430,4 @@ class RunFolder:
 
 
 def _read_config(path: Path) -> dict:
-    try:
-        if path.stat().st_size > MAX_MANIFEST_BYTES:
-            raise RunFolderError(f"{path}: {path.stat().st_size} bytes; a resolved experiment is a few kB, this is not "
-                                 "one")
-        text = path.read_bytes().decode("utf-8")
-        data = yaml.safe_load(text)
-    except FileNotFoundError:
-        raise RunFolderError(f"{path.parent}: missing {path.name}; the folder is incomplete. {MAKE_ONE}") from None
-    except UnicodeDecodeError as exc:
-        raise RunFolderError(f"{path}: not UTF-8 text (byte {exc.start}); the file is damaged") from None
-    except (yaml.YAMLError, RecursionError) as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" (line {mark.line + 1})" if mark is not None else ""
-        raise RunFolderError(f"{path}: not valid YAML{where}; the file is damaged") from None
-    except OSError as exc:
-        raise RunFolderError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    if not isinstance(data, dict):
-        raise RunFolderError(f"{path}: expected a mapping (the resolved experiment), got {type(data).__name__}")
-    return data
+    return _read_mapping(path, "resolved experiment", _yaml, "a mapping (the resolved experiment)")

@@ -103,11 +103,9 @@ class CvxpyBackend(CascadeBackend):
         self.fallbacks = tuple(name.upper() for name in chain)
         self.accept_inaccurate = bool(options.get("accept_inaccurate", True))
         user = options.get("solver_settings", {})
-        self._settings = {}
-        for name in (self._solver, *self.fallbacks):
-            lower = name.lower()
-            base = {**policy.SETTINGS.get(lower, OTHER_SETTINGS.get(name, {})), **FORMULATION_SETTINGS.get(lower, {})}
-            self._settings[name] = {**base, **(user if name == self._solver else {})}
+        self._settings = {name: policy.settings_for(name.lower(), primary, user, OTHER_SETTINGS.get(name),
+                                                    FORMULATION_SETTINGS.get(name.lower()))
+                          for name in (self._solver, *self.fallbacks)}
         self._problems: dict[tuple, _LevelProblem] = {}
 
     @property
