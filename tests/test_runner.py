@@ -282,3 +282,25 @@ def test_a_full_disk_fails_the_run_with_one_line_and_a_readable_folder(tmp_path)
         assert f"status: failed after {run.steps} of 100000 steps" in out
     finally:
         subprocess.run(["umount", str(disk)], check=False)
+
+
+def test_a_signal_swallowed_by_the_code_it_lands_in_still_stops_the_run(tmp_path):
+    """A real SIGINT whose KeyboardInterrupt is caught by a library (here the step callback,
+    catching BaseException): the run still ends at the next step boundary, as interrupted."""
+    import os
+    import signal
+    import time
+
+    def swallow(info):
+        if info.step == 5:
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)
+            except BaseException:  # noqa: BLE001 - the point of the test
+                pass
+
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment(_short(), out_dir=tmp_path, on_step=swallow, backend="direct")
+    (path,) = tmp_path.iterdir()
+    run = RunFolder.open(path)
+    assert run.status == "interrupted" and run.steps == run.manifest["steps_completed"] == 6

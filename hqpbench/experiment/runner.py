@@ -139,7 +139,7 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
         status, error, interrupt = "completed", None, None
         with interrupt_signals() as signals:
             try:
-                _loop(exp, hqp, config, rec, on_step)
+                _loop(exp, hqp, config, rec, on_step, signals.check)
             except LevelSolveError as exc:
                 status, error = "failed", f"step {rec.done}: {exc}"
             except RunInterrupted as exc:
@@ -165,7 +165,8 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
         exp.close()
 
 
-def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, rec: _Recorder, on_step) -> None:
+def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, rec: _Recorder, on_step,
+          check_signals: Callable[[], None]) -> None:
     model, dt = exp.model, config.dt
     t_kin = 0.0
     for k in range(config.steps):
@@ -185,6 +186,7 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
         t_kin = time.perf_counter() - t3
         if on_step is not None:
             on_step(StepInfo(k, config.steps, residuals, sol.x, model.q))
+        check_signals()
     rec.state()
 
 

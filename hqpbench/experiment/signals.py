@@ -35,12 +35,20 @@ class _Handler:
     def __init__(self):
         self.armed = True  # the next signal raises; once it has, signals are only noted
         self.noted: int | None = None
+        self.fired: int | None = None  # the signal that stopped the run, if any
 
     def __call__(self, signum, frame):
         if self.armed:
             self.armed = False
+            self.fired = signum
             raise RunInterrupted(signum)
         self.noted = signum
+
+    def check(self) -> None:
+        """Raise again at a step boundary if the first RunInterrupted was swallowed by the code
+        it landed in (a library that catches BaseException): the run must stop all the same."""
+        if self.fired is not None:
+            raise RunInterrupted(self.fired)
 
     def hold(self) -> None:
         """From now on, note signals instead of raising them."""
