@@ -62,6 +62,7 @@ class InputFileError(HQPBenchError, ValueError):
     def __init__(self, path: str, key: str | None, message: str) -> None:
         self.path = path
         self.key = key
+        self.message = message
         where = f"{path}: {key}: " if key else f"{path}: "
         text = where + message
         super().__init__(text if len(text) <= self.MAX_CHARS else text[: self.MAX_CHARS - 3] + "...")

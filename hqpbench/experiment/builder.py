@@ -38,6 +38,7 @@ class Experiment:
     world: CollisionWorld
     q0: np.ndarray
     levels: list[TaskLevel]
+    owns_model: bool = True  # False: the model belongs to a RunCache and outlives the run
 
     @property
     def tasks(self) -> list[tuple[str, Task]]:
@@ -45,7 +46,8 @@ class Experiment:
 
     def close(self) -> None:
         self.world.close()
-        self.model.close()
+        if self.owns_model:
+            self.model.close()
 
 
 def posture(model: RobotModel, spec) -> np.ndarray:
@@ -117,11 +119,17 @@ def _check_initial_distances(task: CollisionTask, path: str, key: str) -> None:
                                         "change initial_posture")
 
 
-def build_experiment(config: ExperimentConfig) -> Experiment:
-    """Load the robot at the initial posture, place the obstacles, build every task."""
+def build_experiment(config: ExperimentConfig, cache=None) -> Experiment:
+    """Load the robot at the initial posture, place the obstacles, build every task.
+
+    ``cache``: a ``RunCache`` whose loaded model of the robot is reused (its obstacles are
+    removed when the experiment closes; the model stays open).
+    """
     path = config.path
+    owns_model = cache is None
     with _at_key(path, "robot"):
-        model = load_robot(config.robot)
+        model = load_robot(config.robot) if owns_model else cache.model(config.robot)
+    world = None
     try:
         with _at_key(path, "initial_posture"):
             q0 = posture(model, config.posture)
@@ -142,6 +150,9 @@ def build_experiment(config: ExperimentConfig) -> Experiment:
                 if isinstance(task, CollisionTask):
                     _check_initial_distances(task, path, spec.key)
     except BaseException:
-        model.close()
+        if world is not None:
+            world.close()
+        if owns_model:
+            model.close()
         raise
-    return Experiment(config, model, world, q0, levels)
+    return Experiment(config, model, world, q0, levels, owns_model)

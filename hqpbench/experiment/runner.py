@@ -24,6 +24,7 @@ from ..hqp import HierarchicalSolver
 from ..hqp.stack import stack_shape
 from ..tasks import build_levels
 from .builder import Experiment, build_experiment
+from .cache import RunCache
 from .config import ExperimentConfig
 from .manifest import base_manifest
 from .scene import Scene, build_scene
@@ -100,27 +101,41 @@ def _streams(exp: Experiment, scene: Scene, record_stacks: bool) -> dict:
     return specs
 
 
+def series_columns(config: ExperimentConfig) -> dict[str, list[str]]:
+    """The columns of each series a run of ``config`` will write (builds the robot, runs nothing)."""
+    exp = build_experiment(config)
+    try:
+        specs = _streams(exp, build_scene(exp), False)
+        return {name: list(spec.columns) for name, spec in specs.items()}
+    finally:
+        exp.close()
+
+
 def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, command: list[str] | None = None,
                    on_step: Callable[[StepInfo], None] | None = None, backend: str | None = None,
-                   record_stacks: bool = False) -> RunResult:
+                   record_stacks: bool = False, cache: RunCache | None = None) -> RunResult:
     """Run an experiment and write its run folder; returns even when the run fails.
 
     ``record_stacks`` also stores every step's levels (A, b, C, d), for studying the solver
-    on real stacks (``RunFolder.stacks``).
+    on real stacks (``RunFolder.stacks``). ``cache`` shares the loaded robot and the compiled
+    solver with earlier runs of this process (same results; see ``RunCache``).
 
     Steps reach the folder as they are computed (at most ``FLUSH_SECONDS`` late). Ctrl-C,
     SIGTERM and SIGHUP are recorded as status "interrupted" and re-raised (as
     ``RunInterrupted``, a KeyboardInterrupt) once the folder is whole; a failed solve or a full
     disk is recorded as "failed" and reported in the result.
     """
-    exp = build_experiment(config)
+    exp = build_experiment(config, cache)
     try:
         solver_opts = dict(config.solver)
         if backend is not None:
             solver_opts.update(backend=backend, solver=None)
         try:
-            hqp = HierarchicalSolver(backend=solver_opts["backend"], solver=solver_opts["solver"],
-                                     min_norm=solver_opts["min_norm"])
+            if cache is not None:
+                hqp = cache.solver(solver_opts["backend"], solver_opts["solver"], solver_opts["min_norm"])
+            else:
+                hqp = HierarchicalSolver(backend=solver_opts["backend"], solver=solver_opts["solver"],
+                                         min_norm=solver_opts["min_norm"])
             # compile now (no solve), so that an unknown solver is refused before a folder exists
             hqp.backend_for(stack_shape(build_levels(exp.levels, exp.model.nq)))
         except SolverNotAvailableError as exc:

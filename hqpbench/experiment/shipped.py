@@ -13,10 +13,18 @@ def experiments_dir() -> Path:
     return shipped_dir("experiments")
 
 
+STUDY_PREFIXES = ("sweep_", "tune_")  # shipped sweep and tuning files, not experiments
+
+
 def shipped_experiments() -> dict[str, Path]:
-    """Name (the file's stem) -> path of every shipped experiment file (stack files excluded)."""
+    """Name (the file's stem) -> path of every shipped experiment file (stack, sweep, tune files excluded)."""
     folder = experiments_dir()
-    return {p.stem: p for p in sorted(folder.glob("*.yaml")) if not p.stem.startswith("stack_")}
+    return {p.stem: p for p in sorted(folder.glob("*.yaml")) if not p.stem.startswith(("stack_", *STUDY_PREFIXES))}
+
+
+def shipped_studies() -> dict[str, Path]:
+    """Name -> path of every shipped sweep (sweep_*) and tuning (tune_*) file."""
+    return {p.stem: p for p in sorted(experiments_dir().glob("*.yaml")) if p.stem.startswith(STUDY_PREFIXES)}
 
 
 def describe(path: Path) -> str:
@@ -35,7 +43,7 @@ def experiment_path(name_or_path: str) -> Path:
     path = Path(name_or_path)
     if path.exists() or path.suffix.lower() in (".yaml", ".yml", ".json") or "/" in name_or_path:
         return path
-    shipped = shipped_experiments()
+    shipped = {**shipped_experiments(), **shipped_studies()}
     if name_or_path in shipped:
         return shipped[name_or_path]
     raise InputFileError(name_or_path, None, f"no such file, and no shipped experiment of that name; shipped: "

@@ -145,6 +145,12 @@ class HierarchicalSolver:
                       time.perf_counter() - t0)
         return backend
 
+    def reset(self) -> None:
+        """Forget warm starts (keep the compiled backends): the next solve answers as a new
+        solver's would, so that runs sharing one solver are reproducible one by one."""
+        for backend in self._compiled.values():
+            backend.reset()
+
     def solve(self, levels: Sequence[Level], n: int | None = None) -> Solution:
         """Solve a stack of levels (highest priority first).
 

@@ -80,6 +80,10 @@ class CascadeBackend(ABC):
     #: names of the fallback solvers, in order (empty: none)
     fallbacks: tuple[str, ...] = ()
 
+    def reset(self) -> None:  # noqa: B027 - optional: a stateless backend has nothing to forget
+        """Forget per-level state (warm starts), keeping what was compiled: the next solve
+        answers exactly as a freshly built backend would."""
+
     @abstractmethod
     def solve_qp(self, key: int, name: str, qp: LevelQP, solvers: str = "all",
                  failed: str | None = None) -> LevelOutcome:

@@ -108,6 +108,11 @@ class CvxpyBackend(CascadeBackend):
                           for name in (self._solver, *self.fallbacks)}
         self._problems: dict[tuple, _LevelProblem] = {}
 
+    def reset(self) -> None:
+        # cvxpy keeps a solver's previous answer (OSQP warm start) next to the compiled map
+        for prob in self._problems.values():
+            prob.problem._solver_cache.clear()
+
     @property
     def solver(self) -> str:
         return self._solver

@@ -205,6 +205,12 @@ class DirectBackend(CascadeBackend):
         self.warm = bool(options.get("warm_start", True))
         self.soft_rows = bool(options.get("soft_rows", True)) and hasattr(self._impl, "solve_soft")
 
+    def reset(self) -> None:
+        for impl in self._chain:
+            for state in ("dual", "models", "cache"):
+                if hasattr(impl, state):
+                    getattr(impl, state).clear()
+
     @property
     def solver(self) -> str:
         return self._impl.name
