@@ -458,6 +458,100 @@ def runs(directory: str, as_json: bool) -> None:
             click.echo(f"  {e.problem}")
 
 
+_STUDY_OPTIONS = [
+    click.option("-o", "--output", "parent", type=click.Path(file_okay=False), default=None,
+                 help="Parent folder of the new sweep/tuning folder (default: the file's output.dir)."),
+    click.option("--resume", type=click.Path(file_okay=False, exists=True), default=None,
+                 help="Continue in this folder: completed variants (same configuration and source) are kept."),
+    click.option("--workers", type=click.IntRange(1, 1024), default=None,
+                 help="Local worker processes (default: the file's engine.workers, else every core; 1: in this "
+                      "process)."),
+    click.option("--scheduler", default=None, metavar="tcp://HOST:8786",
+                 help="Run on this Dask scheduler instead of the local pool."),
+    click.option("--quiet", is_flag=True, help="No progress bar."),
+    click.option("--json", "as_json", is_flag=True, help="Print the result as JSON."),
+]
+
+
+def _study_options(f):
+    for option in reversed(_STUDY_OPTIONS):
+        f = option(f)
+    return f
+
+
+def _progress_text(item) -> str:
+    if item is None:
+        return ""
+    left = item["total"] - item["done"]
+    return f"done {item['done']}, failed {item['failed']}, left {left}"
+
+
+def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: bool):
+    from .experiment.shipped import experiment_path
+    from .study import load_sweep, load_tune, run_sweep
+    from .study.tune import run_tune
+
+    spec = (load_sweep if kind == "sweep" else load_tune)(experiment_path(file))
+    total = len(spec.variants) if kind == "sweep" else spec.trials
+    with click.progressbar(length=total, label=f"{kind} {spec.name}", file=sys.stderr, hidden=quiet,
+                           item_show_func=_progress_text, show_eta=True) as bar:
+        state = {"shown": 0}
+
+        def on_progress(item):
+            bar.update(item["done"] - state["shown"], item)
+            state["shown"] = item["done"]
+
+        run = run_sweep if kind == "sweep" else run_tune
+        try:
+            return spec, run(spec, parent=parent, resume=resume, workers=workers, scheduler=scheduler,
+                             command=sys.argv, on_progress=on_progress)
+        except KeyboardInterrupt as exc:
+            click.echo(f"\ninterrupted ({getattr(exc, 'signal_name', 'SIGINT')}); the {kind} folder keeps every "
+                       "finished variant; continue it with --resume", err=True)
+            sys.exit(_interrupted_code(exc))
+
+
+@cli.command()
+@click.argument("sweep_file", metavar="SWEEP.yaml", type=click.Path(dir_okay=False))
+@_study_options
+def sweep(sweep_file: str, parent, resume, workers, scheduler, quiet: bool, as_json: bool) -> None:
+    """Run every variant of a sweep file: one run folder each, a results table, figures."""
+    spec, result = _run_study("sweep", sweep_file, parent, resume, workers, scheduler, quiet)
+    if as_json:
+        click.echo(json.dumps({"folder": str(result.path), "status": result.status, "counts": result.counts,
+                               "skipped": result.skipped, "figures": [str(p) for p in result.figures]}, indent=2))
+        return
+    click.echo(f"sweep folder: {result.path}")
+    counts = ", ".join(f"{v} {k}" for k, v in sorted(result.counts.items()))
+    click.echo(f"{len(spec.variants)} variants: {counts}" + (f" ({result.skipped} kept from before)"
+                                                               if result.skipped else ""))
+    click.echo(f"results: {result.path / 'results.csv'}")
+    if result.counts.get("failed"):
+        sys.exit(EXIT_SOLVE_FAILED)
+
+
+@cli.command()
+@click.argument("tune_file", metavar="TUNE.yaml", type=click.Path(dir_okay=False))
+@_study_options
+def tune(tune_file: str, parent, resume, workers, scheduler, quiet: bool, as_json: bool) -> None:
+    """Tune an experiment's parameters with Optuna: every trial a run folder; the best as experiment files."""
+    spec, result = _run_study("tune", tune_file, parent, resume, workers, scheduler, quiet)
+    if as_json:
+        click.echo(json.dumps({"folder": str(result.path), "status": result.status, "trials": result.trials,
+                               "best": result.best, "figures": [str(p) for p in result.figures]}, indent=2))
+        return
+    click.echo(f"tuning folder: {result.path} ({result.trials} trials; study {spec.name} in study.db)")
+    if not result.best:
+        click.echo("no trial met every constraint", err=True)
+        sys.exit(EXIT_SOLVE_FAILED)
+    for best in result.best:
+        values = ", ".join(f"{o.metric} {v:.6g}" for o, v in zip(spec.objectives, best["values"]))
+        click.echo(f"trial {best['number']}: {values}")
+        for key, value in best["params"].items():
+            click.echo(f"  {key} = {value:.6g}" if isinstance(value, float) else f"  {key} = {value!r}")
+        click.echo(f"  experiment file: {result.path / best['file']}")
+
+
 @cli.group()
 def bench() -> None:
     """Benchmarks that print numbers (medians and ratios)."""

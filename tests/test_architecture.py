@@ -13,12 +13,17 @@ READERS_MUST_NOT = ("hqpbench.experiment", "hqpbench.robot", "hqpbench.hqp", "hq
 FORBIDDEN = {
     # a numerical library: matrices in, solutions out
     "hqpbench.hqp": ("pybullet", "yaml", "click", "hqpbench.robot", "hqpbench.tasks", "hqpbench.experiment",
-                     "hqpbench.run_folder", "hqpbench.plots", "hqpbench.can", "hqpbench.cli"),
+                     "hqpbench.run_folder", "hqpbench.plots", "hqpbench.can", "hqpbench.cli", "hqpbench.study"),
     "hqpbench.robot": ("hqpbench.tasks", "hqpbench.hqp", "hqpbench.experiment", "hqpbench.run_folder", "cvxpy"),
-    "hqpbench.tasks": ("hqpbench.experiment", "hqpbench.run_folder", "yaml", "click"),
+    "hqpbench.tasks": ("hqpbench.experiment", "hqpbench.run_folder", "yaml", "click", "hqpbench.study"),
+    # the study layer sits above experiments; nothing below it knows of it
+    "hqpbench.experiment": ("hqpbench.study", "optuna", "distributed", "dask"),
     # readers of run folders: never re-simulate, reload the robot or solve
     "hqpbench.plots": READERS_MUST_NOT,
     "hqpbench.can": READERS_MUST_NOT,
+    # sweeps and tuning: variants through run_experiment only, results through run_folder only
+    "hqpbench.study": ("hqpbench.robot", "hqpbench.hqp", "hqpbench.tasks", "hqpbench.can", "hqpbench.cli",
+                       "hqpbench.paper", "pybullet", "cvxpy", "daqp", "osqp"),
     # the contract itself: nothing of hqpbench but its exceptions
     "hqpbench.run_folder": ("hqpbench.experiment", "hqpbench.robot", "hqpbench.hqp", "hqpbench.tasks",
                             "hqpbench.plots", "hqpbench.can", "hqpbench.cli", "hqpbench.paper", "pybullet", "cvxpy"),

@@ -1,0 +1,233 @@
+"""Where variants run: in this process, a local process pool, or a Dask distributed cluster.
+
+All three take a ``VariantTask`` and give its outcome dict; ``run_tasks`` feeds them with a
+bounded number of tasks in flight (so 10,000 variants cost no more memory than a few) and
+yields outcomes as they complete.
+
+- ``InlineEngine``: one after the other in this process (``workers: 1``, the sequential
+  baseline of ``hqpbench bench sweep``).
+- ``LocalEngine``: a ``ProcessPoolExecutor`` of spawned processes (PyBullet and forked
+  processes do not mix); each keeps its robot and solver (``worker_cache``). A worker killed
+  under the pool breaks it: the pool is rebuilt and the variants it held are run again (at
+  most ``MAX_ATTEMPTS`` times each).
+- ``DaskEngine``: ``distributed.Client(address)``; the scheduler re-runs the tasks of a worker
+  that dies elsewhere. Run folders travel back to the client packed (no shared file system
+  is needed), and only the client writes the sweep folder.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import logging
+import multiprocessing
+import os
+import signal
+from collections.abc import Iterable, Iterator
+
+from ..exceptions import HQPBenchError
+from .worker import VariantTask, run_variant
+
+log = logging.getLogger(__name__)
+MAX_ATTEMPTS = 3
+DRAIN_SECONDS = 0.5
+
+
+class StudyEngineError(HQPBenchError, RuntimeError):
+    """The engine cannot start or lost its cluster (e.g. no scheduler at the address)."""
+
+
+def _quiet_worker() -> None:
+    # Idle workers ignore Ctrl-C and SIGTERM; during a run, the runner's own handler ends the
+    # run as "interrupted" with its folder whole (hqpbench.experiment.signals).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    logging.getLogger("hqpbench").setLevel(logging.WARNING)
+
+
+class _Done(cf.Future):
+    def __init__(self, value):
+        super().__init__()
+        self.set_result(value)
+
+
+class InlineEngine:
+    kind, pack = "inline", False
+
+    def __init__(self) -> None:
+        self.slots = 1
+        self.in_flight = 1  # one at a time, in order
+
+    def describe(self) -> dict:
+        return {"kind": self.kind, "workers": 1}
+
+    def submit(self, task: VariantTask):
+        return _Done(run_variant(task))
+
+    def wait(self, pending, timeout: float | None = None):
+        return set(pending), set()
+
+    def interrupt(self, futures) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class LocalEngine:
+    kind, pack = "local", False
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.slots = workers or os.cpu_count() or 1
+        self.generation = 0
+        self._pool = self._new_pool()
+
+    def _new_pool(self):
+        return cf.ProcessPoolExecutor(self.slots, mp_context=multiprocessing.get_context("spawn"),
+                                      initializer=_quiet_worker)
+
+    def describe(self) -> dict:
+        return {"kind": self.kind, "workers": self.slots}
+
+    def submit(self, task: VariantTask):
+        try:
+            return self._pool.submit(run_variant, task)
+        except cf.BrokenExecutor:  # broken before any of its futures said so
+            self.restart()
+            return self._pool.submit(run_variant, task)
+
+    def wait(self, pending, timeout: float | None = None):
+        return cf.wait(pending, timeout=timeout, return_when=cf.FIRST_COMPLETED)
+
+    def restart(self) -> None:
+        log.warning("a worker process died; restarting the pool")
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
+        self.generation += 1
+
+    def interrupt(self, futures) -> None:
+        """Drop the variants not started; stop the running ones at their next step (their
+        folders end whole, marked interrupted)."""
+        for future in futures:
+            future.cancel()
+        for process in list(getattr(self._pool, "_processes", {}).values()):
+            try:
+                os.kill(process.pid, signal.SIGINT)
+            except (ProcessLookupError, PermissionError):
+                pass
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+class DaskEngine:
+    kind, pack = "dask", True
+
+    def __init__(self, address: str, timeout: float = 20.0) -> None:
+        try:
+            from distributed import Client
+        except ImportError as exc:
+            raise StudyEngineError(f"--scheduler needs Dask distributed: pip install 'hqpbench[cluster]' ({exc})") \
+                from None
+        try:
+            self.client = Client(address, timeout=timeout, set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise StudyEngineError(f"no Dask scheduler answers at {address}: {exc}") from None
+        self.address = address
+        self.slots = max(1, sum(self.client.nthreads().values()))
+
+    def describe(self) -> dict:
+        workers = self.client.scheduler_info().get("workers", {})
+        return {"kind": self.kind, "scheduler": self.address, "workers": len(workers), "threads": self.slots}
+
+    def submit(self, task: VariantTask):
+        # pure=False: a rerun of a variant (resume) is a new computation, not a cached result
+        return self.client.submit(run_variant, task, key=f"hqpbench-{task.vid}-{os.urandom(4).hex()}", pure=False)
+
+    def wait(self, pending, timeout: float | None = None):
+        from distributed import wait
+
+        done, not_done = wait(list(pending), return_when="FIRST_COMPLETED")
+        return set(done), set(not_done)
+
+    def interrupt(self, futures) -> None:
+        # a variant already running on a worker cannot be stopped from here: it is dropped too
+        self.client.cancel(list(futures))
+
+    def close(self) -> None:
+        self.client.close()
+
+
+def make_engine(workers: int | None = None, scheduler: str | None = None):
+    if scheduler is not None:
+        return DaskEngine(scheduler)
+    if workers == 1:
+        return InlineEngine()
+    return LocalEngine(workers)
+
+
+class Dispatcher:
+    """Feeds an engine with ``tasks``, at most 2 x slots in flight (so 10,000 variants cost no
+    more memory than a few), and yields outcomes as they complete.
+
+    A task whose worker died is submitted again (at most MAX_ATTEMPTS times); after that, or on
+    any other error of the engine itself, its outcome is "failed" with the reason. After a
+    signal, ``drain`` stops the running variants and collects what they leave.
+    """
+
+    def __init__(self, engine, tasks: Iterable[VariantTask]):
+        self.engine, self._queue = engine, iter(tasks)
+        self.pending: dict = {}  # future -> (task, attempt, pool generation)
+        self.stopped = False
+
+    def _submit(self, task: VariantTask, attempt: int) -> None:
+        self.pending[self.engine.submit(task)] = (task, attempt, getattr(self.engine, "generation", 0))
+
+    def _fill(self) -> None:
+        while len(self.pending) < getattr(self.engine, "in_flight", 2 * self.engine.slots) and not self.stopped:
+            task = next(self._queue, None)
+            if task is None:
+                return
+            self._submit(task, 1)
+
+    def _outcome(self, future) -> dict | None:
+        task, attempt, generation = self.pending.pop(future)
+        try:
+            return future.result()
+        except cf.BrokenExecutor as exc:
+            if self.stopped:
+                return _failed(task, "interrupted", "interrupted")
+            if generation == getattr(self.engine, "generation", 0):
+                self.engine.restart()  # once per broken pool, not once per future it held
+            if attempt < MAX_ATTEMPTS:
+                self._submit(task, attempt + 1)
+                return None
+            return _failed(task, f"its worker died {attempt} times ({exc})")
+        except cf.CancelledError:  # never started (the sweep was interrupted): nothing to record
+            return None
+        except Exception as exc:  # noqa: BLE001 - KilledWorker and other engine errors
+            return _failed(task, f"{type(exc).__name__}: {exc}")
+
+    def __iter__(self) -> Iterator[dict]:
+        self._fill()
+        while self.pending:
+            done, _ = self.engine.wait(set(self.pending))
+            for future in done:
+                outcome = self._outcome(future)
+                if outcome is not None:
+                    yield outcome
+            self._fill()
+
+    def drain(self) -> list[dict]:
+        """Stop: submit nothing more, stop what runs, and return the outcomes left."""
+        self.stopped = True
+        out = []
+        while self.pending:
+            # again and again: a variant that started after the last signal must stop too
+            self.engine.interrupt(list(self.pending))
+            done, _ = self.engine.wait(set(self.pending), timeout=DRAIN_SECONDS)
+            out += [o for o in map(self._outcome, done) if o is not None]
+        return out
+
+
+def _failed(task: VariantTask, error: str, status: str = "failed") -> dict:
+    return {"index": task.index, "vid": task.vid, "status": status, "error": error, "run": None, "archive": None}

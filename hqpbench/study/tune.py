@@ -1,0 +1,312 @@
+"""``hqpbench tune``: Optuna searches the parameters; every trial is an ordinary run folder.
+
+The study is data: ``study.db`` (SQLite) in the tuning folder, named after the tuning file,
+readable with Optuna's own tools (``optuna.load_study(study_name=NAME,
+storage="sqlite:///FOLDER/study.db")``, ``optuna-dashboard``). Trials are asked in batches of
+``batch``, run on the engine, and told in trial order, so a seeded study proposes the same
+trials whatever engine and however many workers run them. Constraints follow Optuna's
+convention (a value <= 0 is feasible) and reach the sampler through ``constraints_func``.
+
+Results: ``best.yaml`` (one objective; the best feasible trial as a ready-to-run experiment
+file) or ``pareto/trial-NNNN.yaml`` (several objectives: the feasible Pareto set), the trial
+table ``trials.csv``, and figures: optimisation history, parameter importances (PED-ANOVA, no
+scikit-learn needed), Pareto front.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import logging
+import math
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from ..exceptions import HQPBenchError
+from ..experiment.signals import RunInterrupted, interrupt_signals
+from ..run_folder.writer import _replace
+from .engine import Dispatcher, make_engine
+from .folder import Digests, StudyFolder
+from .runs import row_for, task_for
+from .spec import TuneSpec, base_values, variant_document
+
+log = logging.getLogger(__name__)
+
+
+class OptunaMissingError(HQPBenchError, ImportError):
+    """``hqpbench tune`` needs Optuna (pip install 'hqpbench[study]')."""
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    path: Path
+    status: str
+    trials: int  # finished trials in the study
+    best: list[dict]  # {number, params, values, run, file} of the best trial or the Pareto set
+    figures: list[Path]
+
+
+def _optuna():
+    try:
+        import optuna
+    except ImportError as exc:
+        raise OptunaMissingError(f"hqpbench tune needs Optuna: pip install optuna ({exc})") from None
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    return optuna
+
+
+def _constraints(trial) -> list[float]:
+    return list(trial.user_attrs.get("constraints", []))
+
+
+def _sampler(optuna, spec: TuneSpec):
+    constraints = _constraints if spec.constraints else None
+    if spec.sampler == "random":
+        return optuna.samplers.RandomSampler(seed=spec.seed)
+    if spec.sampler == "nsga2":
+        return optuna.samplers.NSGAIISampler(seed=spec.seed, constraints_func=constraints,
+                                             population_size=max(4, min(50, spec.trials // 4)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # constraints_func is marked experimental
+        return optuna.samplers.TPESampler(seed=spec.seed, constraints_func=constraints,
+                                          n_startup_trials=max(2, min(10, spec.trials // 3)))
+
+
+def _suggest(trial, spec: TuneSpec) -> dict:
+    out = {}
+    for p in spec.parameters:
+        if not p.is_range:
+            out[p.key] = trial.suggest_categorical(p.key, list(p.values))
+        elif p.integer:
+            out[p.key] = trial.suggest_int(p.key, int(p.low), int(p.high), log=p.log)
+        else:
+            out[p.key] = trial.suggest_float(p.key, p.low, p.high, log=p.log)
+    return out
+
+
+def _start(spec: TuneSpec) -> dict | None:
+    """The experiment's own values of the tuned parameters, when all lie in their ranges."""
+    found = base_values(spec)
+    start = {}
+    for p in spec.parameters:
+        v = found.get(p.key)
+        if p.is_range:
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and p.low <= v <= p.high
+        else:
+            ok = v in p.values
+        if not ok:
+            log.info("the experiment's %s = %r is not in the tuned range: no start trial", p.key, v)
+            return None
+        start[p.key] = v
+    return start
+
+
+def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Path | None = None,
+             workers: int | None = None, scheduler: str | None = None, command: list[str] | None = None,
+             on_progress: Callable[[dict], None] | None = None, figures: bool = True) -> TuneResult:
+    optuna = _optuna()
+    workers = workers if workers is not None else spec.engine.workers
+    scheduler = scheduler if scheduler is not None else spec.engine.scheduler
+    digests = Digests(spec)
+    engine = make_engine(workers, scheduler)
+    try:
+        folder = StudyFolder.reopen(resume, spec, engine.describe(), command) if resume is not None else \
+            StudyFolder.create(spec, engine.describe(), command, spec.trials, parent)
+        storage = f"sqlite:///{(folder.path / 'study.db').resolve()}"
+        study = optuna.create_study(storage=storage, study_name=spec.name, load_if_exists=True,
+                                    directions=[o.direction for o in spec.objectives],
+                                    sampler=_sampler(optuna, spec))
+        states = optuna.trial.TrialState
+        for stale in study.get_trials(deepcopy=False, states=(states.RUNNING, states.WAITING)):
+            if stale.state == states.RUNNING:  # left by a killed session: it never finished
+                study.tell(stale.number, state=states.FAIL)
+        if not study.trials and spec.start == "experiment":
+            start = _start(spec)
+            if start is not None:
+                study.enqueue_trial(start, user_attrs={"start": "the experiment's own values"})
+        finished = lambda: len(study.get_trials(deepcopy=False, states=(states.COMPLETE, states.FAIL,  # noqa: E731
+                                                                          states.PRUNED)))
+        params, names = [p.key for p in spec.parameters], [m.name for m in spec.metrics]
+        progress = {"total": spec.trials, "done": finished(), "failed": 0, "skipped": 0}
+        status, interrupt = "completed", None
+        with interrupt_signals() as signals:
+            try:
+                while finished() < spec.trials:
+                    batch = [study.ask() for _ in range(min(spec.batch, spec.trials - finished()))]
+                    asked = {}
+                    for trial in batch:
+                        values = _suggest(trial, spec)
+                        asked[trial.number] = (trial, values, digests(values))
+                    tasks = [task_for(spec, n, v, d, folder, engine.pack, label="t") for n, (_, v, d) in asked.items()]
+                    dispatcher = Dispatcher(engine, tasks)
+                    outcomes = {}
+                    try:
+                        for outcome in dispatcher:
+                            outcomes[outcome["index"]] = outcome
+                            if outcome["status"] == "interrupted":
+                                raise RunInterrupted(2)
+                            signals.check()
+                    except KeyboardInterrupt:
+                        signals.hold()
+                        for outcome in dispatcher.drain():
+                            outcomes[outcome["index"]] = outcome
+                        raise
+                    finally:
+                        _tell(study, spec, folder, asked, outcomes, progress, on_progress)
+                        folder.write_table(params, names)
+            except KeyboardInterrupt as exc:
+                status, interrupt = "interrupted", exc
+            signals.hold()
+            folder.write_table(params, names, force=True)
+            best = _write_best(study, spec, folder)
+            _write_trials(study, spec, folder)
+            made = _figures(optuna, study, spec, folder) if figures else []
+            folder.finish(status, {"best": best, "trials_finished": finished()})
+        if interrupt is not None:
+            raise interrupt
+        return TuneResult(folder.path, status, finished(), best, made)
+    finally:
+        engine.close()
+
+
+def _tell(study, spec: TuneSpec, folder, asked: dict, outcomes: dict, progress, on_progress) -> None:
+    """Tell every asked trial, in trial order: its objectives, or FAIL (failed, interrupted)."""
+    import optuna
+
+    for number in sorted(asked):
+        trial, values, digest = asked[number]
+        outcome = outcomes.get(number)
+        if outcome is None:  # never ran (interrupted before it started)
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            continue
+        row = row_for(spec, outcome, values, digest, folder)
+        row["trial"] = number
+        folder.record(row)
+        found = row["metrics"]
+        objectives = [found.get(o.metric, math.nan) for o in spec.objectives]
+        trial.set_user_attr("run", row["run"])
+        trial.set_user_attr("status", row["status"])
+        trial.set_user_attr("metrics", {k: (v if v is None or math.isfinite(v) else None) for k, v in found.items()})
+        if row["status"] == "completed" and all(v is not None and math.isfinite(v) for v in objectives):
+            trial.set_user_attr("constraints", [c.violation(found.get(c.metric, math.nan))
+                                                if math.isfinite(c.violation(found.get(c.metric, math.nan)))
+                                                else 1e300 for c in spec.constraints])
+            study.tell(trial, objectives)
+        else:
+            trial.set_user_attr("error", (row["error"] or row["status"]).splitlines()[0])
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+        progress["done"] += 1
+        progress["failed"] += row["status"] != "completed"
+        if on_progress is not None:
+            on_progress(dict(progress, last=row))
+
+
+def feasible(trial) -> bool:
+    return all(c <= 0 for c in trial.user_attrs.get("constraints", []))
+
+
+def best_trials(study, spec: TuneSpec) -> list:
+    """The best feasible trial (one objective) or the feasible Pareto set (several)."""
+    import optuna
+
+    done = [t for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)) if feasible(t)]
+    if not done:
+        return []
+    signs = [1.0 if o.direction == "minimize" else -1.0 for o in spec.objectives]
+    key = lambda t: [s * v for s, v in zip(signs, t.values)]  # noqa: E731 - minimise every entry
+    if len(signs) == 1:
+        return [min(done, key=lambda t: (key(t)[0], t.number))]
+
+    def dominates(a, b):
+        ka, kb = key(a), key(b)
+        return all(x <= y for x, y in zip(ka, kb)) and any(x < y for x, y in zip(ka, kb))
+
+    return [t for t in done if not any(dominates(o, t) for o in done)]
+
+
+def _write_best(study, spec: TuneSpec, folder) -> list[dict]:
+    chosen = best_trials(study, spec)
+    out = []
+    pareto = len(spec.objectives) > 1
+    if pareto:
+        (folder.path / "pareto").mkdir(exist_ok=True)
+    for t in chosen:
+        doc = variant_document(spec, dict(t.params))
+        name = f"pareto/trial-{t.number:04d}.yaml" if pareto else "best.yaml"
+        objectives = ", ".join(f"{o.metric} = {v:.6g} ({o.direction})" for o, v in zip(spec.objectives, t.values))
+        header = (f"# {spec.name}: trial {t.number} of the tuning {folder.path.name} ({objectives})\n"
+                  f"# tuned: " + ", ".join(f"{k} = {v!r}" for k, v in t.params.items()) + "\n"
+                  f"# run folder: {t.user_attrs.get('run')}\n")
+        _replace(folder.path / name, (header + yaml.safe_dump(doc, sort_keys=False, allow_unicode=True)).encode())
+        out.append({"number": t.number, "params": dict(t.params), "values": list(t.values),
+                    "run": t.user_attrs.get("run"), "file": name})
+    return out
+
+
+def _write_trials(study, spec: TuneSpec, folder) -> None:
+    names = [m.name for m in spec.metrics]
+    keys = [p.key for p in spec.parameters]
+    header = ["number", "state", "feasible", *keys, *[f"objective:{o.metric}" for o in spec.objectives],
+              *[f"constraint:{c.metric}" for c in spec.constraints], *names, "run", "error"]
+    buf = io.StringIO()
+    out = csv.writer(buf, lineterminator="\n")
+    out.writerow(header)
+    for t in study.get_trials(deepcopy=False):
+        found = t.user_attrs.get("metrics", {})
+        cons = t.user_attrs.get("constraints", [])
+        values = list(t.values) if t.values else [None] * len(spec.objectives)
+        out.writerow([t.number, t.state.name, int(feasible(t)) if t.values else "",
+                      *[t.params.get(k, "") for k in keys], *[_num(v) for v in values],
+                      *[_num(cons[i]) if i < len(cons) else "" for i in range(len(spec.constraints))],
+                      *[_num(found.get(n)) for n in names], t.user_attrs.get("run") or "",
+                      t.user_attrs.get("error", "")])
+    _replace(folder.path / "trials.csv", buf.getvalue().encode())
+
+
+def _num(v):
+    return "nan" if v is None else format(float(v), ".17g")
+
+
+def _figures(optuna, study, spec: TuneSpec, folder) -> list[Path]:
+    """Optuna's own matplotlib figures; a figure Optuna cannot draw yet (too few trials) is skipped."""
+    from ..plots.style import pyplot
+
+    plt = pyplot()
+    vis = optuna.visualization.matplotlib
+    out = folder.path / "figures"
+    out.mkdir(exist_ok=True)
+    complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+    jobs = []
+    if len(spec.objectives) == 1:
+        jobs.append(("history", lambda: vis.plot_optimization_history(study, target_name=spec.objectives[0].metric)))
+    else:
+        names = [o.metric for o in spec.objectives]
+        jobs.append(("pareto", lambda: vis.plot_pareto_front(study, target_names=names,
+                                                            constraints_func=_constraints if spec.constraints
+                                                            else None)))
+    if len(complete) >= 2 and len(spec.parameters) >= 1:
+        evaluator = optuna.importance.PedAnovaImportanceEvaluator()
+        for i, o in enumerate(spec.objectives):
+            jobs.append((f"importance-{o.metric}", lambda i=i, o=o: vis.plot_param_importances(
+                study, evaluator=evaluator, target=lambda t: t.values[i], target_name=o.metric)))
+    made = []
+    for name, job in jobs:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                ax = job()
+        except (ValueError, RuntimeError, ZeroDivisionError, IndexError) as exc:
+            log.info("figure %s skipped: %s", name, exc)
+            plt.close("all")
+            continue
+        fig = ax.figure if hasattr(ax, "figure") else ax.flat[0].figure
+        fig.set_size_inches(6.0, 3.6)
+        path = out / f"{name}.png"
+        fig.savefig(path, bbox_inches="tight", dpi=150)
+        plt.close(fig)
+        made.append(path)
+    return made

@@ -1,0 +1,96 @@
+"""What a worker does with one variant: run it with the library call of ``hqpbench run``.
+
+The function and its argument are plain (picklable) so that the local process pool and Dask
+workers call the same thing. A worker process keeps one ``RunCache`` (a cached function, not a
+global set by hand), so the robot and the compiled solver are loaded once per worker, not per
+variant. Nothing here raises for a bad variant: every outcome is a status and a message.
+"""
+
+from __future__ import annotations
+
+import functools
+import io
+import logging
+import os
+import shutil
+import socket
+import tarfile
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class VariantTask:
+    index: int  # the variant's (or trial's) number
+    vid: str  # v0007-1a2b3c4d: number and digest, the run folder's parent
+    experiment: str  # the base experiment file
+    overrides: tuple[tuple[str, object], ...]  # fixed ones, then the variant's values
+    out_dir: str  # runs/ of the sweep folder (ignored when ``pack``)
+    pack: bool = False  # send the run folder back as bytes (Dask: no shared file system needed)
+    command: tuple[str, ...] = ()
+
+
+@functools.cache
+def worker_cache():
+    from ..experiment.cache import RunCache
+
+    return RunCache()
+
+
+def run_variant(task: VariantTask) -> dict:
+    """Run one variant; returns its status, error, run folder (path, or packed bytes) and timing."""
+    from ..exceptions import HQPBenchError
+    from ..experiment import load_experiment, run_experiment
+
+    t0 = time.perf_counter()
+    scratch = Path(tempfile.mkdtemp(prefix="hqpbench-variant-")) if task.pack else None
+    parent = (scratch if scratch is not None else Path(task.out_dir)) / task.vid
+    out = {"index": task.index, "vid": task.vid, "status": "failed", "error": None, "run": None, "archive": None,
+           "host": socket.gethostname(), "pid": os.getpid()}
+    try:
+        try:
+            config = load_experiment(task.experiment, task.overrides)
+            result = run_experiment(config, parent, command=list(task.command), cache=worker_cache())
+            out.update(status=result.status, error=result.error)
+        except KeyboardInterrupt as exc:  # the run folder is whole and says interrupted
+            out.update(status="interrupted", error=f"{getattr(exc, 'signal_name', 'SIGINT')}")
+        except HQPBenchError as exc:
+            out["error"] = str(exc)
+        except Exception as exc:  # noqa: BLE001 - a variant's failure is data, the sweep goes on
+            log.exception("variant %s", task.vid)
+            out["error"] = f"{type(exc).__name__}: {exc}"
+        folders = sorted(parent.iterdir(), key=lambda p: p.stat().st_mtime) if parent.is_dir() else []
+        if folders:
+            run = folders[-1]
+            out["run"] = run.name
+            if task.pack:
+                out["archive"] = pack(run)
+        out["seconds"] = time.perf_counter() - t0
+        return out
+    finally:
+        if scratch is not None:
+            shutil.rmtree(scratch, ignore_errors=True)
+
+
+def pack(folder: Path) -> bytes:
+    """A run folder as an uncompressed tar (its streams are binary and barely compress)."""
+    buf = io.BytesIO()
+    with tarfile.open(fileobj=buf, mode="w") as tar:
+        tar.add(folder, arcname=folder.name)
+    return buf.getvalue()
+
+
+def unpack(archive: bytes, parent: Path) -> Path:
+    """Extract a packed run folder under ``parent`` (tarfile's data filter: no links out, no
+    absolute paths) and return it."""
+    parent.mkdir(parents=True, exist_ok=True)
+    with tarfile.open(fileobj=io.BytesIO(archive), mode="r") as tar:
+        names = {m.name.split("/", 1)[0] for m in tar.getmembers()}
+        if len(names) != 1:
+            raise ValueError(f"a packed run folder holds one folder, not {sorted(names)}")
+        tar.extractall(parent, filter="data")
+    return parent / names.pop()
