@@ -557,6 +557,20 @@ def bench() -> None:
     """Benchmarks that print numbers (medians and ratios)."""
 
 
+@bench.command("sweep")
+@click.option("--variants", default=32, show_default=True, type=click.IntRange(1, 10_000))
+@click.option("--steps", default=50, show_default=True, type=click.IntRange(1, 100_000), help="Steps per variant.")
+@click.option("--workers", default=2, show_default=True, type=click.IntRange(2, 1024), help="Processes of the pool.")
+@click.option("--backend", type=click.Choice(["direct", "cvxpy"]), default="direct", show_default=True)
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+def bench_sweep(variants: int, steps: int, workers: int, backend: str, as_json: bool) -> None:
+    """Sweep throughput: sequential (with and without the run cache) against the local pool."""
+    from .bench.sweep_bench import format_report, run_sweep_benchmark
+
+    result = run_sweep_benchmark(variants, steps, workers, backend)
+    click.echo(json.dumps(result, indent=2) if as_json else format_report(result))
+
+
 @bench.command("solver")
 @click.option("--repeats", default=200, show_default=True, help="Timed solves per method.")
 @click.option("--seed", default=0, show_default=True)

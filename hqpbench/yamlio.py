@@ -7,6 +7,8 @@ Only ``yaml.safe_load`` is used: nothing read from a file is ever executed.
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import os
 import re
@@ -140,9 +142,19 @@ def load_yaml_text(text: str) -> Any:
     return data
 
 
+CACHED_TEXT_CHARS = 256 * 1024  # documents parsed once per process (a sweep worker reads one file 1000 times)
+
+
+@functools.lru_cache(maxsize=32)
+def _parsed(text: str) -> Any:
+    return load_yaml_text(text)
+
+
 def parse_yaml(path: str | Path, text: str) -> Any:
     """The safe YAML document of a file, with the line of a syntax error in the message."""
     try:
+        if len(text) <= CACHED_TEXT_CHARS:
+            return copy.deepcopy(_parsed(text))  # a copy: callers may change what they get
         return load_yaml_text(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import platform
 import subprocess
@@ -17,17 +18,30 @@ KEY_PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "osqp", "daqp", "pybullet
                 "pyyaml", "matplotlib", "click")
 
 
-def package_versions() -> dict[str, str | None]:
+# The three facts below describe the code this process loaded, which cannot change while it
+# runs: computed once per process (a sweep worker makes hundreds of runs; 25 ms each otherwise).
+@functools.cache
+def _package_versions() -> tuple:
     out = {}
     for name in KEY_PACKAGES:
         try:
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             out[name] = None
-    return out
+    return tuple(out.items())
+
+
+def package_versions() -> dict[str, str | None]:
+    return dict(_package_versions())
 
 
 def git_state() -> dict | None:
+    state = _git_state()
+    return dict(state) if state is not None else None
+
+
+@functools.cache
+def _git_state() -> tuple | None:
     """Commit and dirty flag of the hqpbench source checkout, when it is one."""
     root = Path(__file__).resolve().parents[2]
     if not (root / ".git").exists():
@@ -39,9 +53,10 @@ def git_state() -> dict | None:
                                 capture_output=True, text=True, timeout=10, check=True).stdout
     except (OSError, subprocess.SubprocessError):
         return None
-    return {"commit": commit, "dirty": bool(status.strip())}
+    return (("commit", commit), ("dirty", bool(status.strip())))
 
 
+@functools.cache
 def source_digest() -> str:
     """SHA-256 over the hqpbench package's code and data and the shipped robot files.
 

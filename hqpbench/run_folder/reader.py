@@ -47,6 +47,10 @@ class Series:
         return len(self.data)
 
 
+# libyaml's safe loader when PyYAML has it: the same documents, 10x faster than pure Python
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 class _Unparsable(Exception):
     """The reason a document's text is not valid JSON or YAML."""
 
@@ -62,7 +66,7 @@ def _json(text: str):
 
 def _yaml(text: str):
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_SAFE_LOADER)  # noqa: S506 - a safe loader: no object is built
     except (yaml.YAMLError, RecursionError) as exc:
         mark = getattr(exc, "problem_mark", None)
         raise _Unparsable(f"not valid YAML{f' (line {mark.line + 1})' if mark is not None else ''}") from None

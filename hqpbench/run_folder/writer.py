@@ -75,8 +75,11 @@ def write_json(path: Path, data: dict) -> None:
     _replace(path, (json.dumps(data, indent=2, allow_nan=False) + "\n").encode())
 
 
+_SAFE_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's when PyYAML has it: 10x faster
+
+
 def write_yaml(path: Path, data) -> None:
-    _replace(path, yaml.safe_dump(data, sort_keys=False, allow_unicode=True).encode())
+    _replace(path, yaml.dump(data, Dumper=_SAFE_DUMPER, sort_keys=False, allow_unicode=True).encode())
 
 
 def csv_bytes(header: list[str], columns: np.ndarray) -> bytes:

@@ -18,6 +18,7 @@ yields outcomes as they complete.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import logging
 import multiprocessing
 import os
@@ -42,6 +43,33 @@ def _quiet_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     logging.getLogger("hqpbench").setLevel(logging.WARNING)
+
+
+# forkserver: workers fork from a server that imported nothing but PRELOAD (no PyBullet client
+# is ever forked, unlike "fork"), which starts a pool faster than "spawn".
+START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+PRELOAD = ["hqpbench.study.worker", "hqpbench.experiment.runner", "hqpbench.hqp.backends.direct_backend"]
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def _single_threaded_blas():
+    """Workers are the parallelism: their BLAS uses one thread each (a level QP is a few dozen
+    rows; two processes each spinning two BLAS threads on two cores only contend)."""
+    saved = {k: os.environ.get(k) for k in BLAS_THREADS}
+    os.environ.update({k: "1" for k in BLAS_THREADS})
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _warm() -> int:
+    return os.getpid()
 
 
 class _Done(cf.Future):
@@ -82,8 +110,15 @@ class LocalEngine:
         self._pool = self._new_pool()
 
     def _new_pool(self):
-        return cf.ProcessPoolExecutor(self.slots, mp_context=multiprocessing.get_context("spawn"),
-                                      initializer=_quiet_worker)
+        context = multiprocessing.get_context(START_METHOD)
+        if START_METHOD == "forkserver":
+            # the fork server imports the solver and robot stack once; workers fork from it ready
+            context.set_forkserver_preload(PRELOAD)
+        with _single_threaded_blas():
+            pool = cf.ProcessPoolExecutor(self.slots, mp_context=context, initializer=_quiet_worker)
+            for future in [pool.submit(_warm) for _ in range(self.slots)]:  # start the processes now
+                future.result()
+        return pool
 
     def describe(self) -> dict:
         return {"kind": self.kind, "workers": self.slots}
@@ -129,7 +164,7 @@ class DaskEngine:
             raise StudyEngineError(f"--scheduler needs Dask distributed: pip install 'hqpbench[cluster]' ({exc})") \
                 from None
         try:
-            self.client = Client(address, timeout=timeout, set_as_default=False)
+            self.client = Client(address, timeout=timeout)
         except (OSError, TimeoutError) as exc:
             raise StudyEngineError(f"no Dask scheduler answers at {address}: {exc}") from None
         self.address = address
@@ -146,7 +181,10 @@ class DaskEngine:
     def wait(self, pending, timeout: float | None = None):
         from distributed import wait
 
-        done, not_done = wait(list(pending), return_when="FIRST_COMPLETED")
+        try:
+            done, not_done = wait(list(pending), timeout=timeout, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            return set(), set(pending)
         return set(done), set(not_done)
 
     def interrupt(self, futures) -> None:

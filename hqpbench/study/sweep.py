@@ -27,7 +27,7 @@ class SweepResult:
 
 def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | Path | None = None,
               workers: int | None = None, scheduler: str | None = None, command: list[str] | None = None,
-              on_progress: Callable[[dict], None] | None = None, figures: bool = True) -> SweepResult:
+              on_progress: Callable[[dict], None] | None = None, figures: bool = True, engine=None) -> SweepResult:
     """Run every variant of ``spec`` (skipping completed ones when resuming) and write the folder.
 
     A failing variant is recorded and the sweep goes on. Ctrl-C, SIGTERM or SIGHUP stop it: the
@@ -38,7 +38,9 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
     scheduler = scheduler if scheduler is not None else spec.engine.scheduler
     digests = Digests(spec)
     variants = [(i, values, digests(values)) for i, values in enumerate(spec.variants)]
-    engine = make_engine(workers, scheduler)
+    own_engine = engine is None  # an engine given by the caller stays open (a benchmark reuses its pool)
+    if own_engine:
+        engine = make_engine(workers, scheduler)
     try:
         folder = StudyFolder.reopen(resume, spec, engine.describe(), command) if resume is not None else \
             StudyFolder.create(spec, engine.describe(), command, len(variants), parent)
@@ -73,6 +75,10 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
                 signals.hold()
                 for outcome in dispatcher.drain():
                     take(outcome)
+            except BaseException as exc:  # the engine itself broke: the folder says so, then it is raised
+                folder.write_table(params, names, force=True)
+                folder.finish("failed", {"error": f"{type(exc).__name__}: {exc}"})
+                raise
             signals.hold()
             folder.write_table(params, names, force=True)
             made = []
@@ -85,4 +91,5 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
             raise interrupt
         return SweepResult(folder.path, status, folder.counts(), skipped, made)
     finally:
-        engine.close()
+        if own_engine:
+            engine.close()

@@ -107,12 +107,14 @@ def _start(spec: TuneSpec) -> dict | None:
 
 def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Path | None = None,
              workers: int | None = None, scheduler: str | None = None, command: list[str] | None = None,
-             on_progress: Callable[[dict], None] | None = None, figures: bool = True) -> TuneResult:
+             on_progress: Callable[[dict], None] | None = None, figures: bool = True, engine=None) -> TuneResult:
     optuna = _optuna()
     workers = workers if workers is not None else spec.engine.workers
     scheduler = scheduler if scheduler is not None else spec.engine.scheduler
     digests = Digests(spec)
-    engine = make_engine(workers, scheduler)
+    own_engine = engine is None  # an engine given by the caller stays open (a benchmark reuses its pool)
+    if own_engine:
+        engine = make_engine(workers, scheduler)
     try:
         folder = StudyFolder.reopen(resume, spec, engine.describe(), command) if resume is not None else \
             StudyFolder.create(spec, engine.describe(), command, spec.trials, parent)
@@ -170,7 +172,8 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
             raise interrupt
         return TuneResult(folder.path, status, finished(), best, made)
     finally:
-        engine.close()
+        if own_engine:
+            engine.close()
 
 
 def _tell(study, spec: TuneSpec, folder, asked: dict, outcomes: dict, progress, on_progress) -> None:

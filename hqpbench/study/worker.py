@@ -1,14 +1,13 @@
 """What a worker does with one variant: run it with the library call of ``hqpbench run``.
 
 The function and its argument are plain (picklable) so that the local process pool and Dask
-workers call the same thing. A worker process keeps one ``RunCache`` (a cached function, not a
-global set by hand), so the robot and the compiled solver are loaded once per worker, not per
-variant. Nothing here raises for a bad variant: every outcome is a status and a message.
+workers call the same thing. Each worker thread keeps one ``RunCache``, so the robot and the
+compiled solver are loaded once per worker, not per variant. Nothing here raises for a bad
+variant: every outcome is a status and a message.
 """
 
 from __future__ import annotations
 
-import functools
 import io
 import logging
 import os
@@ -16,6 +15,7 @@ import shutil
 import socket
 import tarfile
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,13 +32,21 @@ class VariantTask:
     out_dir: str  # runs/ of the sweep folder (ignored when ``pack``)
     pack: bool = False  # send the run folder back as bytes (Dask: no shared file system needed)
     command: tuple[str, ...] = ()
+    metrics: tuple = ()  # study.metrics.Metric: evaluated here, on the run folder just written
 
 
-@functools.cache
+_local = threading.local()
+
+
 def worker_cache():
-    from ..experiment.cache import RunCache
+    """This thread's RunCache (a Dask worker with several threads runs variants side by side,
+    and a robot model holds one configuration at a time)."""
+    cache = getattr(_local, "cache", None)
+    if cache is None:
+        from ..experiment.cache import RunCache
 
-    return RunCache()
+        cache = _local.cache = RunCache()
+    return cache
 
 
 def run_variant(task: VariantTask) -> dict:
@@ -67,6 +75,7 @@ def run_variant(task: VariantTask) -> dict:
         if folders:
             run = folders[-1]
             out["run"] = run.name
+            out.update(measure(run, task.metrics))
             if task.pack:
                 out["archive"] = pack(run)
         out["seconds"] = time.perf_counter() - t0
@@ -74,6 +83,20 @@ def run_variant(task: VariantTask) -> dict:
     finally:
         if scratch is not None:
             shutil.rmtree(scratch, ignore_errors=True)
+
+
+def measure(folder: Path, metrics) -> dict:
+    """Steps and metric values of a run folder, read through RunFolder (in the worker, so that
+    the client only records them)."""
+    from ..exceptions import RunFolderError
+    from ..run_folder import RunFolder
+    from .metrics import evaluate
+
+    try:
+        run = RunFolder.open(folder)
+        return {"steps": run.steps, "metrics": evaluate(run, metrics), "read_error": None}
+    except (RunFolderError, OSError, ValueError) as exc:
+        return {"steps": None, "metrics": {}, "read_error": f"cannot read its run folder: {exc}"}
 
 
 def pack(folder: Path) -> bytes:
