@@ -58,7 +58,7 @@ def sweep_figures(folder, spec) -> list[Path]:
         fig = _heatmaps(plt, params, metrics, keys)
     else:
         fig = _scatter(plt, params, metrics, ok, keys, log_scale, lines=len(keys) == 1)
-    fig.suptitle(f"{spec.name}: {len(rows)} variants, {int(ok.sum())} completed", fontsize=8)
+    fig.suptitle(f"{spec.name}: {len(rows)} variants, {int(ok.sum())} completed", fontsize=8, y=1.04)
     paths = [out / "metrics.png", out / "metrics.pdf"]
     for path in paths:
         fig.savefig(path, bbox_inches="tight")
@@ -109,6 +109,13 @@ def _heatmaps(plt, params, metrics, keys):
         for a, b, v in zip(px, py, metrics[name]):
             grid[ys.index(b), xs.index(a)] = v
         image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+        if grid.size <= 64:  # small grids: the numbers themselves
+            finite = grid[np.isfinite(grid)]
+            lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
+            for (r, c), v in np.ndenumerate(grid):
+                if np.isfinite(v):
+                    dark = hi > lo and (v - lo) / (hi - lo) > 0.6
+                    ax.text(c, r, f"{v:.4g}", ha="center", va="center", fontsize=5.5, color="k" if dark else "w")
         ax.set_xticks(range(len(xs)), [f"{v:.3g}" for v in xs], rotation=45)
         ax.set_yticks(range(len(ys)), [f"{v:.3g}" for v in ys])
         ax.set_xlabel(keys[0])
@@ -118,3 +125,36 @@ def _heatmaps(plt, params, metrics, keys):
         fig.colorbar(image, ax=ax, shrink=0.85)
     fig.tight_layout()
     return fig
+
+
+def series_against(folder, spec, runs: dict[str, str], path: Path) -> Path | None:
+    """The series behind every series metric of ``spec`` for a few runs (label -> run folder
+    relative to the study folder), one panel per metric, the thresholds dashed."""
+    from ..exceptions import RunFolderError
+    from ..run_folder import RunFolder
+
+    panels = [m for m in spec.metrics if m.series is not None and m.column != "all"]
+    if not panels or not runs:
+        return None
+    plt = pyplot()
+    fig, axes = plt.subplots(len(panels), 1, figsize=(5.0, 1.5 * len(panels) + 0.5), squeeze=False, sharex=True)
+    for label, rel in runs.items():
+        try:
+            run = RunFolder.open(folder.path / rel)
+        except RunFolderError as exc:
+            log.info("%s not drawn: %s", rel, exc)
+            continue
+        for ax, m in zip(axes[:, 0], panels):
+            series = run.series(m.series)
+            ax.plot(series.data[:, 0], series[m.column], label=label)
+    for ax, m in zip(axes[:, 0], panels):
+        threshold = m.below if m.below is not None else m.above
+        if threshold is not None:
+            ax.axhline(threshold, color="0.4", ls="--", lw=0.7)
+        ax.set_ylabel(f"{m.name}\n{m.series}[{m.column}]")
+    axes[0, 0].legend(loc="best")
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)
+    return path

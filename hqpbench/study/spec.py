@@ -114,7 +114,7 @@ def _common(path: Path, kind: str, keys: tuple[str, ...], need_num: bool) -> tup
     except InputFileError as exc:
         raise root.error(exc.message, "experiment") from None
     if not resolved.is_file():
-        raise root.error(f"no experiment file {resolved} (relative paths start at the {kind} file's folder)",
+        raise root.error(f"no experiment file {candidate} (relative paths start at the {kind} file's folder)",
                          "experiment")
     fixed = ()
     if root.has("set") and root.value["set"] is not None:
@@ -210,7 +210,15 @@ def variant_document(spec: StudySpec, values: dict) -> dict:
     """The base experiment's document with the fixed overrides and these values applied: a
     ready-to-run experiment file (used for the best trials of a tuning)."""
     raw = read_yaml(spec.experiment)
-    return apply_overrides(raw, [*spec.fixed, *values.items()], spec.experiment)
+    doc = apply_overrides(raw, [*spec.fixed, *values.items()], spec.experiment)
+    # files the experiment names relative to itself, named absolutely: the file may be run from anywhere
+    robot = doc.get("robot")
+    if isinstance(robot, str) and robot.endswith((".yaml", ".yml", ".urdf")) and not Path(robot).is_absolute():
+        doc["robot"] = str((Path(spec.experiment).parent / robot).resolve())
+    can = doc.get("can")
+    if isinstance(can, dict) and isinstance(can.get("dbc"), str) and not Path(can["dbc"]).is_absolute():
+        doc["can"] = {**can, "dbc": str((Path(spec.experiment).parent / can["dbc"]).resolve())}
+    return doc
 
 
 def base_values(spec: StudySpec) -> dict:

@@ -312,4 +312,14 @@ def _figures(optuna, study, spec: TuneSpec, folder) -> list[Path]:
         fig.savefig(path, bbox_inches="tight", dpi=150)
         plt.close(fig)
         made.append(path)
+    chosen = best_trials(study, spec)
+    first = study.trials[0] if study.trials else None
+    if chosen and first is not None and first.user_attrs.get("run") and chosen[0].number != first.number:
+        from .figures import series_against
+
+        runs = {f"trial {first.number}" + (" (the experiment's values)" if first.user_attrs.get("start") else ""):
+                first.user_attrs["run"], f"trial {chosen[0].number} (best)": chosen[0].user_attrs["run"]}
+        drawn = series_against(folder, spec, runs, out / "first-and-best.png")
+        if drawn is not None:
+            made.append(drawn)
     return made
