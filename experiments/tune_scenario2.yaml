@@ -2,7 +2,7 @@
 # so that the last inequality task, the hand kept out of the vision field, holds as long as
 # possible while the attractor above it still converges fully and without oscillation.
 #
-#   hqpbench tune tune_scenario2            (about 2 minutes on 2 cores)
+#   hqpbench tune tune_scenario2            (about 3 minutes on 2 cores)
 #
 # - held: the time until the vision-field residual first exceeds 1e-4 m (the hand enters the
 #   field); maximised.
@@ -32,7 +32,7 @@ objectives:
 constraints:
   - {metric: reach, max: 2.0e-5}
   - {metric: shaky, max: 0.6}
-trials: 40
+trials: 60
 batch: 2
 seed: 0
 output: {dir: tunes}

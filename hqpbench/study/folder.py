@@ -103,12 +103,25 @@ class StudyFolder:
             raise RunFolderError(f"{path}: not a {spec.kind} folder (its manifest says kind "
                                  f"{manifest.get('kind') if isinstance(manifest, dict) else None!r})")
         folder = cls(path, manifest)
+        folder._cut_partial_line()
         folder.rows = folder.read_rows()
         manifest.setdefault("resumed", []).append({"at": now(), "engine": engine, "command": command})
         manifest.update(status="running", ended=None, engine=engine)
         (path / "runs").mkdir(exist_ok=True)
         folder.write_manifest()
         return folder
+
+    def _cut_partial_line(self) -> None:
+        """A kill mid-write leaves a last line without its newline: drop it (that variant reruns),
+        so that the next row starts on a line of its own."""
+        log = self.path / "results.jsonl"
+        try:
+            data = log.read_bytes()
+        except FileNotFoundError:
+            return
+        if data and not data.endswith(b"\n"):
+            with open(log, "r+b") as f:
+                f.truncate(data.rfind(b"\n") + 1)
 
     def read_rows(self) -> dict[str, dict]:
         rows = {}

@@ -73,7 +73,7 @@ def _sampler(optuna, spec: TuneSpec):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # constraints_func is marked experimental
         return optuna.samplers.TPESampler(seed=spec.seed, constraints_func=constraints,
-                                          n_startup_trials=max(2, min(10, spec.trials // 3)))
+                                          n_startup_trials=max(2, min(10, spec.trials // 5)))
 
 
 def _suggest(trial, spec: TuneSpec) -> dict:

@@ -1,0 +1,169 @@
+"""hqpbench sweep: every variant is an ordinary run (the bytes of hqpbench run), the table holds
+what the run folders say, a failing variant is recorded and the sweep goes on, --resume reruns
+exactly what did not complete, and a signal leaves a consistent folder."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from study_files import SCENARIO1, series_bytes, sweep_file, write
+
+from hqpbench.experiment import load_experiment, run_experiment
+from hqpbench.run_folder import RunFolder
+from hqpbench.study import load_sweep, run_sweep
+from hqpbench.study.metrics import evaluate
+
+
+def _table(path: Path) -> list[dict]:
+    with open(path / "results.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def _cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "hqpbench.cli", *args], capture_output=True, text=True,
+                          timeout=600, **kw)
+
+
+@pytest.fixture(scope="module")
+def inline_and_pool(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("sweep")
+    spec = load_sweep(sweep_file(tmp))
+    return spec, run_sweep(spec, workers=1), run_sweep(spec, workers=2)
+
+
+def test_every_variant_is_the_run_hqpbench_run_makes(inline_and_pool, tmp_path):
+    spec, inline, _ = inline_and_pool
+    rows = _table(inline.path)
+    assert len(rows) == 4 and {r["status"] for r in rows} == {"completed"}
+    for row in rows:
+        values = {p.key: float(row[p.key]) for p in spec.parameters}
+        config = load_experiment(SCENARIO1, [*spec.fixed, *values.items()])
+        alone = run_experiment(config, tmp_path)  # no cache, a fresh process state: the reference
+        assert series_bytes(inline.path / row["run"]) == series_bytes(alone.path)
+
+
+def test_the_pool_gives_the_same_bytes_and_table_as_one_process(inline_and_pool):
+    _, inline, pool = inline_and_pool
+    a, b = _table(inline.path), _table(pool.path)
+    keep = [k for k in a[0] if k not in ("seconds", "run")]
+    assert [{k: r[k] for k in keep} for r in a] == [{k: r[k] for k in keep} for r in b]
+    for ra, rb in zip(a, b):
+        assert series_bytes(inline.path / ra["run"]) == series_bytes(pool.path / rb["run"])
+
+
+def test_the_table_holds_what_each_run_folder_says(inline_and_pool):
+    spec, _, pool = inline_and_pool
+    for row in _table(pool.path):
+        run = RunFolder.open(pool.path / row["run"])
+        expected = evaluate(run, spec.metrics)
+        for name, value in expected.items():
+            assert float(row[name]) == value  # written with 17 digits: exact
+        assert int(row["steps"]) == run.steps == 20
+        # and the metric is the series itself, read independently
+        assert float(row["reach"]) == run.tasks["reaching"][-1]
+
+
+def test_the_sweep_folder_says_what_ran_and_where(inline_and_pool):
+    _, _, pool = inline_and_pool
+    manifest = json.loads((pool.path / "manifest.json").read_text())
+    assert manifest["status"] == "completed" and manifest["counts"] == {"completed": 4}
+    assert manifest["engine"] == {"kind": "local", "workers": 2} and manifest["variants"] == 4
+    assert manifest["source_digest"] and manifest["packages"]["numpy"]
+    assert (pool.path / "sweep.yaml").is_file() and (pool.path / "figures" / "metrics.png").stat().st_size > 1000
+    lines = (pool.path / "results.jsonl").read_text().splitlines()
+    assert sorted(json.loads(line)["id"] for line in lines) == sorted(r["id"] for r in _table(pool.path))
+
+
+def test_a_failing_variant_is_recorded_and_the_sweep_goes_on(tmp_path):
+    # the second bar position passes through the torso: the experiment is refused when built,
+    # in the worker (the file alone is valid), and the other variant runs
+    path = write(tmp_path, "bars", {
+        "experiment": SCENARIO1, "set": {"steps": 5, "solver.backend": "direct"},
+        "parameters": {"obstacles[0].position": [[0.30, 0.0, 1.15], [0.0, 0.0, 1.0]]},
+        "metrics": {"reach": {"series": "tasks", "column": "reaching", "reduce": "final"}}})
+    out = _cli("sweep", str(path), "--workers", "1", "--quiet")
+    assert out.returncode == 3, out.stderr
+    folder = Path(out.stdout.split("sweep folder: ")[1].splitlines()[0])
+    rows = _table(folder)
+    assert [r["status"] for r in rows] == ["completed", "failed"]
+    assert "overlaps" in rows[1]["error"] or "closer than d_min" in rows[1]["error"]
+    assert json.loads((folder / "manifest.json").read_text())["counts"] == {"completed": 1, "failed": 1}
+
+
+def test_resume_reruns_exactly_the_variants_without_a_completed_row(tmp_path):
+    spec = load_sweep(sweep_file(tmp_path, steps=5))
+    first = run_sweep(spec, workers=1)
+    log = first.path / "results.jsonl"
+    lines = log.read_text().splitlines()
+    log.write_text("\n".join(lines[:2]) + "\n" + lines[2][:17])  # as a kill would leave it: a cut line
+    before = {p.name for p in (first.path / "runs").glob("*/*")}
+    again = run_sweep(spec, workers=1, resume=first.path)
+    assert again.skipped == 2 and again.counts == {"completed": 4}
+    new = {p.parent.name for p in (first.path / "runs").glob("*/*") if p.name not in before}
+    assert new == {json.loads(x)["id"] for x in lines[2:]}  # the two not recorded, nothing else
+    nothing = run_sweep(spec, workers=1, resume=first.path)
+    assert nothing.skipped == 4
+
+
+def test_a_changed_parameter_value_is_a_new_variant_on_resume(tmp_path):
+    spec = load_sweep(sweep_file(tmp_path, steps=5))
+    first = run_sweep(spec, workers=1)
+    changed = load_sweep(sweep_file(tmp_path, steps=5, gains=(0.3, 0.4)))
+    again = run_sweep(changed, workers=1, resume=first.path)
+    assert again.skipped == 2  # gain 0.3 is the same variant; gain 0.4 is new
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_leaves_a_consistent_folder_that_resume_completes(tmp_path, sig):
+    path = sweep_file(tmp_path, steps=400, gains=(0.3, 0.4, 0.5), rhos=(0.1,))
+    proc = subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "sweep", str(path), "--workers", "2", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    out_dir = tmp_path / "out"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:  # wait until the variants are running
+        if list(out_dir.glob("*/runs/*/*/heartbeat")):
+            break
+        time.sleep(0.05)
+    time.sleep(0.5)
+    os.killpg(proc.pid, sig) if sig == signal.SIGINT else proc.send_signal(sig)  # Ctrl-C reaches the group
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + sig, err
+    assert "Traceback" not in err and "--resume" in err
+    (folder,) = out_dir.iterdir()
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["status"] == "interrupted"
+    rows = {json.loads(line)["id"]: json.loads(line) for line in (folder / "results.jsonl").read_text().splitlines()}
+    assert rows and "interrupted" in {r["status"] for r in rows.values()}
+    for row in rows.values():  # every recorded variant's folder is whole and says what the table says
+        assert RunFolder.open(folder / row["run"]).status == row["status"]
+    again = _cli("sweep", str(path), "--workers", "2", "--quiet", "--resume", str(folder))
+    assert again.returncode == 0, again.stderr
+    final = _table(folder)
+    assert [r["status"] for r in final] == ["completed"] * 3
+
+
+@pytest.mark.parametrize("doc, key, message", [
+    ({"parameters": {"levels[9].rho": [0.1]}}, "parameters.levels[9].rho", "no such key"),
+    ({"parameters": {"levels[0].rho": [-1.0]}}, "parameters.levels[0].rho", "levels[0].rho"),
+    ({"metrics": {"r": {"series": "tasks", "column": "nope", "reduce": "final"}}}, "metrics.r", "no column 'nope'"),
+    ({"experiment": "missing.yaml"}, "experiment", "no experiment file"),
+    ({"sample": "sobol"}, "sample", "expected one of grid, zip, random, lhs"),
+    ({"sample": "random"}, "samples", "needs samples"),
+    ({"engine": {"scheduler": "localhost:8786"}}, "engine.scheduler", "tcp://HOST:8786"),
+    ({"set": {"levels[0].rho": 0.2}}, "set.levels[0].rho", "both set and a parameter"),
+])
+def test_a_bad_sweep_file_is_one_line_and_exit_2_before_anything_runs(tmp_path, doc, key, message):
+    base = {"experiment": SCENARIO1, "parameters": {"levels[0].rho": [0.1, 0.2]},
+            "metrics": {"r": {"series": "tasks", "column": "reaching", "reduce": "final"}}}
+    path = write(tmp_path, "bad", {**base, **doc})
+    out = _cli("sweep", str(path), "--quiet")
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(path) in lines[0] and key in lines[0] and message in lines[0], lines
+    assert not (tmp_path / "out").exists()
