@@ -48,6 +48,8 @@ def _quiet_worker() -> None:
 # forkserver: workers fork from a server that imported nothing but PRELOAD (no PyBullet client
 # is ever forked, unlike "fork"), which starts a pool faster than "spawn".
 START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+# Only what every variant needs: the fork server imports serially, so more (scipy.optimize,
+# measured) makes the pool start slower than the first variants gain.
 PRELOAD = ["hqpbench.study.worker", "hqpbench.experiment.runner", "hqpbench.hqp.backends.direct_backend"]
 BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
