@@ -152,3 +152,33 @@ def test_a_bad_tuning_file_is_one_line_and_exit_2(tmp_path, extra, key, message)
     lines = out.stderr.strip().splitlines()
     assert out.returncode == 2 and len(lines) == 1, out.stderr
     assert str(path) in lines[0] and key in lines[0] and message in lines[0], lines[0]
+
+
+def test_a_signal_stops_a_tuning_whose_resume_completes_the_budget(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    path = _tune_file(tmp_path, "stopped", set={"steps": 300, "solver.backend": "direct"}, trials=6)
+    proc = subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "tune", str(path), "--workers", "2", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list((tmp_path / "out").glob("*/runs/*/*/heartbeat")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143 and "Traceback" not in err, err
+    (folder,) = (tmp_path / "out").iterdir()
+    assert json.loads((folder / "manifest.json").read_text())["status"] == "interrupted"
+    study = optuna.load_study(study_name="stopped", storage=f"sqlite:///{folder / 'study.db'}")
+    assert study.trials and all(t.state.name in ("COMPLETE", "FAIL") for t in study.trials)  # none left running
+    again = subprocess.run([sys.executable, "-m", "hqpbench.cli", "tune", str(path), "--resume", str(folder),
+                            "--quiet"], capture_output=True, text=True, timeout=300, env=dict(os.environ))
+    assert again.returncode == 0, again.stderr
+    trials = optuna.load_study(study_name="stopped", storage=f"sqlite:///{folder / 'study.db'}").trials
+    counted = [t for t in trials if t.state.name == "COMPLETE" or "error" in t.user_attrs]
+    assert len(counted) == 6 and all(t.state.name == "COMPLETE" for t in counted)  # the budget, whole
+    assert any(t.user_attrs.get("interrupted") for t in trials)  # the stopped ones are marked, not counted

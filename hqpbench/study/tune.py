@@ -123,15 +123,17 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
                                     directions=[o.direction for o in spec.objectives],
                                     sampler=_sampler(optuna, spec))
         states = optuna.trial.TrialState
-        for stale in study.get_trials(deepcopy=False, states=(states.RUNNING, states.WAITING)):
-            if stale.state == states.RUNNING:  # left by a killed session: it never finished
-                study.tell(stale.number, state=states.FAIL)
+        for stale in study.get_trials(deepcopy=False, states=(states.RUNNING,)):
+            study.tell(stale.number, state=states.FAIL)  # left by a killed session: it never finished
         if not study.trials and spec.start == "experiment":
             start = _start(spec)
             if start is not None:
                 study.enqueue_trial(start, user_attrs={"start": "the experiment's own values"})
-        finished = lambda: len(study.get_trials(deepcopy=False, states=(states.COMPLETE, states.FAIL,  # noqa: E731
-                                                                          states.PRUNED)))
+        def finished() -> int:
+            """The budget spent: trials that ran to an answer. A FAIL without an error is a trial
+            stopped by a signal or left running by a killed session, and is not counted."""
+            return sum(1 for t in study.get_trials(deepcopy=False, states=(states.COMPLETE, states.FAIL, states.PRUNED))
+                       if t.state != states.FAIL or "error" in t.user_attrs)
         params, names = [p.key for p in spec.parameters], [m.name for m in spec.metrics]
         progress = {"total": spec.trials, "done": finished(), "failed": 0, "skipped": 0}
         status, interrupt = "completed", None
@@ -183,7 +185,13 @@ def _tell(study, spec: TuneSpec, folder, asked: dict, outcomes: dict, progress, 
     for number in sorted(asked):
         trial, values, digest = asked[number]
         outcome = outcomes.get(number)
-        if outcome is None:  # never ran (interrupted before it started)
+        if outcome is None or outcome["status"] == "interrupted":  # stopped by a signal: not part of the budget
+            trial.set_user_attr("interrupted", True)
+            if outcome is not None:
+                row = row_for(spec, outcome, values, digest, folder)
+                row["trial"] = number
+                folder.record(row)
+                trial.set_user_attr("run", row["run"])
             study.tell(trial, state=optuna.trial.TrialState.FAIL)
             continue
         row = row_for(spec, outcome, values, digest, folder)
