@@ -228,6 +228,13 @@ def test_a_broken_solver_interface_is_a_level_solve_error(monkeypatch):
     monkeypatch.setattr(cp.Problem, "solve", broken)
     with pytest.raises(LevelSolveError, match=r"level 0 \('a'\).*solver_error: TypeError: update\(\): incompatible "
                                               r"function arguments'$"):
+        HierarchicalSolver(backend="cvxpy", compiled_map=False).solve([Level(A=[[1.0, 0.0]], b=[1.0], name="a")])
+    # the compiled-map path calls DAQP itself: broken there, the fallbacks (through cvxpy) say so too
+    import daqp
+
+    monkeypatch.setattr(daqp, "solve", broken)
+    with pytest.raises(LevelSolveError, match=r"DAQP: solver_error: TypeError: update\(\): incompatible function "
+                                              r"arguments; CLARABEL: solver_error: TypeError"):
         HierarchicalSolver(backend="cvxpy").solve([Level(A=[[1.0, 0.0]], b=[1.0], name="a")])
 
 

@@ -7,6 +7,7 @@ per-step timings, so the numbers are exactly what ``hqpbench run`` measures.
 from __future__ import annotations
 
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -18,15 +19,38 @@ PARTS = ("kinematics", "build", "solve", "residuals", "record", "total")
 
 
 def run_step_benchmark(experiment: str | Path, steps: int, backends=("direct", "cvxpy")) -> dict[str, dict]:
+    """Each backend's recorded per-step timings, and DAQP's own hierarchical solve of the very
+    stacks the first backend's run solved (recorded with the run), timed in the same session."""
     out = {}
     with tempfile.TemporaryDirectory(prefix="hqpbench-bench-") as tmp:
-        for backend in backends:
+        for i, backend in enumerate(backends):
             config = load_experiment(experiment, [("steps", steps)])
-            result = run_experiment(config, out_dir=tmp, backend=backend)
-            timing = RunFolder.open(result.path).timing
-            cols = {name: timing[name] for name in PARTS}
+            result = run_experiment(config, out_dir=tmp, backend=backend, record_stacks=i == 0)
+            run = RunFolder.open(result.path)
+            cols = {name: run.timing[name] for name in PARTS}
             out[backend] = {"status": result.status, "steps": result.steps, "timing": cols}
+            if i == 0:
+                out["daqp hierarchical"] = {"status": "completed", "steps": result.steps,
+                                            "timing": {"solve": _daqp_times(run)}}
     return out
+
+
+def _daqp_times(run: RunFolder) -> np.ndarray:
+    from ..hqp import Level
+    from .solver_bench import daqp_hierarchical
+
+    _, steps = run.stacks()
+    times = []
+    for entries in steps:
+        levels = [Level(A=e["A"], b=e["b"], C=e["C"], d=e["d"], name=e["name"], rho=e["rho"]) for e in entries]
+        t0 = time.perf_counter()
+        daqp_hierarchical(levels)
+        times.append(time.perf_counter() - t0)
+    return np.array(times)
+
+
+def _backends(results: dict) -> dict:
+    return {k: v for k, v in results.items() if k != "daqp hierarchical"}
 
 
 def record_share(result: dict) -> float:
@@ -37,26 +61,35 @@ def record_share(result: dict) -> float:
 
 
 def as_json(experiment: str, results: dict[str, dict]) -> dict:
-    return {"experiment": str(experiment), "backends": {
+    daqp = results.get("daqp hierarchical")
+    extra = {"daqp_hierarchical_ms": float(np.median(daqp["timing"]["solve"]) * 1e3)} if daqp else {}
+    return {"experiment": str(experiment), **extra, "backends": {
         backend: {"status": r["status"], "steps": r["steps"], "record_share": record_share(r),
                   "ms": {part: {"median": float(np.median(r["timing"][part]) * 1e3),
                                 "p95": float(np.percentile(r["timing"][part], 95) * 1e3)} for part in PARTS}}
-        for backend, r in results.items()}}
+        for backend, r in _backends(results).items()}}
 
 
 def format_report(experiment: str, results: dict[str, dict]) -> str:
     lines = [f"per-step cost of {experiment}, medians and 95th percentiles [ms]",
              f"  {'backend':<8}{'steps':>6}" + "".join(f"{p + ' med':>14}{'p95':>8}" for p in PARTS)]
-    for backend, r in results.items():
+    for backend, r in _backends(results).items():
         row = f"  {backend:<8}{r['steps']:>6}"
         for part in PARTS:
             values = r["timing"][part] * 1e3
             row += f"{np.median(values):>14.3f}{np.percentile(values, 95):>8.3f}"
         lines.append(row)
-    for backend, r in results.items():
+    for backend, r in _backends(results).items():
         lines.append(f"  {backend}: recording (margins, poses, appending to the run folder) takes "
                      f"{100 * record_share(r):.1f} % of a step (median; target < 5 % with direct)")
     if {"direct", "cvxpy"} <= set(results):
         ratio = np.median(results["cvxpy"]["timing"]["total"]) / np.median(results["direct"]["timing"]["total"])
-        lines.append(f"  cvxpy / direct total: {ratio:.1f}x   (target: direct median <= 2 ms)")
+        lines.append(f"  cvxpy / direct total: {ratio:.2f}x   (target <= 1.5x; direct median <= 2 ms)")
+    daqp = results.get("daqp hierarchical")
+    if daqp is not None:
+        ms = np.median(daqp["timing"]["solve"]) * 1e3
+        lines.append(f"  DAQP's hierarchical solve of the same steps' stacks: {ms:.3f} ms median")
+        for backend, r in _backends(results).items():
+            lines.append(f"  {backend} total step / DAQP hierarchical solve: "
+                         f"{np.median(r['timing']['total']) * 1e3 / ms:.1f}x   (target <= 4x for direct)")
     return "\n".join(lines)

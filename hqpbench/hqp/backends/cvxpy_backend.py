@@ -34,6 +34,8 @@ FORMULATION_SETTINGS = {"daqp": {"eps_prox": 1e-4}, "osqp": {"warm_start": True}
 _ACCEPTED = {cp.OPTIMAL: "optimal", cp.OPTIMAL_INACCURATE: "optimal_inaccurate"}
 INTERIOR_POINT = ("CLARABEL", "SCS")
 INTERIOR_POINT_RHO2 = 1e-12  # on the 200 test stacks, Clarabel: 2e-5 worst without it, 7.5e-9 with it
+_DAQP_STATUS = {1: cp.OPTIMAL, 2: cp.OPTIMAL, -1: cp.INFEASIBLE, -6: cp.INFEASIBLE, -3: cp.UNBOUNDED,
+                -4: cp.USER_LIMIT}  # cvxpy's DAQP interface's map; anything else is a solver error
 
 
 def _qp_solvers() -> list[str]:
@@ -77,6 +79,85 @@ class _LevelProblem:
             p.project_and_assign(np.asarray(values[name], dtype=float).reshape(p.shape))
 
 
+class _CompiledMap:
+    """cvxpy's own compiled affine map from a level's parameters to its QP data, evaluated here.
+
+    ``Problem.solve`` on a re-solved DPP problem spends most of its time in per-call Python
+    (applying parameters through scipy.sparse, building the solver's dicts): 1.3 ms a level on
+    the HRP-2-sized stack, for a DAQP solve of 0.1 ms. The QP stays exactly the one cvxpy
+    canonicalises; this evaluates the same tensors (``reduced_mat @ parameter vector``) into
+    dense arrays laid out as cvxpy's DAQP interface lays them out, and calls ``daqp.solve``
+    with them, so the answer is the one ``Problem.solve`` would give (tested on every stack).
+    """
+
+    def __init__(self, prob: _LevelProblem, settings: dict):
+        import cvxpy.settings as cs
+        import daqp
+
+        self.daqp, self.settings = daqp, dict(settings)
+        data, _, _ = prob.problem.get_problem_data(cp.DAQP)
+        pp = data[cs.PARAM_PROB]
+        pp.reduced_A.cache(False)
+        pp.reduced_P.cache(False)
+        self.n = pp.x.size
+        self.m_eq, self.m_in = pp.cone_dims.zero, pp.cone_dims.nonneg
+        self.vec = np.zeros(pp.total_param_size + 1)
+        self.vec[pp.param_id_to_col[-1]] = 1.0  # the constant column (cvxpy's CONSTANT_ID)
+        self.slots = [(name, slice(pp.param_id_to_col[p.id], pp.param_id_to_col[p.id] + pp.param_id_to_size[p.id]))
+                      for name, p in prob.params.items()]
+        self.RP, self.RA, self.Q = (pp.reduced_P.reduced_mat.tocsr(), pp.reduced_A.reduced_mat.tocsr(),
+                                    pp.q.tocsr())
+        self.P_at = self._pattern(pp.reduced_P.problem_data_index, (self.n, self.n))
+        self.A_at = self._pattern(pp.reduced_A.problem_data_index, (self.m_eq + self.m_in, self.n + 1))
+        lower, upper = data[cs.LOWER_BOUNDS], data[cs.UPPER_BOUNDS]
+        if getattr(pp, "lb_tensor", None) is not None or getattr(pp, "ub_tensor", None) is not None:
+            raise NotImplementedError("parametric variable bounds")  # not in this formulation
+        self.lower = np.full(self.n, -np.inf) if lower is None else np.asarray(lower, dtype=float)
+        self.upper = np.full(self.n, np.inf) if upper is None else np.asarray(upper, dtype=float)
+        self.sense = np.concatenate([np.zeros(self.n), np.full(self.m_eq, 5), np.zeros(self.m_in)]).astype(np.int32)
+        self.z_at = pp.var_id_to_col[prob.z.id]
+        self.w_at = pp.var_id_to_col[prob.w.id] if prob.w is not None else None
+        self.p, self.m_w = prob.z.size, (prob.w.size if prob.w is not None else 0)
+
+    @staticmethod
+    def _pattern(index, shape) -> tuple[np.ndarray, np.ndarray]:
+        if index is None:  # cvxpy keeps no pattern for empty data (a level without rows)
+            if shape[0]:
+                raise NotImplementedError("compiled data without a pattern")
+            return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+        indices, indptr, found = index
+        if tuple(int(v) for v in found) != shape:
+            raise NotImplementedError(f"compiled data of shape {tuple(found)}, expected {shape}")
+        cols = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
+        rows = np.asarray(indices)
+        if len(set(zip(rows.tolist(), cols.tolist()))) != len(rows):  # scattering would drop a sum
+            raise NotImplementedError("repeated entries in the compiled pattern")
+        return rows, cols
+
+    def solve(self, values: dict) -> tuple[np.ndarray | None, np.ndarray | None, str]:
+        vec = self.vec
+        for name, at in self.slots:
+            vec[at] = np.ravel(values[name], order="F")
+        H = np.zeros((self.n, self.n))
+        H[self.P_at] = self.RP @ vec
+        M = np.zeros((self.m_eq + self.m_in, self.n + 1))
+        M[self.A_at] = self.RA @ vec
+        f = (self.Q @ vec)[: self.n]
+        e = self.m_eq
+        A = np.vstack([M[:e, :-1], -M[e:, :-1]])  # A x = b rows, then F x <= g (cvxpy's QpSolver.apply)
+        b, g = -M[:e, -1], M[e:, -1]
+        upper = np.concatenate([self.upper, b, g])
+        lower = np.concatenate([self.lower, b, np.full(self.m_in, -np.inf)])
+        x, _, flag, _ = self.daqp.solve(H, f, A, upper, lower, self.sense, **self.settings)
+        status = _DAQP_STATUS.get(flag, cp.SOLVER_ERROR)
+        if status != cp.OPTIMAL:
+            return None, None, status
+        x = np.asarray(x, dtype=float)
+        z = x[self.z_at:self.z_at + self.p].copy()
+        w = x[self.w_at:self.w_at + self.m_w].copy() if self.w_at is not None else np.zeros(0)
+        return z, w, status
+
+
 class CvxpyBackend(CascadeBackend):
     """Level QPs formulated with cvxpy, compiled once per level and size (DPP).
 
@@ -84,6 +165,8 @@ class CvxpyBackend(CascadeBackend):
         fallback: Solver name, or list of names, tried in order when the solver fails
             (default: the shared policy's, ``hqp.policy.DEFAULT_FALLBACKS``); None: none.
         accept_inaccurate: Accept cvxpy's ``optimal_inaccurate`` (logged) instead of raising.
+        compiled_map: Evaluate cvxpy's compiled parameter map here and call DAQP directly
+            (default True when DAQP is the primary solver; False: ``Problem.solve`` every time).
         solver_settings: Keyword arguments passed to the primary solver, over the policy's.
         band: Relative widening of the propagated inequality bounds (default 0).
     """
@@ -107,6 +190,19 @@ class CvxpyBackend(CascadeBackend):
                                                     FORMULATION_SETTINGS.get(name.lower()))
                           for name in (self._solver, *self.fallbacks)}
         self._problems: dict[tuple, _LevelProblem] = {}
+        self.compiled_map = bool(options.get("compiled_map", True)) and self._solver == "DAQP"
+        self._maps: dict[tuple, _CompiledMap | None] = {}
+
+    def _map(self, key: int, qp: LevelQP, prob: _LevelProblem) -> _CompiledMap | None:
+        index = (key, *qp.dims)
+        if index not in self._maps:
+            prob.assign(qp)  # get_problem_data needs values to compile with
+            try:
+                self._maps[index] = _CompiledMap(prob, self._settings[self._solver])
+            except (NotImplementedError, KeyError, AttributeError) as exc:  # another cvxpy's internals
+                log.info("cvxpy compiled map unavailable (%s); using Problem.solve", exc)
+                self._maps[index] = None
+        return self._maps[index]
 
     def reset(self) -> None:
         # cvxpy keeps a solver's previous answer (OSQP warm start) next to the compiled map
@@ -129,12 +225,29 @@ class CvxpyBackend(CascadeBackend):
                  failed: str | None = None) -> LevelOutcome:
         t0 = time.perf_counter()
         prob = self.problem(key, qp)
-        prob.assign(qp)
-        t1 = time.perf_counter()
         tried: list[str] = [f"{self._solver}: {failed}"] if failed else []
         chain = ((self._solver,) if solvers == "primary" else self.fallbacks if solvers == "fallbacks"
                  else (self._solver, *self.fallbacks))
         status = failed
+        fast = self._map(key, qp, prob) if self.compiled_map and chain and chain[0] == self._solver else None
+        if fast is not None:
+            values = {"A": qp.A, "b": qp.b, "C": qp.C, "d": qp.d, "G": qp.G, "g": qp.g, "q": qp.q, "rho2": qp.rho**2}
+            t1 = time.perf_counter()
+            try:
+                z, w, status = fast.solve(values)
+            except (TypeError, ValueError, ArithmeticError) as exc:  # as for Problem.solve below
+                z, status = None, f"solver_error: {type(exc).__name__}: {str(exc).splitlines()[0]}"
+            if z is not None:
+                return LevelOutcome(z=z, w=np.maximum(w, 0.0), status="optimal", solver=self._solver, fallback=False,
+                                    build_time=t1 - t0, solve_time=time.perf_counter() - t1)
+            tried.append(f"{self._solver}: {status}")
+            chain = chain[1:]  # the same data through Problem.solve would say the same
+            if not chain:
+                prob.assign(qp)
+                raise LevelSolveError(key, name, "; ".join(tried), self._solver,
+                                      {key_: np.array(p.value) for key_, p in prob.params.items()})
+        prob.assign(qp)
+        t1 = time.perf_counter()
         for solver in chain:
             if "rho2" in prob.params:
                 # an interior-point solver drifts along the flat directions of a rho = 0 level
