@@ -23,7 +23,7 @@ robot: hrp2_standin
 initial_posture: half_sitting
 dt: 0.01        # [s]
 steps: 2000     # 20 s
-solver: {backend: cvxpy, min_norm: true}   # the design's formulation; --backend direct is about 5x faster, same outcome
+solver: {backend: cvxpy, min_norm: true}   # the design's formulation; --backend direct is about 1.2x faster, same outcome
 output: {dir: runs}
 
 obstacles:

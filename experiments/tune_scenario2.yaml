@@ -11,7 +11,7 @@
 # - shaky: the total variation of qdot, sum over steps of |qdot_k+1 - qdot_k| [rad/s]: how much
 #   the command jumps; the hand-tuned run has 0.50, the constraint allows 0.60.
 # The first trial is the experiment's own (hand-tuned) values; the direct backend gives the same
-# outcome as cvxpy here, 3x faster.
+# outcome as cvxpy here, a little faster.
 name: tune_scenario2
 description: Scenario 2 gains, rho and epsilon, tuned so that the vision field holds longest
 experiment: scenario2.yaml
