@@ -111,14 +111,9 @@ def _can_options(func):
 
 
 def _can_settings(section: dict, **cli):
-    from .can.bus import BusConfig
-    from .can.session import CanSettings
+    from .can import CanSettings
 
-    bus = BusConfig(**{k: section[k] for k in ("interface", "channel", "bitrate", "fd") if k in section})
-    base = CanSettings(bus=bus, dbc=section.get("dbc"), mapping=section.get("mapping", {}), log=section.get("log"),
-                       speed=section.get("speed", 1.0), reply_every=section.get("reply_every"),
-                       allow_coarse=section.get("allow_coarse", False))
-    return base.overridden(**cli)
+    return CanSettings.from_section(section, **cli)
 
 
 def _print_stream_stats(title: str, summary: dict) -> None:
@@ -213,43 +208,13 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
         sys.exit(EXIT_SOLVE_FAILED)
 
 
-class _LiveStream:
-    """The run's step callback: actuated joints of q_k+1 and qdot_k, paced at dt x speed."""
-
-    def __init__(self, streamer, pacer, first: int, count: int):
-        self.streamer, self.pacer, self.cols = streamer, pacer, slice(first, first + count)
-
-    def __call__(self, info) -> None:
-        self.streamer.send_step(info.step, info.q_next[self.cols], info.qdot[self.cols], self.pacer)
-
-    def close(self) -> None:
-        self.streamer.close()
-        self.streamer.bus.shutdown()
-
-
 def _live_stream(config, **cli):
     """Open the bus before the run starts, so that a missing interface costs no computation."""
-    from .can.session import open_streamer, protocol_for
-    from .can.streamer import Pacer
+    from .can import LiveStream
+    from .robot import actuated_joints
 
-    joints, lower, upper, velocity, k = _robot_joints(config.robot)
-    settings = _can_settings(config.can, **cli)
-    protocol = protocol_for(joints, lower, upper, velocity, settings)
-    streamer = open_streamer(protocol, settings)
-    pacer = Pacer(None if settings.speed is None else config.dt / settings.speed)
-    return _LiveStream(streamer, pacer, k, len(joints))
-
-
-def _robot_joints(robot: str):
-    """(names, lower, upper, velocity limits, first q column) of a robot's actuated joints."""
-    from .robot import load_robot
-
-    model = load_robot(robot)
-    try:
-        names, lower, upper, velocity = model.actuated()
-        return names, lower.copy(), upper.copy(), velocity.copy(), model.n_virtual
-    finally:
-        model.close()
+    joints, lower, upper, velocity, first = actuated_joints(config.robot)
+    return LiveStream.open(joints, lower, upper, velocity, first, _can_settings(config.can, **cli), config.dt)
 
 
 def _residual_text(info) -> str:
@@ -337,25 +302,18 @@ def paper(out_dir: str, runs_dir: str, experiments_dir: str, fmt: str, rerun: bo
               help="With --with-joint-sim: joint states every N steps.")
 def stream(run_dir, interface, channel, bitrate, fd, dbc, log_file, speed, fast, with_joint_sim, reply_every):
     """Replay the joint commands of a stored run on CAN at the recorded control rate."""
-    from .can import JointTrajectory
-    from .can.session import open_streamer, protocol_for
+    import contextlib
+
+    from .can import JointTrajectory, emulator_beside, open_streamer, protocol_for
 
     traj = JointTrajectory.from_run(run_dir, report=lambda text: click.echo(text, err=True))
     settings = _can_settings(_run_can_section(run_dir), interface=interface, channel=channel, bitrate=bitrate,
                              fd=fd, dbc=dbc, log=log_file, reply_every=reply_every if with_joint_sim else None)
     protocol = protocol_for(traj.joints, traj.lower, traj.upper, traj.velocity_limit, settings)
-    streamer = open_streamer(protocol, settings)
-    sim, stop, thread = _start_joint_sim(protocol, settings, reply_every) if with_joint_sim else (None, None, None)
-    try:
+    beside = emulator_beside(protocol, settings.bus, reply_every) if with_joint_sim else contextlib.nullcontext()
+    with open_streamer(protocol, settings) as streamer, beside as sim:
         streamer.replay(traj, speed=None if fast else speed)
         streamer.wait_for_replies()
-    finally:
-        streamer.close()
-        streamer.bus.shutdown()
-        if sim is not None:
-            stop.set()
-            thread.join()
-            sim.bus.shutdown()
     _print_stream_stats(f"streamed {traj.steps} steps of {len(traj.joints)} joints from {run_dir}",
                         streamer.stats.summary())
     if sim is not None:
@@ -372,26 +330,15 @@ def _run_can_section(run_dir: str) -> dict:
     return can_section(Node(section, str(Path(run_dir) / "config.yaml"), "can")) if section else {}
 
 
-def _start_joint_sim(protocol, settings, reply_every):
-    import threading
-
-    from .can import JointSimulator, open_bus
-
-    sim = JointSimulator(open_bus(settings.bus), protocol, reply_every=reply_every)
-    stop = threading.Event()
-    thread = threading.Thread(target=sim.run, kwargs={"stop": stop}, daemon=True)
-    thread.start()
-    return sim, stop, thread
-
-
 @cli.command()
 @click.option("--robot", default="hrp2_standin", show_default=True)
 @click.option("-o", "--output", type=click.Path(dir_okay=False), default=None, help="Write here (default: stdout).")
 def dbc(robot: str, output: str | None) -> None:
     """Write the default joint-command DBC of a robot (its joint limits as signal ranges)."""
     from .can.protocol import default_database
+    from .robot import actuated_joints
 
-    text = default_database(*_robot_joints(robot)[:4]).as_dbc_string()
+    text = default_database(*actuated_joints(robot)[:4]).as_dbc_string()
     if output is None:
         click.echo(text, nl=False)
     else:
@@ -411,14 +358,14 @@ def dbc(robot: str, output: str | None) -> None:
 def joint_sim(run_dir, robot, interface, channel, bitrate, fd, dbc, log_file, duration, cycles, idle_timeout,
               reply_every):
     """Emulate the joints: receive commands, apply them on SYNC, answer with joint states."""
-    from .can import JointSimulator, JointTrajectory, open_bus
-    from .can.session import protocol_for
+    from .can import JointSimulator, JointTrajectory, open_bus, protocol_for
+    from .robot import actuated_joints
 
     if run_dir is not None:
         traj = JointTrajectory.from_run(run_dir, report=lambda text: click.echo(text, err=True))
         joints, lower, upper, velocity = traj.joints, traj.lower, traj.upper, traj.velocity_limit
     else:
-        joints, lower, upper, velocity, _ = _robot_joints(robot)
+        joints, lower, upper, velocity, _ = actuated_joints(robot)
     settings = _can_settings({}, interface=interface, channel=channel, bitrate=bitrate, fd=fd, dbc=dbc)
     protocol = protocol_for(joints, lower, upper, velocity, settings)
     bus = open_bus(settings.bus)

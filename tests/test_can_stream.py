@@ -12,7 +12,15 @@ import can
 import numpy as np
 import pytest
 
-from hqpbench.can import BusConfig, CommandProtocol, JointSimulator, JointTrajectory, Streamer, open_bus
+from hqpbench.can import (
+    BusConfig,
+    CommandProtocol,
+    JointSimulator,
+    JointTrajectory,
+    Streamer,
+    emulator_beside,
+    open_bus,
+)
 from hqpbench.can.session import CanSettings, open_streamer
 from hqpbench.exceptions import CanBusError
 from hqpbench.experiment import load_experiment, run_experiment
@@ -47,12 +55,12 @@ def test_recorded_frames_read_back_equal_what_was_sent(tmp_path, trajectory, suf
     path = tmp_path / f"frames{suffix}"
     protocol = _protocol(trajectory)
     settings = CanSettings(bus=BusConfig("virtual", channel), log=str(path))
-    streamer = open_streamer(protocol, settings)
-    try:
+    with open_streamer(protocol, settings) as streamer:  # its bus is its own: closed with it
+        bus = streamer.bus
         streamer.replay(trajectory, speed=None)
-    finally:
-        streamer.close()
-        streamer.bus.shutdown()
+    assert streamer.bus is None
+    with pytest.raises(can.CanOperationError, match="closed bus"):  # shut down with the streamer
+        bus.send(can.Message(arbitration_id=1, data=b"", is_extended_id=False))
     sent = [f for k in range(trajectory.steps) for f in protocol.encode_step(k, trajectory.positions[k],
                                                                              trajectory.velocities[k])]
     read = [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(str(path))]
@@ -61,22 +69,13 @@ def test_recorded_frames_read_back_equal_what_was_sent(tmp_path, trajectory, suf
 
 def test_end_to_end_with_the_joint_emulator(trajectory, channel):
     protocol = _protocol(trajectory)
-    sim = JointSimulator(open_bus(BusConfig("virtual", channel)), protocol, reply_every=1)
-    stop = threading.Event()
-    thread = threading.Thread(target=sim.run, kwargs={"stop": stop})
-    thread.start()
-    streamer = Streamer(open_bus(BusConfig("virtual", channel)), protocol, reply_every=1)
-    try:
+    with emulator_beside(protocol, BusConfig("virtual", channel), reply_every=1) as sim, \
+            Streamer(open_bus(BusConfig("virtual", channel)), protocol, reply_every=1, owns_bus=True) as streamer:
         started = time.perf_counter()
         streamer.replay(trajectory, speed=4.0)  # dt = 10 ms / 4
         elapsed = time.perf_counter() - started
         streamer.wait_for_replies(timeout=5.0)
-    finally:
-        streamer.close()
-        stop.set()
-        thread.join()
-        streamer.bus.shutdown()
-        sim.bus.shutdown()
+    assert not any(t.name == "hqpbench-joint-sim" for t in threading.enumerate())  # the emulator stopped
     sent, seen = streamer.stats.summary(), sim.stats.summary()
     n = trajectory.steps
     assert sent["cycles"] == n and sent["frames"] == n * 29

@@ -97,12 +97,14 @@ def test_a_worker_killed_mid_sweep_loses_nothing_and_counts_nothing_twice(cluste
         if killed:
             return
         busy = {w: keys for w, keys in cluster.client.processing().items() if keys}
+        if not busy:  # between two variants: try again at the next result
+            return
         worker, keys = next(iter(busy.items()))
         killed.update(pid=pids[worker], keys=[str(k) for k in keys])
         os.kill(pids[worker], signal.SIGKILL)
 
     remote = run_sweep(spec, scheduler=cluster.address, on_progress=kill_a_busy_worker)
-    assert killed["keys"], "the killed worker was running a variant"
+    assert killed and killed["keys"], "a worker was killed while it ran a variant"
     rows = [json.loads(line) for line in (remote.path / "results.jsonl").read_text().splitlines()]
     ids = [r["id"] for r in rows]
     assert len(ids) == 6 == len(set(ids))  # each variant once

@@ -7,11 +7,11 @@ the latency from a SYNC to the last joint-state answer of that step.
 from __future__ import annotations
 
 import tempfile
-import threading
+import time
 import uuid
 from pathlib import Path
 
-from ..can import BusConfig, JointSimulator, JointTrajectory, Streamer, open_bus
+from ..can import BusConfig, JointTrajectory, Streamer, emulator_beside, open_bus
 from ..can.session import CanSettings, protocol_for
 from ..exceptions import RunFolderError
 
@@ -36,31 +36,25 @@ def run_can_benchmark(run_dir: str | None, rate: float, duration: float, reply_e
     with tempfile.TemporaryDirectory(prefix="hqpbench-can-") as tmp:
         path, traj = (Path(run_dir), JointTrajectory.from_run(run_dir)) if run_dir else _scenario1_trajectory(tmp)
     protocol = protocol_for(traj.joints, traj.lower, traj.upper, traj.velocity_limit, CanSettings())
-    channel = f"bench-{uuid.uuid4().hex[:8]}"
-    tx, rx = open_bus(BusConfig("virtual", channel)), open_bus(BusConfig("virtual", channel))
-    sim = JointSimulator(rx, protocol, reply_every=reply_every, reply_joints=reply_joints)
-    stop = threading.Event()
-    thread = threading.Thread(target=sim.run, kwargs={"stop": stop}, daemon=True)
+    bus = BusConfig("virtual", f"bench-{uuid.uuid4().hex[:8]}")
     cycles = int(round(rate * duration))
-    try:
-        thread.start()
-        streamer = Streamer(tx, protocol, channel=channel, reply_every=reply_every, reply_joints=reply_joints)
+    with emulator_beside(protocol, bus, reply_every, reply_joints) as sim, \
+            Streamer(open_bus(bus), protocol, channel=bus.channel, reply_every=reply_every, reply_joints=reply_joints,
+                     owns_bus=True) as streamer:
         streamer.replay(traj, speed=1.0, cycles=cycles, period=1.0 / rate)
         streamer.wait_for_replies(timeout=5.0)
         for _ in range(100):  # let the emulator drain its queue (5 s at most)
             if sim.stats.frames >= streamer.stats.frames:
                 break
-            stop.wait(0.05)
-        streamer.close()
-    finally:
-        stop.set()
-        thread.join(timeout=5)
-        tx.shutdown()
-        rx.shutdown()
+            time.sleep(0.05)
     sent = streamer.stats.summary()
     received = sim.stats.summary()
+    period_ms = 1e3 / rate
+    busy = sent["busy_ms"]  # sending a cycle's frames, pacing excluded (the emulator shares the process)
     return {"run": str(path), "rate": rate, "reply_joints": reply_joints, "duration": duration,
-            "joints": len(traj.joints), "sent": sent,
+            "joints": len(traj.joints), "sent": sent, "period_ms": period_ms,
+            "headroom": 1.0 - busy["p99"] / period_ms,
+            "sustainable": sent["jitter_ms"]["p99"] < 1.0 and busy["p99"] < period_ms,
             "received": received, "lost_frames": sent["frames"] - received["frames"]}
 
 
@@ -75,7 +69,14 @@ def format_report(result: dict) -> str:
         f"  emulator: missing steps {r['missing_steps']}, repeated {r['repeated_steps']}, "
         f"incomplete cycles {r['incomplete_cycles']}",
         f"  send jitter [ms]: median {j['median']:.3f}, p99 {j['p99']:.3f}, max {j['max']:.3f}   (target: p99 < 1 ms)",
+        f"  sending a cycle [ms] (encode + send, pacing excluded; the emulator shares the process): median "
+        f"{s['busy_ms']['median']:.3f}, p99 {s['busy_ms']['p99']:.3f} of a {result['period_ms']:.3f} ms period: "
+        f"headroom {100 * result['headroom']:.0f} % at p99",
     ]
+    if not result["sustainable"]:
+        lines.append(f"  NOT SUSTAINABLE at {result['rate']:.0f} Hz on this machine: a cycle takes "
+                     f"{s['busy_ms']['p99']:.3f} ms at p99 (p99 jitter {j['p99']:.3f} ms); the stream falls "
+                     "behind. Lower the rate or the frames per cycle")
     if lat is not None:
         answered = result["reply_joints"] or result["joints"]
         lines.append(f"  latency SYNC -> {answered} joint state(s) [ms] (every {s['reply_every']} steps): median "

@@ -4,9 +4,11 @@ joint commands from run folders or from a callback (ARCHITECTURE.md)."""
 
 from .bus import BusConfig, open_bus
 from .joint_sim import JointSimulator
+from .live import LiveStream, emulator_beside
 from .protocol import CommandProtocol, default_database
-from .streamer import Streamer
+from .session import CanSettings, open_streamer, protocol_for
+from .streamer import Pacer, Streamer
 from .trajectory import JointTrajectory
 
-__all__ = ["BusConfig", "CommandProtocol", "JointSimulator", "JointTrajectory", "Streamer", "default_database",
-           "open_bus"]
+__all__ = ["BusConfig", "CanSettings", "CommandProtocol", "JointSimulator", "JointTrajectory", "LiveStream", "Pacer",
+           "Streamer", "default_database", "emulator_beside", "open_bus", "open_streamer", "protocol_for"]

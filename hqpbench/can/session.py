@@ -25,6 +25,16 @@ class CanSettings:
     reply_every: int | None = None  # expect joint-state answers every n-th step (latency)
     allow_coarse: bool = False  # accept a position step coarser than protocol.COARSEST_POSITION_STEP
 
+    @classmethod
+    def from_section(cls, section: dict, **overrides) -> CanSettings:
+        """Settings from an experiment's validated ``can:`` section, then the command line's
+        values over them (None: not given)."""
+        bus = BusConfig(**{k: section[k] for k in ("interface", "channel", "bitrate", "fd") if k in section})
+        base = cls(bus=bus, dbc=section.get("dbc"), mapping=section.get("mapping", {}), log=section.get("log"),
+                   speed=section.get("speed", 1.0), reply_every=section.get("reply_every"),
+                   allow_coarse=section.get("allow_coarse", False))
+        return base.overridden(**overrides)
+
     def overridden(self, **values) -> CanSettings:
         bus = {k: values.pop(k) for k in ("interface", "channel", "bitrate", "fd") if values.get(k) is not None}
         values = {k: v for k, v in values.items() if v is not None}
@@ -76,10 +86,11 @@ class _NumberedChannel:
 
 
 def open_streamer(protocol: CommandProtocol, settings: CanSettings) -> Streamer:
+    """A streamer on a bus of its own: ``Streamer.close`` shuts the bus down."""
     bus = open_bus(settings.bus)
     try:
         return Streamer(bus, protocol, channel=settings.bus.channel, recorders=recorder(settings.log),
-                        reply_every=settings.reply_every)
+                        reply_every=settings.reply_every, owns_bus=True)
     except BaseException:
         bus.shutdown()
         raise

@@ -50,6 +50,7 @@ class StreamStats:
     cycles: int = 0
     frames: int = 0
     jitter: list[float] = field(default_factory=list)  # [s] send start - deadline, per cycle
+    busy: list[float] = field(default_factory=list)  # [s] encoding and sending a cycle's frames (no pacing)
     latency: list[float] = field(default_factory=list)  # [s] SYNC sent -> last state reply
     replies: dict[int, int] = field(default_factory=dict)  # step -> state frames received
     expected_replies: int = 0  # per answered cycle, 0 when nobody answers
@@ -71,6 +72,7 @@ class StreamStats:
                     "max": float(np.max(values))}
 
         return {"cycles": self.cycles, "frames": self.frames, "jitter_ms": stats(jitter),
+                "busy_ms": stats(np.array(self.busy) * 1e3),
                 "latency_ms": stats(latency), "answered_cycles": len(answered), "reply_every": self.reply_every,
                 "missing_replies": len(missing), "incomplete_replies": len(incomplete),
                 "repeated_replies": len(repeated)}
@@ -80,13 +82,15 @@ class Streamer:
     """Streams steps on ``bus``; ``recorders`` are python-can listeners (e.g. can.Logger)."""
 
     def __init__(self, bus, protocol: CommandProtocol, channel: str | None = None, recorders: Iterable = (),
-                 reply_every: int | None = None, reply_joints: int | None = None):
+                 reply_every: int | None = None, reply_joints: int | None = None, owns_bus: bool = False):
         """``reply_every``: the joint side answers every n-th step with ``reply_joints`` joint
-        states (None: all joints); no ``reply_every``: nobody answers, no latency is measured."""
+        states (None: all joints); no ``reply_every``: nobody answers, no latency is measured.
+        ``owns_bus``: ``close`` also shuts the bus down (``open_streamer`` opens one so)."""
         import can
 
         self._can = can
         self.bus, self.protocol, self.channel = bus, protocol, channel
+        self.owns_bus = owns_bus
         self.recorders = list(recorders)
         per_cycle = min(reply_joints or len(protocol.joints), len(protocol.joints))
         self.stats = StreamStats(expected_replies=per_cycle if reply_every else 0, reply_every=reply_every or 1)
@@ -111,6 +115,7 @@ class Streamer:
 
     # -- sending ----------------------------------------------------------------------------
     def _send(self, frames, step: int) -> None:
+        t0 = time.perf_counter()
         can = self._can
         for i, (frame_id, payload) in enumerate(frames):
             msg = can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False, is_rx=False,
@@ -126,6 +131,7 @@ class Streamer:
                 recorder.on_message_received(msg)
         self.stats.frames += len(frames)
         self.stats.cycles += 1
+        self.stats.busy.append(time.perf_counter() - t0)
 
     def _send_paced(self, frames, step: int, pacer: Pacer | None) -> None:
         lateness = pacer.wait(step) if pacer is not None else None
@@ -168,5 +174,16 @@ class Streamer:
     def close(self) -> None:
         if self._notifier is not None:
             self._notifier.stop()
+            self._notifier = None
         for recorder in self.recorders:
             recorder.stop()
+        self.recorders = []
+        if self.owns_bus and self.bus is not None:
+            self.bus.shutdown()
+            self.bus = None
+
+    def __enter__(self) -> Streamer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

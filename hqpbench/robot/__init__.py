@@ -6,7 +6,7 @@ Knows no tasks, levels or solver (ARCHITECTURE.md).
 from .collision import CollisionWorld, Obstacle, Proximities
 from .description import RobotDescription, load_description
 from .model import RobotModel
-from .shipped import SHIPPED_ROBOTS, load_robot
+from .shipped import SHIPPED_ROBOTS, actuated_joints, load_robot
 
 __all__ = [
     "SHIPPED_ROBOTS",
@@ -15,6 +15,7 @@ __all__ = [
     "Proximities",
     "RobotDescription",
     "RobotModel",
+    "actuated_joints",
     "load_description",
     "load_robot",
 ]

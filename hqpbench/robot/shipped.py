@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
+
 from ..exceptions import RobotModelError
 from .model import RobotModel
 
@@ -53,3 +55,14 @@ def load_robot(name_or_path: str | os.PathLike, floating: bool | None = None) ->
     if not path.is_file():
         raise RobotModelError(f"no robot file {path}; shipped robots: {', '.join(SHIPPED_ROBOTS)}")
     return RobotModel.from_file(path, floating=floating)
+
+
+def actuated_joints(name_or_path: str | os.PathLike) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray, int]:
+    """(names, lower, upper, velocity limits, first q column) of a robot's actuated joints (the
+    free-flyer excluded): what a CAN mapping needs before a run starts."""
+    model = load_robot(name_or_path)
+    try:
+        names, lower, upper, velocity = model.actuated()
+        return list(names), lower.copy(), upper.copy(), velocity.copy(), model.n_virtual
+    finally:
+        model.close()
