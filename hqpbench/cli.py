@@ -110,6 +110,13 @@ def _can_options(func):
     return func
 
 
+def _budget_text(load: dict) -> str:
+    return (f"bus budget: {load['frames_per_cycle']} frames a cycle, {load['bits_nominal']} bits at "
+            f"{load['nominal_bitrate'] / 1e6:g} Mbit/s + {load['bits_data']} at {load['data_bitrate'] / 1e6:g} Mbit/s "
+            f"(worst-case stuffing) = {load['cycle_us']:.0f} us; load {100 * load['load']:.0f} % at "
+            f"{load['rate']:g} Hz (bound {100 * load['max_load']:.0f} %)")
+
+
 def _can_settings(section: dict, **cli):
     from .can import CanSettings
 
@@ -305,13 +312,17 @@ def stream(run_dir, interface, channel, bitrate, fd, dbc, log_file, speed, fast,
     import contextlib
 
     from .can import JointTrajectory, emulator_beside, open_streamer, protocol_for
+    from .can.session import bus_budget
 
     traj = JointTrajectory.from_run(run_dir, report=lambda text: click.echo(text, err=True))
     settings = _can_settings(_run_can_section(run_dir), interface=interface, channel=channel, bitrate=bitrate,
                              fd=fd, dbc=dbc, log=log_file, reply_every=reply_every if with_joint_sim else None)
     protocol = protocol_for(traj.joints, traj.lower, traj.upper, traj.velocity_limit, settings)
+    load = bus_budget(protocol, settings, speed / traj.dt) if not fast else None  # refused before the bus opens
     beside = emulator_beside(protocol, settings.bus, reply_every) if with_joint_sim else contextlib.nullcontext()
     with open_streamer(protocol, settings) as streamer, beside as sim:
+        if load is not None:
+            click.echo(_budget_text(load), err=True)
         streamer.replay(traj, speed=None if fast else speed)
         streamer.wait_for_replies()
     _print_stream_stats(f"streamed {traj.steps} steps of {len(traj.joints)} joints from {run_dir}",
@@ -333,12 +344,14 @@ def _run_can_section(run_dir: str) -> dict:
 @cli.command()
 @click.option("--robot", default="hrp2_standin", show_default=True)
 @click.option("-o", "--output", type=click.Path(dir_okay=False), default=None, help="Write here (default: stdout).")
-def dbc(robot: str, output: str | None) -> None:
+@click.option("--fd", is_flag=True, help="The CAN FD profile: ten joints' commands per 64-byte frame.")
+def dbc(robot: str, output: str | None, fd: bool) -> None:
     """Write the default joint-command DBC of a robot (its joint limits as signal ranges)."""
+    from .can.fd import fd_database
     from .can.protocol import default_database
     from .robot import actuated_joints
 
-    text = default_database(*actuated_joints(robot)[:4]).as_dbc_string()
+    text = (fd_database if fd else default_database)(*actuated_joints(robot)[:4]).as_dbc_string()
     if output is None:
         click.echo(text, nl=False)
     else:
@@ -595,12 +608,14 @@ def bench_run(experiment: str, steps: int, backends: tuple[str, ...], as_json: b
               help="The emulator answers every N-th step (0: never).")
 @click.option("--reply-joints", type=int, default=1, show_default=True,
               help="Joint states per answer, taken in turn (0: all 28).")
+@click.option("--profile", type=click.Choice(["dbc", "fd"]), default="dbc", show_default=True,
+              help="dbc: one classic frame per joint; fd: joints packed into 64-byte CAN FD frames.")
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
-def bench_can(run_dir, rate, duration, reply_every, reply_joints, as_json):
+def bench_can(run_dir, rate, duration, reply_every, reply_joints, profile, as_json):
     """Stream a run's joints on the virtual bus at RATE to the emulator: losses, jitter, latency."""
     from .bench.can_bench import format_report, run_can_benchmark
 
-    result = run_can_benchmark(run_dir, rate, duration, reply_every or None, reply_joints or None)
+    result = run_can_benchmark(run_dir, rate, duration, reply_every or None, reply_joints or None, profile)
     click.echo(json.dumps(result, indent=2, default=float) if as_json else format_report(result))
 
 

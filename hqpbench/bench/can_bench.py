@@ -12,7 +12,7 @@ import uuid
 from pathlib import Path
 
 from ..can import BusConfig, JointTrajectory, Streamer, emulator_beside, open_bus
-from ..can.session import CanSettings, protocol_for
+from ..can.session import CanSettings, bus_budget, protocol_for
 from ..exceptions import RunFolderError
 
 
@@ -32,11 +32,13 @@ def _scenario1_trajectory(tmp: str) -> tuple[Path, JointTrajectory]:
 
 
 def run_can_benchmark(run_dir: str | None, rate: float, duration: float, reply_every: int | None,
-                      reply_joints: int | None = 1) -> dict:
+                      reply_joints: int | None = 1, profile: str = "dbc") -> dict:
     with tempfile.TemporaryDirectory(prefix="hqpbench-can-") as tmp:
         path, traj = (Path(run_dir), JointTrajectory.from_run(run_dir)) if run_dir else _scenario1_trajectory(tmp)
-    protocol = protocol_for(traj.joints, traj.lower, traj.upper, traj.velocity_limit, CanSettings())
-    bus = BusConfig("virtual", f"bench-{uuid.uuid4().hex[:8]}")
+    bus = BusConfig("virtual", f"bench-{uuid.uuid4().hex[:8]}", fd=profile == "fd")
+    settings = CanSettings(bus=bus, reply_every=reply_every)
+    protocol = protocol_for(traj.joints, traj.lower, traj.upper, traj.velocity_limit, settings)
+    load = bus_budget(protocol, settings, rate, reply_joints, check=False)  # a real bus of 1 / 5 Mbit/s
     cycles = int(round(rate * duration))
     with emulator_beside(protocol, bus, reply_every, reply_joints) as sim, \
             Streamer(open_bus(bus), protocol, channel=bus.channel, reply_every=reply_every, reply_joints=reply_joints,
@@ -51,7 +53,8 @@ def run_can_benchmark(run_dir: str | None, rate: float, duration: float, reply_e
     received = sim.stats.summary()
     period_ms = 1e3 / rate
     busy = sent["busy_ms"]  # sending a cycle's frames, pacing excluded (the emulator shares the process)
-    return {"run": str(path), "rate": rate, "reply_joints": reply_joints, "duration": duration,
+    return {"run": str(path), "profile": profile, "budget": load, "rate": rate, "reply_joints": reply_joints,
+            "duration": duration,
             "joints": len(traj.joints), "sent": sent, "period_ms": period_ms,
             "headroom": 1.0 - busy["p99"] / period_ms,
             "sustainable": sent["jitter_ms"]["p99"] < 1.0 and busy["p99"] < period_ms,
@@ -59,11 +62,14 @@ def run_can_benchmark(run_dir: str | None, rate: float, duration: float, reply_e
 
 
 def format_report(result: dict) -> str:
-    s, r = result["sent"], result["received"]
+    s, r, b = result["sent"], result["received"], result["budget"]
     j, lat = s["jitter_ms"], s["latency_ms"]
     lines = [
         f"CAN stream of {result['joints']} joints at {result['rate']:.0f} Hz for {result['duration']:.1f} s on the "
-        f"virtual bus ({result['run']})",
+        f"virtual bus, profile {result['profile']} ({result['run']})",
+        f"  on a real bus: {b['frames_per_cycle']} frames a cycle, {b['bits_nominal']} bits at "
+        f"{b['nominal_bitrate'] / 1e6:g} Mbit/s + {b['bits_data']} at {b['data_bitrate'] / 1e6:g} Mbit/s (worst-case "
+        f"stuffing): load {100 * b['load']:.0f} % (bound {100 * b['max_load']:.0f} %)",
         f"  cycles sent {s['cycles']}, frames sent {s['frames']}, received by the emulator {r['frames']}: "
         f"lost {result['lost_frames']}",
         f"  emulator: missing steps {r['missing_steps']}, repeated {r['repeated_steps']}, "

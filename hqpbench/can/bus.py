@@ -13,6 +13,7 @@ class BusConfig:
     channel: str = "hqpbench"
     bitrate: int | None = None
     fd: bool = False
+    data_bitrate: int | None = None  # [bit/s] CAN FD data phase, for the bus budget (the link sets it)
 
     def describe(self) -> str:
         return f"interface {self.interface!r}, channel {self.channel!r}"

@@ -52,8 +52,8 @@ class JointSimulator:
         self.stats.frames += 1
         kind = self.protocol.kind(msg.arbitration_id)
         if kind == "command":
-            index, pos, vel, counter = self.protocol.decode_joint(msg.arbitration_id, bytes(msg.data))
-            self._pending[index] = (pos, vel, counter)
+            for index, pos, vel, counter in self.protocol.decode_frame(msg.arbitration_id, bytes(msg.data)):
+                self._pending[index] = (pos, vel, counter)
         elif kind == "sync":
             step, counter = self.protocol.decode_sync(bytes(msg.data))
             self._apply(step, counter)

@@ -14,7 +14,7 @@ import threading
 from .bus import BusConfig, open_bus
 from .joint_sim import JointSimulator
 from .protocol import CommandProtocol
-from .session import CanSettings, open_streamer, protocol_for
+from .session import CanSettings, bus_budget, open_streamer, protocol_for
 from .streamer import Pacer, Streamer
 
 
@@ -29,6 +29,8 @@ class LiveStream:
         """Check the protocol and open the bus before the run starts, so that a refused mapping or a
         missing interface costs no computation. ``first_column``: the first actuated q column."""
         protocol = protocol_for(joints, lower, upper, velocity, settings)
+        if settings.speed is not None:  # paced: the bus must carry it
+            bus_budget(protocol, settings, settings.speed / dt)
         streamer = open_streamer(protocol, settings)
         return cls(streamer, Pacer(None if settings.speed is None else dt / settings.speed), first_column,
                    len(joints))

@@ -95,6 +95,8 @@ class JointSignals:
 class CommandProtocol:
     """Encodes a control step as frames and decodes frames back, through a DBC database."""
 
+    fd = False  # frames are sent as CAN FD (with bit-rate switching) when True
+
     def __init__(self, database, joints: list[str], signals: dict[str, JointSignals], sync: str = SYNC_MESSAGE):
         self.db = database
         self.joints = list(joints)
@@ -240,6 +242,10 @@ class CommandProtocol:
         spec = self.signals[self.joints[index]]
         return (index, float(values[spec.position]), float(values.get(spec.velocity, np.nan)) if spec.velocity
                 else np.nan, int(values[spec.counter]) if spec.counter else None)
+
+    def decode_frame(self, frame_id: int, payload: bytes) -> list[tuple[int, float, float, int | None]]:
+        """Every joint a command or state frame carries: [(index, position, velocity, counter)]."""
+        return [self.decode_joint(frame_id, payload)]
 
     def decode_sync(self, payload: bytes) -> tuple[int, int]:
         values = self._sync.decode(payload)

@@ -29,26 +29,50 @@ class CanSettings:
     def from_section(cls, section: dict, **overrides) -> CanSettings:
         """Settings from an experiment's validated ``can:`` section, then the command line's
         values over them (None: not given)."""
-        bus = BusConfig(**{k: section[k] for k in ("interface", "channel", "bitrate", "fd") if k in section})
+        bus = BusConfig(**{k: section[k] for k in ("interface", "channel", "bitrate", "fd", "data_bitrate")
+                           if k in section})
         base = cls(bus=bus, dbc=section.get("dbc"), mapping=section.get("mapping", {}), log=section.get("log"),
                    speed=section.get("speed", 1.0), reply_every=section.get("reply_every"),
                    allow_coarse=section.get("allow_coarse", False))
         return base.overridden(**overrides)
 
     def overridden(self, **values) -> CanSettings:
-        bus = {k: values.pop(k) for k in ("interface", "channel", "bitrate", "fd") if values.get(k) is not None}
+        bus = {k: values.pop(k) for k in ("interface", "channel", "bitrate", "fd", "data_bitrate")
+               if values.get(k) is not None}
         values = {k: v for k, v in values.items() if v is not None}
         return replace(self, bus=replace(self.bus, **bus), **values)
 
 
 def protocol_for(joints, lower, upper, velocity, settings: CanSettings) -> CommandProtocol:
-    """The protocol of the settings, checked against the joints' ranges before anything is sent."""
+    """The protocol of the settings, checked against the joints' ranges before anything is sent:
+    a user's DBC, else the default classic protocol, or with ``fd`` the packed FD one."""
+    if settings.bus.fd and not settings.dbc:
+        from .fd import PackedProtocol
+
+        return PackedProtocol.default(joints, np.asarray(lower, float), np.asarray(upper, float),
+                                      np.asarray(velocity, float))
     if settings.dbc:
         protocol = CommandProtocol.from_dbc(settings.dbc, joints, settings.mapping)
         protocol.check_commands(lower, upper, settings.allow_coarse)
         return protocol
     return CommandProtocol.default(joints, np.asarray(lower, float), np.asarray(upper, float),
                                    np.asarray(velocity, float))
+
+
+def bus_budget(protocol: CommandProtocol, settings: CanSettings, rate: float, reply_joints: int | None = None,
+               check: bool = True) -> dict:
+    """The worst-case load of the stream at ``rate`` cycles a second (answers included when the
+    joint side answers every cycle); refused above ``fd.MAX_LOAD`` when ``check`` and the bus is
+    a real one (python-can's virtual bus has no bit rate: there the budget is only reported)."""
+    from . import fd
+
+    answers = reply_joints if settings.reply_every else 0
+    frames = fd.cycle_frames(protocol, answers if answers else 0)
+    result = fd.budget(frames, rate, settings.bus.bitrate or fd.NOMINAL_BITRATE,
+                       settings.bus.data_bitrate or fd.DATA_BITRATE)
+    if check and settings.bus.interface != "virtual":
+        fd.check_budget(result)
+    return result
 
 
 def recorder(path: str | None):

@@ -118,8 +118,10 @@ class Streamer:
         t0 = time.perf_counter()
         can = self._can
         for i, (frame_id, payload) in enumerate(frames):
+            fd = self.protocol.fd
             msg = can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False, is_rx=False,
-                              timestamp=time.time(), channel=self.channel)  # is_rx=False: logged as sent (T)
+                              timestamp=time.time(), channel=self.channel, is_fd=fd,
+                              bitrate_switch=fd)  # is_rx=False: logged as sent (T)
             if i == len(frames) - 1:
                 with self._lock:
                     self._sync_sent[step % 256] = (step, time.perf_counter())

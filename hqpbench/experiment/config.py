@@ -190,7 +190,8 @@ def _obstacle(node: Node) -> dict:
     return out
 
 
-CAN_KEYS = ("interface", "channel", "bitrate", "fd", "dbc", "mapping", "log", "speed", "reply_every", "allow_coarse")
+CAN_KEYS = ("interface", "channel", "bitrate", "data_bitrate", "fd", "dbc", "mapping", "log", "speed", "reply_every",
+            "allow_coarse")
 MAPPING_KEYS = ("command", "state", "position", "velocity", "counter")
 
 
@@ -201,8 +202,9 @@ def can_section(node: Node) -> dict:
     for key in ("interface", "channel", "dbc", "log"):
         if node.has(key):
             out[key] = node[key].string()
-    if node.has("bitrate"):
-        out["bitrate"] = int(node["bitrate"].number(1, 20_000_000, integer=True))
+    for key in ("bitrate", "data_bitrate"):
+        if node.has(key):
+            out[key] = int(node[key].number(1, 20_000_000, integer=True))
     if node.has("fd"):
         out["fd"] = node["fd"].boolean()
     if node.has("allow_coarse"):
