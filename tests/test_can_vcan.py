@@ -73,3 +73,60 @@ def test_missing_channel_is_a_clear_error_on_a_can_kernel():
                          capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 5 and "Traceback" not in out.stderr
     assert "cannot open CAN interface 'socketcan', channel 'vcan9'" in out.stderr
+
+
+def test_fd_profile_over_vcan0_to_a_second_process(tmp_path):
+    """The FD profile on real SocketCAN: vcan0 with the CAN FD MTU (72), a second process
+    receiving, candump recording; every packed frame decoded here from the documented layout."""
+    from test_can_fd import _decode
+
+    for args in (["link", "set", "vcan0", "down"], ["link", "set", "vcan0", "mtu", "72"],
+                 ["link", "set", "vcan0", "up"]):
+        done = subprocess.run(["ip", *args], capture_output=True, text=True)
+        if done.returncode != 0:
+            pytest.skip(f"cannot give vcan0 the CAN FD MTU: ip {' '.join(args)}: {done.stderr.strip()}")
+    run = run_experiment(load_experiment(ROOT / "experiments" / "scenario1_prioritized.yaml", [("steps", STEPS)]),
+                         out_dir=tmp_path / "runs", backend="direct").path
+    candump = None
+    if shutil.which("candump"):
+        candump_log = open(tmp_path / "candump.log", "w")
+        candump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=candump_log)
+    receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", "--channel", "vcan0",
+                                     "--fd", "--cycles", str(STEPS), "--duration", "240", "--reply-every", "0"),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    ready = receiver.stderr.readline()
+    assert "joint emulator for 28 joints" in ready, ready + receiver.stderr.read()
+    time.sleep(0.5)
+    sender = subprocess.run(_cli("stream", str(run), "--interface", "socketcan", "--channel", "vcan0", "--fd",
+                                 "--speed", "0.5", "--log", str(tmp_path / "sent.log")),
+                            capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert sender.returncode == 0, sender.stderr
+    assert "bus budget: 4 frames a cycle" in sender.stderr
+    out, err = receiver.communicate(timeout=300)
+    assert receiver.returncode == 0, err
+    stats = {line.split()[0]: line.split()[-1] for line in out.splitlines() if line.startswith("  ")}
+    assert stats["cycles"] == str(STEPS) and stats["frames"] == str(STEPS * 4)
+    assert stats["missing_steps"] == stats["repeated_steps"] == stats["incomplete_cycles"] == "0"
+    traj = JointTrajectory.from_run(run)
+    logs = [tmp_path / "sent.log"]
+    if candump is not None:
+        time.sleep(0.5)
+        candump.terminate()
+        candump.wait(timeout=10)
+        candump_log.close()
+        logs.append(tmp_path / "candump.log")
+    for log in logs:
+        messages = list(can.LogReader(str(log)))
+        assert len(messages) == STEPS * 4, log
+        step, positions = -1, {}
+        for m in messages:
+            if m.arbitration_id == 0x080:
+                sync_step = int.from_bytes(bytes(m.data)[:4], "little")
+                assert sync_step == step + 1 and bytes(m.data)[4] == sync_step % 256 and len(positions) == 28
+                for j, (pos, _, counter) in positions.items():
+                    assert counter == sync_step % 256 and abs(pos - traj.positions[sync_step][j]) <= 1e-6
+                step, positions = sync_step, {}
+            else:
+                assert m.is_fd and len(m.data) == 64, log
+                positions.update(_decode(m.arbitration_id, bytes(m.data), 28))
+        assert step == STEPS - 1
