@@ -96,6 +96,11 @@ def solve(stack: str, as_json: bool, backend: str, solver: str | None, no_min_no
 def _can_options(func):
     """--interface, --channel, --bitrate, --fd, --dbc, --log: over the experiment's can: section."""
     options = [
+        click.option("--profile", type=click.Choice(["dbc", "cia402"]), default=None,
+                     help="dbc: hqpbench's DBC protocol (--fd packs joints into FD frames); cia402: CANopen drives in "
+                          "cyclic synchronous position mode."),
+        click.option("--eds", type=click.Path(dir_okay=False), default=None,
+                     help="cia402: the drives' EDS (default: generated, as hqpbench eds writes it)."),
         click.option("--interface", default=None, help="python-can interface: virtual, socketcan, pcan, ..."),
         click.option("--channel", default=None, help="Channel, e.g. vcan0 or can0 (virtual: any name)."),
         click.option("--bitrate", type=int, default=None, help="Bit rate [bit/s], where the interface needs it."),
@@ -172,14 +177,14 @@ def validate(experiment: str, sets: tuple[str, ...]) -> None:
 @click.option("--record-stacks", is_flag=True, help="Also store every step's levels (A, b, C, d) in the run folder.")
 @_can_options
 def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: str | None, quiet: bool,
-        stream_can: bool, record_stacks: bool, interface, channel, bitrate, fd, dbc, log_file) -> None:
+        stream_can: bool, record_stacks: bool, profile, eds, interface, channel, bitrate, fd, dbc, log_file) -> None:
     """Run EXPERIMENT (a YAML file, or a shipped experiment by name) and write a new run folder."""
     from .experiment import load_experiment, run_experiment
     from .experiment.shipped import experiment_path
 
     config = load_experiment(experiment_path(experiment), _overrides(sets))
-    live = _live_stream(config, interface=interface, channel=channel, bitrate=bitrate, fd=fd, dbc=dbc,
-                        log=log_file) if stream_can else None
+    live = _live_stream(config, profile=profile, eds=eds, interface=interface, channel=channel, bitrate=bitrate,
+                        fd=fd, dbc=dbc, log=log_file) if stream_can else None
     try:
         with click.progressbar(length=config.steps, label=config.name, file=sys.stderr,
                                item_show_func=_residual_text, hidden=quiet) as bar:
@@ -307,7 +312,8 @@ def paper(out_dir: str, runs_dir: str, experiments_dir: str, fmt: str, rerun: bo
               "(in this process; for the virtual bus).")
 @click.option("--reply-every", type=int, default=1, show_default=True,
               help="With --with-joint-sim: joint states every N steps.")
-def stream(run_dir, interface, channel, bitrate, fd, dbc, log_file, speed, fast, with_joint_sim, reply_every):
+def stream(run_dir, profile, eds, interface, channel, bitrate, fd, dbc, log_file, speed, fast, with_joint_sim,
+           reply_every):
     """Replay the joint commands of a stored run on CAN at the recorded control rate."""
     import contextlib
 
@@ -315,8 +321,12 @@ def stream(run_dir, interface, channel, bitrate, fd, dbc, log_file, speed, fast,
     from .can.session import bus_budget
 
     traj = JointTrajectory.from_run(run_dir, report=lambda text: click.echo(text, err=True))
-    settings = _can_settings(_run_can_section(run_dir), interface=interface, channel=channel, bitrate=bitrate,
-                             fd=fd, dbc=dbc, log=log_file, reply_every=reply_every if with_joint_sim else None)
+    settings = _can_settings(_run_can_section(run_dir), profile=profile, eds=eds, interface=interface,
+                             channel=channel, bitrate=bitrate, fd=fd, dbc=dbc, log=log_file,
+                             reply_every=reply_every if with_joint_sim else None)
+    if settings.profile == "cia402":
+        _stream_cia402(traj, settings, None if fast else speed, with_joint_sim, run_dir)
+        return
     protocol = protocol_for(traj.joints, traj.lower, traj.upper, traj.velocity_limit, settings)
     load = bus_budget(protocol, settings, speed / traj.dt) if not fast else None  # refused before the bus opens
     beside = emulator_beside(protocol, settings.bus, reply_every) if with_joint_sim else contextlib.nullcontext()
@@ -329,6 +339,23 @@ def stream(run_dir, interface, channel, bitrate, fd, dbc, log_file, speed, fast,
                         streamer.stats.summary())
     if sim is not None:
         _print_stream_stats("joint emulator", sim.stats.summary())
+
+
+def _stream_cia402(traj, settings, speed, with_joint_sim: bool, run_dir: str) -> None:
+    import contextlib
+
+    from .can import drives_beside, open_cia402
+
+    beside = drives_beside(traj.joints, settings, traj.dt) if with_joint_sim else contextlib.nullcontext()
+    with beside as drives:
+        master = open_cia402(traj.joints, settings, traj.dt)
+        with master:
+            master.replay(traj, speed=speed)
+            master.wait_for_answers()
+    _print_stream_stats(f"streamed {traj.steps} steps to {len(traj.joints)} CiA 402 drives from {run_dir}",
+                        master.stats.summary())
+    if drives is not None:
+        _print_stream_stats("emulated drives", drives.stats.summary())
 
 
 def _run_can_section(run_dir: str) -> dict:
@@ -368,18 +395,26 @@ def dbc(robot: str, output: str | None, fd: bool) -> None:
 @click.option("--cycles", type=int, default=None, help="Stop after this many SYNC frames.")
 @click.option("--idle-timeout", type=float, default=None, help="Stop this many seconds after the last frame.")
 @click.option("--reply-every", type=int, default=1, show_default=True, help="Answer every N-th step (0: never).")
-def joint_sim(run_dir, robot, interface, channel, bitrate, fd, dbc, log_file, duration, cycles, idle_timeout,
-              reply_every):
+@click.option("--dt", type=click.FloatRange(min=1e-6, max=1.0), default=0.01, show_default=True,
+              help="cia402: the control period the drives expect [s] (the run's dt with --run).")
+@click.option("--fault", default=None, metavar="NODE:SYNC[:heartbeat]",
+              help="cia402: node NODE faults (or falls silent) at its SYNC-th cycle, to test the error path.")
+def joint_sim(run_dir, robot, profile, eds, interface, channel, bitrate, fd, dbc, log_file, duration, cycles,
+              idle_timeout, reply_every, dt, fault):
     """Emulate the joints: receive commands, apply them on SYNC, answer with joint states."""
     from .can import JointSimulator, JointTrajectory, open_bus, protocol_for
     from .robot import actuated_joints
 
     if run_dir is not None:
         traj = JointTrajectory.from_run(run_dir, report=lambda text: click.echo(text, err=True))
-        joints, lower, upper, velocity = traj.joints, traj.lower, traj.upper, traj.velocity_limit
+        joints, lower, upper, velocity, dt = traj.joints, traj.lower, traj.upper, traj.velocity_limit, traj.dt
     else:
         joints, lower, upper, velocity, _ = actuated_joints(robot)
-    settings = _can_settings({}, interface=interface, channel=channel, bitrate=bitrate, fd=fd, dbc=dbc)
+    settings = _can_settings({}, profile=profile, eds=eds, interface=interface, channel=channel, bitrate=bitrate,
+                             fd=fd, dbc=dbc)
+    if settings.profile == "cia402":
+        _emulate_drives(joints, settings, dt, fault, duration, cycles, idle_timeout)
+        return
     protocol = protocol_for(joints, lower, upper, velocity, settings)
     bus = open_bus(settings.bus)
     sim = JointSimulator(bus, protocol, reply_every=reply_every or None)
@@ -391,6 +426,67 @@ def joint_sim(run_dir, robot, interface, channel, bitrate, fd, dbc, log_file, du
     finally:
         bus.shutdown()
     _print_stream_stats("joint emulator", sim.stats.summary())
+
+
+def _fault(text: str | None):
+    if text is None:
+        return None
+    parts = text.split(":")
+    try:
+        node, sync = int(parts[0]), int(parts[1])
+        kind = parts[2] if len(parts) > 2 else "fault"
+    except (ValueError, IndexError):
+        raise click.BadParameter(f"{text!r}: write NODE:SYNC or NODE:SYNC:heartbeat, e.g. 3:100",
+                                 param_hint="--fault") from None
+    if kind not in ("fault", "heartbeat") or len(parts) > 3:
+        raise click.BadParameter(f"{text!r}: the kind is fault or heartbeat", param_hint="--fault")
+    return node, sync, kind
+
+
+def _emulate_drives(joints, settings, dt, fault, duration, cycles, idle_timeout) -> None:
+    import time
+
+    from .can import drives_beside
+
+    injected = _fault(fault)
+    with drives_beside(joints, settings, dt, injected) as drives:
+        click.echo(f"CiA 402 drive emulator for {len(joints)} joints (nodes 1 to {len(joints)}) on "
+                   f"{settings.bus.describe()}", err=True)
+        start = last_change = time.monotonic()
+        seen = -1
+        try:
+            while True:
+                time.sleep(0.05)
+                now = time.monotonic()
+                if drives.stats.cycles != seen:
+                    seen, last_change = drives.stats.cycles, now
+                if duration is not None and now - start >= duration:
+                    break
+                if cycles is not None and drives.stats.cycles >= cycles:
+                    break
+                if idle_timeout is not None and seen > 0 and now - last_change >= idle_timeout:
+                    break
+        except KeyboardInterrupt:
+            pass
+    _print_stream_stats("emulated drives", drives.stats.summary())
+
+
+@cli.command()
+@click.option("--robot", default="hrp2_standin", show_default=True)
+@click.option("--dt", type=click.FloatRange(min=1e-6, max=1.0), default=0.005, show_default=True,
+              help="The default interpolation period (0x60C2) [s].")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), default=None, help="Write here (default: stdout).")
+def eds(robot: str, dt: float, output: str | None) -> None:
+    """Write the EDS of a robot's CiA 402 drives (CSP), with its joint table and default units."""
+    from .can.eds import default_drives, eds_text
+    from .robot import actuated_joints
+
+    text = eds_text(robot, default_drives(actuated_joints(robot)[0]), dt)
+    if output is None:
+        click.echo(text, nl=False)
+    else:
+        Path(output).write_text(text)
+        click.echo(f"wrote {output}", err=True)
 
 
 @cli.command()

@@ -27,19 +27,65 @@ class LiveStream:
     @classmethod
     def open(cls, joints, lower, upper, velocity, first_column: int, settings: CanSettings, dt: float) -> LiveStream:
         """Check the protocol and open the bus before the run starts, so that a refused mapping or a
-        missing interface costs no computation. ``first_column``: the first actuated q column."""
+        missing interface costs no computation. ``first_column``: the first actuated q column.
+        The cia402 profile also brings every drive to "operation enabled" first."""
+        pacer = Pacer(None if settings.speed is None else dt / settings.speed)
+        if settings.profile == "cia402":
+            master = open_cia402(joints, settings, dt)
+            return cls(master, pacer, first_column, len(joints))
         protocol = protocol_for(joints, lower, upper, velocity, settings)
         if settings.speed is not None:  # paced: the bus must carry it
             bus_budget(protocol, settings, settings.speed / dt)
-        streamer = open_streamer(protocol, settings)
-        return cls(streamer, Pacer(None if settings.speed is None else dt / settings.speed), first_column,
-                   len(joints))
+        return cls(open_streamer(protocol, settings), pacer, first_column, len(joints))
 
     def __call__(self, info) -> None:
         self.streamer.send_step(info.step, info.q_next[self.cols], info.qdot[self.cols], self.pacer)
 
     def close(self) -> None:
         self.streamer.close()
+
+
+def drives_and_eds(joints, settings: CanSettings, dt: float):
+    """The joints' drives and the EDS file both sides load: the settings' own, or one generated
+    (with the default counts per radian) into a temporary file."""
+    import tempfile
+
+    from .eds import default_drives, eds_text
+
+    drives = default_drives(list(joints))
+    if settings.eds:
+        return drives, settings.eds
+    handle = tempfile.NamedTemporaryFile("w", suffix=".eds", prefix="hqpbench-", delete=False)
+    with handle:
+        handle.write(eds_text("robot", drives, dt))
+    return drives, handle.name
+
+
+def open_cia402(joints, settings: CanSettings, dt: float):
+    """A started CiA 402 master on a bus of its own (every drive in operation enabled)."""
+    from .cia402 import Cia402Master
+
+    drives, eds = drives_and_eds(joints, settings, dt)
+    master = Cia402Master(open_bus(settings.bus), drives, eds, dt)
+    try:
+        master.start()
+    except BaseException:
+        master.close()
+        raise
+    return master
+
+
+@contextlib.contextmanager
+def drives_beside(joints, settings: CanSettings, dt: float, fault: tuple | None = None):
+    """Emulated CiA 402 drives on their own bus until the block ends."""
+    from .drive_sim import DriveEmulator
+
+    drives, eds = drives_and_eds(joints, settings, dt)
+    emulator = DriveEmulator(open_bus(settings.bus), drives, eds, dt, fault=fault)
+    try:
+        yield emulator
+    finally:
+        emulator.close()
 
 
 @contextlib.contextmanager

@@ -24,6 +24,8 @@ class CanSettings:
     speed: float | None = 1.0  # real time x speed; None: as fast as possible
     reply_every: int | None = None  # expect joint-state answers every n-th step (latency)
     allow_coarse: bool = False  # accept a position step coarser than protocol.COARSEST_POSITION_STEP
+    profile: str = "dbc"  # dbc: hqpbench's DBC protocol (classic, or packed with fd); cia402: CANopen drives
+    eds: str | None = None  # cia402: the drives' EDS; None: generated from the joints (hqpbench eds)
 
     @classmethod
     def from_section(cls, section: dict, **overrides) -> CanSettings:
@@ -33,7 +35,8 @@ class CanSettings:
                            if k in section})
         base = cls(bus=bus, dbc=section.get("dbc"), mapping=section.get("mapping", {}), log=section.get("log"),
                    speed=section.get("speed", 1.0), reply_every=section.get("reply_every"),
-                   allow_coarse=section.get("allow_coarse", False))
+                   allow_coarse=section.get("allow_coarse", False), profile=section.get("profile", "dbc"),
+                   eds=section.get("eds"))
         return base.overridden(**overrides)
 
     def overridden(self, **values) -> CanSettings:

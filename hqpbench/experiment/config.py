@@ -190,8 +190,8 @@ def _obstacle(node: Node) -> dict:
     return out
 
 
-CAN_KEYS = ("interface", "channel", "bitrate", "data_bitrate", "fd", "dbc", "mapping", "log", "speed", "reply_every",
-            "allow_coarse")
+CAN_KEYS = ("profile", "interface", "channel", "bitrate", "data_bitrate", "fd", "dbc", "eds", "mapping", "log", "speed",
+            "reply_every", "allow_coarse")
 MAPPING_KEYS = ("command", "state", "position", "velocity", "counter")
 
 
@@ -199,9 +199,11 @@ def can_section(node: Node) -> dict:
     """The ``can:`` section: bus, protocol and recording for ``hqpbench run --can``."""
     node.mapping(CAN_KEYS)
     out = {}
-    for key in ("interface", "channel", "dbc", "log"):
+    for key in ("interface", "channel", "dbc", "eds", "log"):
         if node.has(key):
             out[key] = node[key].string()
+    if node.has("profile"):
+        out["profile"] = node["profile"].string(("dbc", "cia402"))
     for key in ("bitrate", "data_bitrate"):
         if node.has(key):
             out[key] = int(node[key].number(1, 20_000_000, integer=True))
@@ -226,8 +228,9 @@ def can_section(node: Node) -> dict:
                 raise spec.error(f"joints {commands[command]!r} and {joint!r} are both mapped onto message "
                                  f"{command}; each joint needs its own command message", spec.child_key("command"))
             commands[command] = joint
-    if "dbc" in out and not Path(out["dbc"]).is_absolute():
-        out["dbc"] = str((Path(node.file).parent / out["dbc"]).resolve())
+    for key in ("dbc", "eds"):
+        if key in out and not Path(out[key]).is_absolute():
+            out[key] = str((Path(node.file).parent / out[key]).resolve())
     return out
 
 
@@ -304,8 +307,9 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
     # the resolved document names files absolutely, so that a run folder is read from anywhere
     data = dict(data)
     data["robot"] = robot
-    if "dbc" in can:
-        data["can"] = {**data["can"], "dbc": can["dbc"]}
+    for key in ("dbc", "eds"):
+        if key in can:
+            data["can"] = {**data["can"], key: can[key]}
     return ExperimentConfig(
         path=str(path), data=data, overrides=overrides, name=root.get("name", path.stem).string(max_length=NAME_CHARS),
         description=root.get("description", DEFAULTS["description"]).string(), robot=robot, posture=posture, dt=dt,

@@ -1,0 +1,238 @@
+"""CANopen CiA 402 in cyclic synchronous position mode: the master side, on the ``canopen`` package.
+
+Start-up, as a master does it, node by node: NMT pre-operational; by SDO the mode of operation
+(0x6060 = 8, CSP), the interpolation period (0x60C2 = dt), the heartbeat (0x1017) and the PDOs
+(RPDO1: target position 0x607A, on SYNC; TPDO1: statusword 0x6041 and position actual 0x6064,
+every SYNC), saved with canopen's PDO maps; NMT operational; then the CiA 402 state machine
+walked through the controlword (shutdown 0x06, switch on 0x07, enable operation 0x0F) until
+the statusword says "operation enabled", each transition with a timeout and an error naming
+the node, the joint and the state it is stuck in.
+
+Each control step: one RPDO per joint with its target in increments (``eds.JointDrive``), then
+one SYNC. The drives answer every SYNC with a TPDO; the master records SYNC-to-last-TPDO
+latency, and stops the stream (``DriveError``, exit 5) when a drive reports a fault (statusword
+bit 3, or an EMCY) or its heartbeat stops for HEARTBEAT_LOSS periods.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..exceptions import CanBusError
+from .eds import CSP_MODE, HEARTBEAT_MS, JointDrive
+
+log = logging.getLogger(__name__)
+HEARTBEAT_LOSS = 3  # heartbeat periods of silence that count as a lost drive
+STATE_TIMEOUT = 1.0  # [s] for one state-machine transition
+STATES = {  # (mask, value) of the statusword, CiA 402 Table 30
+    "not ready to switch on": (0x4F, 0x00), "switch on disabled": (0x4F, 0x40), "ready to switch on": (0x6F, 0x21),
+    "switched on": (0x6F, 0x23), "operation enabled": (0x6F, 0x27), "quick stop active": (0x6F, 0x07),
+    "fault reaction active": (0x4F, 0x0F), "fault": (0x4F, 0x08),
+}
+WALK = ((0x06, "ready to switch on"), (0x07, "switched on"), (0x0F, "operation enabled"))
+FAULT_BIT = 0x0008
+
+
+def state_of(statusword: int) -> str:
+    for name, (mask, value) in STATES.items():
+        if statusword & mask == value:
+            return name
+    return f"unknown (statusword {statusword:#06x})"
+
+
+class DriveError(CanBusError):
+    """A drive refused to start, faulted, or fell silent; names the node and the joint."""
+
+
+@dataclass
+class Cia402Stats:
+    cycles: int = 0
+    frames: int = 0
+    jitter: list[float] = field(default_factory=list)
+    busy: list[float] = field(default_factory=list)
+    latency: list[float] = field(default_factory=list)  # [s] SYNC -> last drive's TPDO
+    answered: int = 0
+
+    def summary(self) -> dict:
+        def stats(values):
+            values = np.asarray(values) * 1e3
+            return None if not len(values) else {"median": float(np.median(values)),
+                                                 "p99": float(np.percentile(values, 99)),
+                                                 "max": float(np.max(values))}
+
+        return {"cycles": self.cycles, "frames": self.frames, "jitter_ms": stats(np.abs(self.jitter)),
+                "busy_ms": stats(self.busy), "latency_ms": stats(self.latency), "answered_cycles": self.answered}
+
+
+class Cia402Master:
+    """Drives one CiA 402 node per joint over ``bus`` (``close`` shuts the bus down when owned)."""
+
+    def __init__(self, bus, drives: list[JointDrive], eds: str, dt: float, owns_bus: bool = True,
+                 state_timeout: float = STATE_TIMEOUT):
+        import can
+        import canopen
+
+        self.bus, self.drives, self.dt, self.owns_bus = bus, drives, dt, owns_bus
+        self.state_timeout = state_timeout
+        self.network = canopen.Network(bus)
+        self.network.notifier = can.Notifier(bus, self.network.listeners, 0.1)
+        self.nodes = [self.network.add_node(d.node_id, eds) for d in drives]
+        self.stats = Cia402Stats()
+        self._lock = threading.Lock()
+        self._answers: dict[int, int] = {}  # node id -> SYNC count it last answered
+        self._sync_time = 0.0
+        self._syncs = 0
+        self._problem: str | None = None
+        self._heartbeat = {d.node_id: time.monotonic() for d in drives}
+        self.position = np.zeros(len(drives))  # [rad] the drives' position actual values
+        self._index = {d.node_id: i for i, d in enumerate(drives)}
+
+    # -- start-up ------------------------------------------------------------------------------
+    def start(self) -> None:
+        import canopen
+
+        for drive, node in zip(self.drives, self.nodes):
+            where = f"node {drive.node_id} (joint {drive.joint})"
+            try:
+                node.nmt.state = "PRE-OPERATIONAL"
+                node.sdo[0x6060].raw = CSP_MODE
+                exponent = -3 if self.dt >= 1e-3 else -6
+                node.sdo[0x60C2][1].raw = int(round(self.dt / 10**exponent))
+                node.sdo[0x60C2][2].raw = exponent
+                node.sdo[0x1017].raw = HEARTBEAT_MS
+                node.rpdo.read(from_od=True)
+                node.rpdo[1].clear()
+                node.rpdo[1].add_variable(0x607A)
+                node.rpdo[1].trans_type = 1
+                node.rpdo[1].enabled = True
+                node.tpdo.read(from_od=True)
+                node.tpdo[1].clear()
+                node.tpdo[1].add_variable(0x6041)
+                node.tpdo[1].add_variable(0x6064)
+                node.tpdo[1].trans_type = 1
+                node.tpdo[1].enabled = True
+                node.rpdo.save()
+                node.tpdo.save()
+                if node.sdo[0x6061].raw != CSP_MODE:
+                    raise DriveError(f"{where}: mode of operation display {node.sdo[0x6061].raw}, not 8 (CSP)")
+                node.nmt.state = "OPERATIONAL"
+                for command, wanted in WALK:
+                    node.sdo[0x6040].raw = command
+                    self._wait_state(node, drive, wanted)
+            except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
+                raise DriveError(f"{where}: no answer to the start-up SDO ({exc})") from None
+            node.tpdo[1].add_callback(self._on_tpdo)
+            node.nmt.add_heartbeat_callback(lambda state, nid=drive.node_id: self._on_heartbeat(nid))
+            node.emcy.add_callback(lambda entry, d=drive: self._fault(d, f"EMCY {entry.code:#06x}"))
+            self._heartbeat[drive.node_id] = time.monotonic()
+        log.info("%d CiA 402 drives in operation enabled, CSP", len(self.nodes))
+
+    def _wait_state(self, node, drive: JointDrive, wanted: str) -> None:
+        deadline = time.monotonic() + self.state_timeout
+        state = "no statusword"
+        while time.monotonic() < deadline:
+            state = state_of(node.sdo[0x6041].raw)
+            if state == wanted:
+                return
+            time.sleep(0.002)
+        raise DriveError(f"node {drive.node_id} (joint {drive.joint}): stuck in {state!r}, waiting for "
+                         f"{wanted!r} after {self.state_timeout:g} s")
+
+    # -- answers ---------------------------------------------------------------------------------
+    def _on_heartbeat(self, node_id: int) -> None:
+        self._heartbeat[node_id] = time.monotonic()
+
+    def _fault(self, drive: JointDrive, what: str) -> None:
+        with self._lock:
+            if self._problem is None:
+                self._problem = f"node {drive.node_id} (joint {drive.joint}): {what}"
+
+    def _on_tpdo(self, pdo) -> None:
+        node_id = pdo.pdo_node.node.id
+        index = self._index[node_id]
+        statusword = pdo["Statusword"].raw
+        self.position[index] = self.drives[index].radians(pdo["Position actual value"].raw)
+        if statusword & FAULT_BIT:
+            self._fault(self.drives[index], f"statusword {statusword:#06x} ({state_of(statusword)})")
+        now = time.perf_counter()
+        with self._lock:
+            self._answers[node_id] = self._syncs
+            if len(self._answers) == len(self.drives) and all(v == self._syncs for v in self._answers.values()):
+                self.stats.latency.append(now - self._sync_time)
+                self.stats.answered += 1
+                self._answers = {}
+
+    def check(self) -> None:
+        """Raise DriveError if a drive faulted or its heartbeat stopped."""
+        if self._problem is not None:
+            raise DriveError(self._problem)
+        limit = HEARTBEAT_LOSS * HEARTBEAT_MS / 1000.0
+        now = time.monotonic()
+        for drive in self.drives:
+            silent = now - self._heartbeat[drive.node_id]
+            if silent > limit:
+                raise DriveError(f"node {drive.node_id} (joint {drive.joint}): no heartbeat for {silent:.2f} s "
+                                 f"(producer time {HEARTBEAT_MS} ms)")
+
+    # -- streaming -------------------------------------------------------------------------------
+    def send_step(self, step: int, positions, velocities=None, pacer=None) -> None:
+        """One RPDO per joint with its target [increments], then the SYNC, at the pacer's deadline."""
+        lateness = pacer.wait(step) if pacer is not None else None
+        if lateness is not None:
+            self.stats.jitter.append(lateness)
+        self.check()
+        import can
+
+        t0 = time.perf_counter()
+        try:
+            for drive, node, q in zip(self.drives, self.nodes, positions):
+                node.rpdo[1]["Target position"].raw = drive.counts(float(q))
+                node.rpdo[1].transmit()
+            with self._lock:
+                self._syncs += 1
+                self._answers = {}
+                self._sync_time = time.perf_counter()
+            self.network.sync.transmit()
+        except can.CanError as exc:
+            raise CanBusError(f"CAN bus error at step {step}: {exc}") from None
+        self.stats.busy.append(time.perf_counter() - t0)
+        self.stats.frames += len(self.nodes) + 1
+        self.stats.cycles += 1
+
+    def replay(self, trajectory, speed: float | None = 1.0, cycles: int | None = None, period: float | None = None):
+        from .streamer import Pacer
+
+        n = trajectory.steps
+        pacer = Pacer(None if speed is None else (period or trajectory.dt) / speed)
+        for k in range(n if cycles is None else cycles):
+            self.send_step(k, trajectory.positions[k % n], None, pacer)
+        return self.stats
+
+    def wait_for_answers(self, timeout: float = 2.0) -> None:
+        deadline = time.perf_counter() + timeout
+        while time.perf_counter() < deadline and self.stats.answered < self.stats.cycles:
+            time.sleep(0.01)
+
+    def close(self) -> None:
+        for node in self.nodes:
+            try:
+                node.nmt.state = "PRE-OPERATIONAL"
+            except Exception:  # noqa: BLE001 - closing: a dead bus must not hide the first error
+                pass
+        if self.network.notifier is not None:
+            self.network.notifier.stop(1.0)
+            self.network.notifier = None
+        if self.owns_bus and self.bus is not None:
+            self.bus.shutdown()
+            self.bus = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,147 @@
+"""Emulated CiA 402 drives: one ``canopen`` LocalNode per joint, its object dictionary from the EDS.
+
+Each node answers SDO, follows NMT, produces its heartbeat (0x1017), walks the CiA 402 state
+machine as the controlword commands (switch on disabled -> ready to switch on -> switched on ->
+operation enabled; a fault on demand), and in cyclic synchronous position mode follows its
+target: at every SYNC the position actual value moves towards the last RPDO's target by at most
+``max_step`` increments (a rate-limited drive), then TPDO1 (statusword, position actual) goes
+out. Statistics as the classic emulator's: cycles, RPDOs missing at a SYNC, late SYNCs.
+
+``fault=(node_id, sync_count, kind)`` injects a failure: "fault" (statusword fault bit and an
+EMCY 0x5530) or "heartbeat" (the node falls silent), to test the master's error path.
+"""
+
+from __future__ import annotations
+
+import struct
+import threading
+import time
+from dataclasses import dataclass, field
+
+from .cia402 import FAULT_BIT
+
+SWITCH_ON_DISABLED, READY, SWITCHED_ON, ENABLED, FAULT = 0x0040, 0x0021, 0x0023, 0x0027, 0x0008
+TRANSITIONS = {  # (state, controlword command) -> state
+    (SWITCH_ON_DISABLED, 0x06): READY, (READY, 0x07): SWITCHED_ON, (SWITCHED_ON, 0x0F): ENABLED,
+    (READY, 0x0F): ENABLED, (ENABLED, 0x07): SWITCHED_ON, (ENABLED, 0x06): READY, (SWITCHED_ON, 0x06): READY,
+}
+
+
+@dataclass
+class DriveSimStats:
+    cycles: int = 0
+    rpdos: int = 0
+    missing: int = 0  # RPDOs a SYNC found absent (node in operation, no new target since the last SYNC)
+    late: int = 0  # SYNCs more than 1.5 periods after the previous one
+    intervals: list[float] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        return {"cycles": self.cycles, "rpdos": self.rpdos, "missing_rpdos": self.missing, "late_syncs": self.late}
+
+
+class _Drive:
+    def __init__(self, node, max_step: int):
+        self.node, self.max_step = node, max_step
+        self.state = SWITCH_ON_DISABLED
+        self.target = self.actual = 0
+        self.fresh = False
+        self._publish()
+        node.add_write_callback(self._on_write)
+
+    def _publish(self) -> None:
+        self.node.data_store.setdefault(0x6041, {})[0] = struct.pack("<H", self.state)
+        self.node.data_store.setdefault(0x6064, {})[0] = struct.pack("<i", self.actual)
+
+    def _on_write(self, index, subindex, od, data) -> None:
+        if index == 0x6040:
+            command = struct.unpack("<H", data)[0] & 0x8F
+            if self.state == FAULT and command & 0x80:
+                self.state = SWITCH_ON_DISABLED  # fault reset
+            else:
+                self.state = TRANSITIONS.get((self.state, command), self.state)
+            self._publish()
+        elif index == 0x6060:
+            self.node.data_store.setdefault(0x6061, {})[0] = bytes(data)
+
+    def follow(self) -> None:
+        if self.state == ENABLED:
+            delta = max(-self.max_step, min(self.max_step, self.target - self.actual))
+            self.actual += delta
+        self._publish()
+
+
+class DriveEmulator:
+    """The drives of ``drives`` on ``bus`` until ``close`` (which shuts the bus down when owned)."""
+
+    def __init__(self, bus, drives, eds: str, dt: float, max_speed: float = 10.0, fault: tuple | None = None,
+                 owns_bus: bool = True):
+        import can
+        import canopen
+
+        self.bus, self.owns_bus, self.dt, self.fault = bus, owns_bus, dt, fault
+        self.network = canopen.Network(bus)
+        self.network.notifier = can.Notifier(bus, self.network.listeners, 0.1)
+        self.stats = DriveSimStats()
+        self._lock = threading.Lock()
+        self._last_sync: float | None = None
+        self.drives: dict[int, _Drive] = {}
+        for d in drives:
+            node = canopen.LocalNode(d.node_id, canopen.import_od(eds, d.node_id))
+            self.network.add_node(node)
+            node.tpdo.read(from_od=True)
+            max_step = max(1, int(max_speed * d.counts_per_rad * dt))  # [increments per SYNC]
+            self.drives[d.node_id] = _Drive(node, max_step)
+            self.network.subscribe(0x200 + d.node_id, self._on_rpdo)
+            node.nmt.start_heartbeat(int(node.sdo[0x1017].raw))
+        self.network.subscribe(0x80, self._on_sync)
+
+    def _on_rpdo(self, can_id, data, timestamp) -> None:
+        drive = self.drives[can_id - 0x200]
+        if drive.node.nmt.state == "OPERATIONAL" and len(data) >= 4:
+            drive.target = struct.unpack_from("<i", data)[0]
+            drive.fresh = True
+            self.stats.rpdos += 1
+
+    def _on_sync(self, can_id, data, timestamp) -> None:
+        now = time.perf_counter()
+        with self._lock:
+            s = self.stats
+            if self._last_sync is not None and now - self._last_sync > 1.5 * self.dt:
+                s.late += 1
+            self._last_sync = now
+            s.cycles += 1
+            cycle = s.cycles
+        for node_id, drive in self.drives.items():
+            if self.fault is not None and self.fault[0] == node_id and cycle >= self.fault[1]:
+                if self.fault[2] == "heartbeat":
+                    drive.node.nmt.stop_heartbeat()
+                    continue
+                if drive.state != FAULT:
+                    drive.state = FAULT
+                    drive.node.emcy.send(0x5530, 0x01)  # device hardware: EEPROM (any code would do)
+            if drive.node.nmt.state != "OPERATIONAL":
+                continue
+            if drive.state == ENABLED and not drive.fresh:
+                self.stats.missing += 1
+            drive.fresh = False
+            drive.follow()
+            pdo = drive.node.tpdo[1]
+            pdo["Statusword"].raw = drive.state | (FAULT_BIT if drive.state == FAULT else 0)
+            pdo["Position actual value"].raw = drive.actual
+            pdo.transmit()
+
+    def close(self) -> None:
+        for drive in self.drives.values():
+            drive.node.nmt.stop_heartbeat()
+        if self.network.notifier is not None:
+            self.network.notifier.stop(1.0)
+            self.network.notifier = None
+        if self.owns_bus and self.bus is not None:
+            self.bus.shutdown()
+            self.bus = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,113 @@
+"""The EDS (CiA 306 electronic data sheet) of the CiA 402 drives hqpbench drives and emulates.
+
+One file per robot: the object dictionary of a servo drive in cyclic synchronous position
+mode (the objects below), with the robot's defaults — the encoder resolution (0x608F), the
+heartbeat time (0x1017), the PDO mappings — and, in its comments, the joint table: node id,
+counts per radian, direction and offset of every joint. A bench engineer loads it in any
+CANopen tool; ``hqpbench`` loads it with the ``canopen`` package on both sides.
+
+    0x6040 controlword U16 rw (RPDO)    0x6041 statusword U16 ro (TPDO)
+    0x6060 modes of operation I8 rw     0x6061 modes of operation display I8 ro
+    0x607A target position I32 rw       0x6064 position actual value I32 ro
+    0x60B1 velocity offset I32 rw       0x60C2 interpolation period: sub1 value U8, sub2 index I8
+    0x608F position encoder resolution: sub1 increments U32, sub2 motor revolutions U32
+    RPDO1 (0x1400/0x1600): COB-ID 0x200 + node, on SYNC: target position
+    TPDO1 (0x1800/0x1A00): COB-ID 0x180 + node, every SYNC: statusword, position actual value
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+COUNTS_PER_REVOLUTION = 2**19  # a 19-bit single-turn encoder, common on servo drives
+COUNTS_PER_RADIAN = COUNTS_PER_REVOLUTION / (2 * math.pi)  # 83443.0: 1.2e-5 rad a count
+HEARTBEAT_MS = 100  # producer heartbeat of each drive; the consumer allows 3 periods of silence
+CSP_MODE = 8
+
+
+@dataclass(frozen=True)
+class JointDrive:
+    """How a joint's radians become a drive's increments: counts = direction * counts_per_rad * (q - offset)."""
+
+    joint: str
+    node_id: int
+    counts_per_rad: float = COUNTS_PER_RADIAN
+    direction: int = 1
+    offset: float = 0.0  # [rad] joint angle at increment 0
+
+    def counts(self, q: float) -> int:
+        return int(round(self.direction * self.counts_per_rad * (q - self.offset)))
+
+    def radians(self, counts: int) -> float:
+        return counts / (self.direction * self.counts_per_rad) + self.offset
+
+
+def default_drives(joints) -> list[JointDrive]:
+    if len(joints) > 127:
+        raise ValueError(f"{len(joints)} joints; CANopen node ids go up to 127")
+    return [JointDrive(j, i + 1) for i, j in enumerate(joints)]
+
+
+def _var(index: int, name: str, data_type: int, access: str, default, pdo: bool = False, sub: int | None = None):
+    section = f"{index:04X}" if sub is None else f"{index:04X}sub{sub:X}"
+    return [f"[{section}]", f"ParameterName={name}", "ObjectType=0x7", f"DataType=0x{data_type:04X}",
+            f"AccessType={access}", f"DefaultValue={default}", f"PDOMapping={int(pdo)}", ""]
+
+
+def _record(index: int, name: str, members: list[tuple[str, int, str, object]]):
+    lines = [f"[{index:04X}]", f"ParameterName={name}", "ObjectType=0x9", f"SubNumber={len(members) + 1}", ""]
+    lines += _var(index, "Highest sub-index supported", 0x0005, "ro", len(members), sub=0)
+    for sub, (member, data_type, access, default) in enumerate(members, start=1):
+        lines += _var(index, member, data_type, access, default, sub=sub)
+    return lines
+
+
+U8, U16, U32, I8, I32 = 0x0005, 0x0006, 0x0007, 0x0002, 0x0004
+
+
+def eds_text(robot: str, drives: list[JointDrive], dt: float) -> str:
+    """The EDS of the robot's drives; ``dt`` [s] is the default interpolation period (0x60C2)."""
+    exponent = -3 if dt >= 1e-3 else -6
+    value = int(round(dt / 10**exponent))
+    if not 0 < value <= 255:
+        raise ValueError(f"interpolation period {dt} s does not fit 0x60C2 (value <= 255 x 10^{exponent} s)")
+    lines = ["[FileInfo]", f"FileName={robot}.eds", "FileVersion=1", "FileRevision=0", "EDSVersion=4.0",
+             f"Description=CiA 402 drives of {robot} in cyclic synchronous position mode (hqpbench)",
+             "CreatedBy=hqpbench", "", "[DeviceInfo]", "VendorName=hqpbench", "ProductName=hqpbench CSP drive",
+             "BaudRate_1000=1", "SimpleBootUpSlave=1", "Granularity=8", "NrOfRXPDO=1", "NrOfTXPDO=1",
+             "LSS_Supported=0", "", "[Comments]"]
+    table = [f"joint {d.joint}: node {d.node_id}, {d.counts_per_rad:.6g} counts/rad, direction {d.direction:+d}, "
+             f"offset {d.offset:g} rad" for d in drives]
+    lines += [f"Lines={len(table)}"] + [f"Line{i + 1}={text}" for i, text in enumerate(table)] + [""]
+    mandatory = [0x1000, 0x1001, 0x1018]
+    optional = [0x1017, 0x1400, 0x1600, 0x1800, 0x1A00]
+    manufacturer = [0x6040, 0x6041, 0x6060, 0x6061, 0x607A, 0x6064, 0x608F, 0x60B1, 0x60C2]
+    for title, indices in (("MandatoryObjects", mandatory), ("OptionalObjects", optional),
+                           ("ManufacturerObjects", manufacturer)):
+        lines += [f"[{title}]", f"SupportedObjects={len(indices)}"]
+        lines += [f"{i + 1}=0x{index:04X}" for i, index in enumerate(indices)] + [""]
+    lines += _var(0x1000, "Device type", U32, "ro", "0x00020192")  # CiA 402, servo drive
+    lines += _var(0x1001, "Error register", U8, "ro", 0)
+    lines += _record(0x1018, "Identity object", [("Vendor-ID", U32, "ro", 0), ("Product code", U32, "ro", 402),
+                                                  ("Revision number", U32, "ro", 1), ("Serial number", U32, "ro", 0)])
+    lines += _var(0x1017, "Producer heartbeat time", U16, "rw", HEARTBEAT_MS)
+    lines += _record(0x1400, "RPDO1 communication parameter", [("COB-ID used by RPDO", U32, "rw", "$NODEID+0x200"),
+                                                               ("Transmission type", U8, "rw", 1)])
+    lines += _record(0x1600, "RPDO1 mapping parameter", [("Mapped object 1", U32, "rw", "0x607A0020")])
+    lines += _record(0x1800, "TPDO1 communication parameter", [("COB-ID used by TPDO", U32, "rw", "$NODEID+0x180"),
+                                                               ("Transmission type", U8, "rw", 1)])
+    lines += _record(0x1A00, "TPDO1 mapping parameter", [("Mapped object 1", U32, "rw", "0x60410010"),
+                                                         ("Mapped object 2", U32, "rw", "0x60640020")])
+    lines += _var(0x6040, "Controlword", U16, "rw", 0, pdo=True)
+    lines += _var(0x6041, "Statusword", U16, "ro", 0, pdo=True)
+    lines += _var(0x6060, "Modes of operation", I8, "rw", 0, pdo=True)
+    lines += _var(0x6061, "Modes of operation display", I8, "ro", 0, pdo=True)
+    lines += _var(0x607A, "Target position", I32, "rw", 0, pdo=True)
+    lines += _var(0x6064, "Position actual value", I32, "ro", 0, pdo=True)
+    lines += _record(0x608F, "Position encoder resolution", [("Encoder increments", U32, "rw", COUNTS_PER_REVOLUTION),
+                                                             ("Motor revolutions", U32, "rw", 1)])
+    lines += _var(0x60B1, "Velocity offset", I32, "rw", 0, pdo=True)
+    lines += _record(0x60C2, "Interpolation time period", [("Interpolation time period value", U8, "rw", value),
+                                                           ("Interpolation time index", I8, "rw", exponent)])
+    return "\n".join(lines) + "\n"
