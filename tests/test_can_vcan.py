@@ -130,3 +130,45 @@ def test_fd_profile_over_vcan0_to_a_second_process(tmp_path):
                 assert m.is_fd and len(m.data) == 64, log
                 positions.update(_decode(m.arbitration_id, bytes(m.data), 28))
         assert step == STEPS - 1
+
+
+def test_cia402_over_vcan0_to_drives_in_a_second_process(tmp_path):
+    """The CiA 402 profile on real SocketCAN: the emulated drives in one process, the master in
+    another; candump's record decoded here: 28 RPDOs (0x200 + node, int32 counts) then a SYNC
+    per cycle, every target within one increment of the run's position."""
+    from hqpbench.can.eds import COUNTS_PER_RADIAN
+
+    run = run_experiment(load_experiment(ROOT / "experiments" / "scenario1_prioritized.yaml", [("steps", STEPS)]),
+                         out_dir=tmp_path / "runs", backend="direct").path
+    candump = None
+    if shutil.which("candump"):
+        candump_log = open(tmp_path / "candump.log", "w")
+        candump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=candump_log)
+    drives = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--profile", "cia402", "--interface", "socketcan",
+                                   "--channel", "vcan0", "--cycles", str(STEPS), "--duration", "240"),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    ready = drives.stderr.readline()
+    assert "CiA 402 drive emulator for 28 joints" in ready, ready + drives.stderr.read()
+    master = subprocess.run(_cli("stream", str(run), "--profile", "cia402", "--interface", "socketcan", "--channel",
+                                 "vcan0", "--speed", "0.5"), capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert master.returncode == 0, master.stderr
+    out, err = drives.communicate(timeout=300)
+    assert drives.returncode == 0, err
+    stats = {line.split()[0]: line.split()[-1] for line in out.splitlines() if line.startswith("  ")}
+    assert stats["cycles"] == str(STEPS) and stats["rpdos"] == str(STEPS * 28) and stats["missing_rpdos"] == "0"
+    if candump is None:
+        return
+    time.sleep(0.5)
+    candump.terminate()
+    candump.wait(timeout=10)
+    candump_log.close()
+    traj = JointTrajectory.from_run(run)
+    cycles, pending = 0, {}
+    for m in can.LogReader(str(tmp_path / "candump.log")):
+        if m.arbitration_id == 0x080 and len(pending) == 28:
+            for node, counts in pending.items():
+                assert abs(counts - traj.positions[cycles][node - 1] * COUNTS_PER_RADIAN) <= 0.5 + 1e-9
+            cycles, pending = cycles + 1, {}
+        elif 0x201 <= m.arbitration_id <= 0x21C and len(m.data) == 4:
+            pending[m.arbitration_id - 0x200] = int.from_bytes(bytes(m.data), "little", signed=True)
+    assert cycles == STEPS

@@ -1,0 +1,135 @@
+"""CiA 402 on the virtual bus: the master brings every emulated drive to "operation enabled" in
+CSP, each step's RPDOs carry the run's positions (decoded here from the CiA 301 frame layout,
+not with canopen), the drives follow, and a fault, a silent drive or a stuck state machine stop
+the stream with an error naming the node."""
+
+import json
+import struct
+import uuid
+from pathlib import Path
+
+import can
+import numpy as np
+import pytest
+
+from hqpbench.can import (
+    BusConfig,
+    CanSettings,
+    JointTrajectory,
+    LiveStream,
+    drive_sim,
+    drives_beside,
+    open_bus,
+    open_cia402,
+)
+from hqpbench.can.cia402 import DriveError
+from hqpbench.can.eds import COUNTS_PER_RADIAN, default_drives, eds_text
+from hqpbench.experiment import load_experiment, run_experiment
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "experiments" / "scenario1_prioritized.yaml"
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    config = load_experiment(SCENARIO, [("steps", 40), ("solver.backend", "direct")])
+    return run_experiment(config, out_dir=tmp_path_factory.mktemp("runs")).path
+
+
+@pytest.fixture(scope="module")
+def trajectory(run):
+    return JointTrajectory.from_run(run)
+
+
+@pytest.fixture()
+def settings():
+    return CanSettings(bus=BusConfig("virtual", f"cia402-{uuid.uuid4().hex[:8]}"), profile="cia402")
+
+
+def test_every_rpdo_carries_the_runs_position_and_the_drives_follow(trajectory, settings):
+    log = open_bus(settings.bus)  # a third listener on the bus: what a candump would see
+    frames = []
+    notifier = can.Notifier(log, [frames.append], 0.1)
+    try:
+        with drives_beside(trajectory.joints, settings, trajectory.dt) as drives:
+            with open_cia402(trajectory.joints, settings, trajectory.dt) as master:
+                assert all(d.state == drive_sim.ENABLED for d in drives.drives.values())
+                master.replay(trajectory, speed=4.0)
+                master.wait_for_answers()
+        stats = master.stats.summary()
+        assert stats["cycles"] == trajectory.steps and stats["answered_cycles"] == trajectory.steps
+        assert drives.stats.summary()["missing_rpdos"] == 0
+        final = np.array([d.actual for d in drives.drives.values()]) / COUNTS_PER_RADIAN
+        np.testing.assert_allclose(final, trajectory.positions[-1], atol=1.0 / COUNTS_PER_RADIAN)
+        np.testing.assert_allclose(master.position, final, atol=1e-12)  # what the TPDOs reported
+    finally:
+        notifier.stop()
+        log.shutdown()
+    # the stream as a decoder that knows only CiA 301: RPDO1 = 0x200 + node, 4 bytes LE int32
+    steps, pending = 0, {}
+    for msg in frames:
+        cob = msg.arbitration_id
+        if cob == 0x080 and steps < trajectory.steps and len(pending) == 28:  # a SYNC closes a cycle
+            for node, counts in pending.items():
+                want = trajectory.positions[steps][node - 1] * COUNTS_PER_RADIAN
+                assert abs(counts - want) <= 0.5 + 1e-9, (steps, node)
+            steps, pending = steps + 1, {}
+        elif 0x201 <= cob <= 0x21C and len(msg.data) == 4:
+            pending[cob - 0x200] = struct.unpack("<i", bytes(msg.data))[0]
+    assert steps == trajectory.steps
+
+
+def test_a_faulting_drive_stops_the_stream_naming_its_node(trajectory, settings):
+    with drives_beside(trajectory.joints, settings, trajectory.dt, fault=(3, 10, "fault")):
+        with open_cia402(trajectory.joints, settings, trajectory.dt) as master:
+            with pytest.raises(DriveError, match=rf"node 3 \(joint {trajectory.joints[2]}\): (EMCY 0x5530|statusword)"):
+                master.replay(trajectory, speed=1.0)
+    assert 10 <= master.stats.cycles < trajectory.steps
+
+
+def test_a_silent_drive_stops_the_stream_after_three_heartbeats(trajectory, settings):
+    with drives_beside(trajectory.joints, settings, trajectory.dt, fault=(5, 2, "heartbeat")):
+        with open_cia402(trajectory.joints, settings, trajectory.dt) as master:
+            with pytest.raises(DriveError, match=r"node 5 \(joint .*\): no heartbeat for 0\.[3-9]\d s"):
+                master.replay(trajectory, cycles=200, speed=1.0)  # 2 s at dt = 10 ms
+
+
+def test_a_drive_stuck_in_its_state_machine_is_named_with_its_state(trajectory, settings, monkeypatch):
+    stuck = dict(drive_sim.TRANSITIONS)
+    del stuck[(drive_sim.READY, 0x07)]  # "switch on" ignored: the drive stays ready to switch on
+    monkeypatch.setattr(drive_sim, "TRANSITIONS", stuck)
+    with drives_beside(trajectory.joints, settings, trajectory.dt):
+        with pytest.raises(DriveError, match=r"node 1 \(joint .*\): stuck in 'ready to switch on', waiting for "
+                                             r"'switched on'"):
+            open_cia402(trajectory.joints, settings, trajectory.dt)
+
+
+def test_a_live_run_to_a_faulting_drive_fails_with_its_folder_naming_the_node(tmp_path, settings):
+    config = load_experiment(SCENARIO, [("steps", 60), ("solver.backend", "direct")])
+    from hqpbench.robot import actuated_joints
+
+    joints, lower, upper, velocity, first = actuated_joints(config.robot)
+    with drives_beside(joints, settings, config.dt, fault=(7, 20, "fault")):
+        live = LiveStream.open(joints, lower, upper, velocity, first, settings, config.dt)
+        try:
+            with pytest.raises(DriveError, match="node 7"):
+                run_experiment(config, out_dir=tmp_path, on_step=live)
+        finally:
+            live.close()
+    (folder,) = tmp_path.iterdir()
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and "node 7" in manifest["error"]
+
+
+def test_the_eds_is_a_cia402_csp_drive_canopen_reads(tmp_path):
+    import canopen
+
+    path = tmp_path / "robot.eds"
+    path.write_text(eds_text("robot", default_drives(["a", "b"]), 0.005))
+    od = canopen.import_od(str(path), 2)
+    assert od[0x1000].default == 0x00020192  # device profile 402
+    assert od[0x1400][1].default == 0x202 and od[0x1800][1].default == 0x182  # PDO COB-IDs of node 2
+    assert od[0x1600][1].default == 0x607A0020  # RPDO1: target position, 32 bits
+    assert (od[0x1A00][1].default, od[0x1A00][2].default) == (0x60410010, 0x60640020)
+    assert (od[0x60C2][1].default, od[0x60C2][2].default) == (5, -3)  # 5 x 10^-3 s
+    assert od[0x608F][1].default == 2**19
