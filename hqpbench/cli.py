@@ -704,15 +704,22 @@ def bench_run(experiment: str, steps: int, backends: tuple[str, ...], as_json: b
               help="The emulator answers every N-th step (0: never).")
 @click.option("--reply-joints", type=int, default=1, show_default=True,
               help="Joint states per answer, taken in turn (0: all 28).")
-@click.option("--profile", type=click.Choice(["dbc", "fd"]), default="dbc", show_default=True,
-              help="dbc: one classic frame per joint; fd: joints packed into 64-byte CAN FD frames.")
+@click.option("--profile", type=click.Choice(["dbc", "fd", "cia402"]), default="dbc", show_default=True,
+              help="dbc: one classic frame per joint; fd: joints packed into 64-byte CAN FD frames; cia402: "
+                   "CANopen drives, emulated in a second process.")
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
 def bench_can(run_dir, rate, duration, reply_every, reply_joints, profile, as_json):
     """Stream a run's joints on the virtual bus at RATE to the emulator: losses, jitter, latency."""
-    from .bench.can_bench import format_report, run_can_benchmark
+    from .bench import can_bench
 
-    result = run_can_benchmark(run_dir, rate, duration, reply_every or None, reply_joints or None, profile)
-    click.echo(json.dumps(result, indent=2, default=float) if as_json else format_report(result))
+    if profile == "cia402":
+        result = can_bench.run_cia402_benchmark(run_dir, rate, duration)
+        report = can_bench.format_cia402_report
+    else:
+        result = can_bench.run_can_benchmark(run_dir, rate, duration, reply_every or None, reply_joints or None,
+                                             profile)
+        report = can_bench.format_report
+    click.echo(json.dumps(result, indent=2, default=float) if as_json else report(result))
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -89,3 +89,76 @@ def format_report(result: dict) -> str:
                      f"{lat['median']:.3f}, p99 {lat['p99']:.3f}, max {lat['max']:.3f}; "
                      f"missing answers {s['missing_replies']}")
     return "\n".join(lines)
+
+
+def run_cia402_benchmark(run_dir: str | None, rate: float, duration: float) -> dict:
+    """28 CiA 402 drives emulated in a second process (python-can's udp_multicast bus joins the two
+    processes without kernel CAN), the master here streaming RPDOs and SYNC at ``rate``."""
+    import signal
+    import subprocess
+    import sys
+
+    from can.interfaces.udp_multicast import UdpMulticastBus
+
+    from ..can import open_cia402
+    from ..can.cia402 import DriveError
+
+    with tempfile.TemporaryDirectory(prefix="hqpbench-can-") as tmp:
+        path, traj = (Path(run_dir), JointTrajectory.from_run(run_dir)) if run_dir else _scenario1_trajectory(tmp)
+        period = 1.0 / rate
+        cycles = int(round(rate * duration))
+        bus = BusConfig("udp_multicast", UdpMulticastBus.DEFAULT_GROUP_IPv4)
+        settings = CanSettings(bus=bus, profile="cia402")
+        drives = subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "joint-sim", "--robot", "hrp2_standin",
+                                   "--profile", "cia402", "--interface", bus.interface, "--channel", bus.channel,
+                                   "--dt", str(period), "--cycles", str(cycles), "--duration", str(duration + 60)],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            ready = drives.stderr.readline()
+            if "drive emulator" not in ready:
+                raise RuntimeError(f"the drive emulator did not start: {ready}{drives.stderr.read()}")
+            stopped = None
+            with open_cia402(traj.joints, settings, period) as master:
+                try:
+                    master.replay(traj, speed=1.0, cycles=cycles, period=period)
+                    master.wait_for_answers(timeout=5.0)
+                except DriveError as exc:  # the supervision did its job: that is the finding
+                    stopped = str(exc)
+            if stopped is not None:
+                drives.send_signal(signal.SIGINT)  # the emulator prints its statistics, then exits
+            out, _ = drives.communicate(timeout=120)
+        finally:
+            if drives.poll() is None:
+                drives.kill()
+    emulated = {line.split()[0]: int(line.split()[-1]) for line in out.splitlines() if line.startswith("  ")}
+    sent = master.stats.summary()
+    busy = sent["busy_ms"]
+    return {"run": str(path), "profile": "cia402", "rate": rate, "duration": duration, "joints": len(traj.joints),
+            "sent": sent, "received": emulated, "period_ms": period * 1e3, "stopped": stopped,
+            "headroom": 1.0 - busy["p99"] / (period * 1e3),
+            "lost_rpdos": sent["cycles"] * len(traj.joints) - emulated.get("rpdos", 0) if not stopped else None,
+            "sustainable": stopped is None and sent["jitter_ms"]["p99"] < 1.0 and busy["p99"] < period * 1e3}
+
+
+def format_cia402_report(result: dict) -> str:
+    s, r = result["sent"], result["received"]
+    j, b, lat = s["jitter_ms"], s["busy_ms"], s["latency_ms"]
+    lines = [
+        f"CiA 402 CSP stream to {result['joints']} drives at {result['rate']:.0f} Hz for {result['duration']:.1f} s; "
+        f"the drives emulated in a second process (udp_multicast) ({result['run']})",
+        f"  cycles sent {s['cycles']}, frames {s['frames']} (an RPDO per drive and a SYNC); the drives received "
+        f"{r.get('rpdos')} RPDOs in {r.get('cycles')} SYNCs: lost {result['lost_rpdos']}, missing at a SYNC "
+        f"{r.get('missing_rpdos')}, late SYNCs {r.get('late_syncs')}",
+        f"  send jitter [ms]: median {j['median']:.3f}, p99 {j['p99']:.3f}, max {j['max']:.3f}   (target: p99 < 1 ms)",
+        f"  sending a cycle [ms]: median {b['median']:.3f}, p99 {b['p99']:.3f} of a {result['period_ms']:.3f} ms "
+        f"period: headroom {100 * result['headroom']:.0f} % at p99",
+    ]
+    if lat is not None:
+        lines.append(f"  SYNC -> last drive's TPDO [ms]: median {lat['median']:.3f}, p99 {lat['p99']:.3f}, "
+                     f"max {lat['max']:.3f}; cycles answered by every drive {s['answered_cycles']}")
+    if result["stopped"]:
+        lines.append(f"  the master stopped the stream after {s['cycles']} cycles: {result['stopped']}")
+    if not result["sustainable"]:
+        lines.append(f"  NOT SUSTAINABLE at {result['rate']:.0f} Hz on this machine: a cycle takes {b['p99']:.3f} ms "
+                     f"at p99 (p99 jitter {j['p99']:.3f} ms)")
+    return "\n".join(lines)
