@@ -145,14 +145,14 @@ def test_cia402_over_vcan0_to_drives_in_a_second_process(tmp_path):
         candump_log = open(tmp_path / "candump.log", "w")
         candump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=candump_log)
     drives = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--profile", "cia402", "--interface", "socketcan",
-                                   "--channel", "vcan0", "--cycles", str(STEPS), "--duration", "240"),
+                                   "--channel", "vcan0", "--cycles", str(STEPS), "--duration", "1200"),
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     ready = drives.stderr.readline()
     assert "CiA 402 drive emulator for 28 joints" in ready, ready + drives.stderr.read()
     master = subprocess.run(_cli("stream", str(run), "--profile", "cia402", "--interface", "socketcan", "--channel",
-                                 "vcan0", "--speed", "0.5"), capture_output=True, text=True, cwd=ROOT, timeout=300)
+                                 "vcan0", "--speed", "0.5"), capture_output=True, text=True, cwd=ROOT, timeout=1200)
     assert master.returncode == 0, master.stderr
-    out, err = drives.communicate(timeout=300)
+    out, err = drives.communicate(timeout=1200)  # the VM's emulated CPU makes 28 nodes' SDO start-up slow
     assert drives.returncode == 0, err
     stats = {line.split()[0]: line.split()[-1] for line in out.splitlines() if line.startswith("  ")}
     assert stats["cycles"] == str(STEPS) and stats["rpdos"] == str(STEPS * 28) and stats["missing_rpdos"] == "0"

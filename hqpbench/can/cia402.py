@@ -17,6 +17,7 @@ bit 3, or an EMCY) or its heartbeat stops for HEARTBEAT_LOSS periods.
 from __future__ import annotations
 
 import logging
+import struct
 import threading
 import time
 from dataclasses import dataclass, field
@@ -27,6 +28,7 @@ from ..exceptions import CanBusError
 from .eds import CSP_MODE, HEARTBEAT_MS, JointDrive
 
 log = logging.getLogger(__name__)
+_TARGET = struct.Struct("<i")
 HEARTBEAT_LOSS = 3  # heartbeat periods of silence that count as a lost drive
 STATE_TIMEOUT = 1.0  # [s] for one state-machine transition
 STATES = {  # (mask, value) of the statusword, CiA 402 Table 30
@@ -91,6 +93,7 @@ class Cia402Master:
         self._heartbeat = {d.node_id: time.monotonic() for d in drives}
         self.position = np.zeros(len(drives))  # [rad] the drives' position actual values
         self._index = {d.node_id: i for i, d in enumerate(drives)}
+        self._rpdo_cob: list[int] = []  # RPDO1 COB-ID of every node, as its saved map says
 
     # -- start-up ------------------------------------------------------------------------------
     def start(self) -> None:
@@ -126,6 +129,7 @@ class Cia402Master:
                     self._wait_state(node, drive, wanted)
             except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
                 raise DriveError(f"{where}: no answer to the start-up SDO ({exc})") from None
+            self._rpdo_cob.append(node.rpdo[1].cob_id)
             node.tpdo[1].add_callback(self._on_tpdo)
             node.nmt.add_heartbeat_callback(lambda state, nid=drive.node_id: self._on_heartbeat(nid))
             node.emcy.add_callback(lambda entry, d=drive: self._fault(d, f"EMCY {entry.code:#06x}"))
@@ -190,9 +194,11 @@ class Cia402Master:
 
         t0 = time.perf_counter()
         try:
-            for drive, node, q in zip(self.drives, self.nodes, positions):
-                node.rpdo[1]["Target position"].raw = drive.counts(float(q))
-                node.rpdo[1].transmit()
+            # RPDO1 maps exactly 0x607A (INTEGER32, 4 bytes LE): packed here rather than through
+            # PdoMap's per-variable encoding, which cost 40 % of a cycle (the same bytes; tested)
+            send = self.network.send_message
+            for cob, drive, q in zip(self._rpdo_cob, self.drives, positions):
+                send(cob, _TARGET.pack(drive.counts(float(q))))
             with self._lock:
                 self._syncs += 1
                 self._answers = {}

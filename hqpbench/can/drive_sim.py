@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 from .cia402 import FAULT_BIT
 
+_TPDO = struct.Struct("<Hi")
 SWITCH_ON_DISABLED, READY, SWITCHED_ON, ENABLED, FAULT = 0x0040, 0x0021, 0x0023, 0x0027, 0x0008
 TRANSITIONS = {  # (state, controlword command) -> state
     (SWITCH_ON_DISABLED, 0x06): READY, (READY, 0x07): SWITCHED_ON, (SWITCHED_ON, 0x0F): ENABLED,
@@ -91,6 +92,7 @@ class DriveEmulator:
             node.tpdo.read(from_od=True)
             max_step = max(1, int(max_speed * d.counts_per_rad * dt))  # [increments per SYNC]
             self.drives[d.node_id] = _Drive(node, max_step)
+            self.drives[d.node_id].tpdo_cob = node.tpdo[1].cob_id
             self.network.subscribe(0x200 + d.node_id, self._on_rpdo)
             node.nmt.start_heartbeat(int(node.sdo[0x1017].raw))
         self.network.subscribe(0x80, self._on_sync)
@@ -125,10 +127,9 @@ class DriveEmulator:
                 self.stats.missing += 1
             drive.fresh = False
             drive.follow()
-            pdo = drive.node.tpdo[1]
-            pdo["Statusword"].raw = drive.state | (FAULT_BIT if drive.state == FAULT else 0)
-            pdo["Position actual value"].raw = drive.actual
-            pdo.transmit()
+            # TPDO1 maps the statusword (U16) and the position actual value (I32), little endian
+            self.network.send_message(drive.tpdo_cob, _TPDO.pack(drive.state | (FAULT_BIT if drive.state == FAULT
+                                                                               else 0), drive.actual))
 
     def close(self) -> None:
         for drive in self.drives.values():
