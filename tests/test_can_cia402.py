@@ -133,3 +133,41 @@ def test_the_eds_is_a_cia402_csp_drive_canopen_reads(tmp_path):
     assert (od[0x1A00][1].default, od[0x1A00][2].default) == (0x60410010, 0x60640020)
     assert (od[0x60C2][1].default, od[0x60C2][2].default) == (5, -3)  # 5 x 10^-3 s
     assert od[0x608F][1].default == 2**19
+
+
+def test_a_joints_units_direction_and_node_come_from_the_can_section(trajectory, tmp_path):
+    """can.drives: joint 0 on node 40, reversed, 10x finer, offset 0.1 rad; the RPDO of node 40
+    carries -10 x counts_per_rad x (q - 0.1), decoded here."""
+    from hqpbench.experiment.config import can_section
+    from hqpbench.yamlio import Node
+
+    joint = trajectory.joints[0]
+    section = can_section(Node({"profile": "cia402", "interface": "virtual", "channel": f"units-{uuid.uuid4().hex[:6]}",
+                                "drives": {joint: {"node": 40, "counts_per_rad": 10 * COUNTS_PER_RADIAN,
+                                                   "direction": -1, "offset": 0.1}}}, "exp.yaml", "can"))
+    settings = CanSettings.from_section(section)
+    log = open_bus(settings.bus)
+    frames = []
+    notifier = can.Notifier(log, [frames.append], 0.1)
+    try:
+        with drives_beside(trajectory.joints, settings, trajectory.dt), \
+                open_cia402(trajectory.joints, settings, trajectory.dt) as master:
+            master.replay(trajectory, speed=None, cycles=3)
+    finally:
+        notifier.stop()
+        log.shutdown()
+    sent = [struct.unpack("<i", bytes(m.data))[0] for m in frames if m.arbitration_id == 0x200 + 40]
+    want = [-10 * COUNTS_PER_RADIAN * (trajectory.positions[k][0] - 0.1) for k in range(3)]
+    assert len(sent) == 3 and all(abs(a - b) <= 0.5 + 1e-6 for a, b in zip(sent, want))
+
+
+@pytest.mark.parametrize("drives, message", [
+    ({"nope": {"node": 3}}, "not a joint of the robot"),
+    ({"RLEG_JOINT0": {"node": 2}}, r"node id\(s\) \[2\] given to two joints"),
+])
+def test_a_bad_drive_table_is_refused_before_anything_is_sent(trajectory, drives, message):
+    settings = CanSettings(bus=BusConfig("virtual", "x"), profile="cia402", drives=drives)
+    from hqpbench.exceptions import CanConfigError
+
+    with pytest.raises(CanConfigError, match=message):
+        open_cia402(trajectory.joints, settings, trajectory.dt)

@@ -46,13 +46,24 @@ class LiveStream:
 
 
 def drives_and_eds(joints, settings: CanSettings, dt: float):
-    """The joints' drives and the EDS file both sides load: the settings' own, or one generated
-    (with the default counts per radian) into a temporary file."""
+    """The joints' drives (the defaults, then the settings' ``drives:`` per joint) and the EDS file
+    both sides load: the settings' own, or one generated into a temporary file."""
     import tempfile
+    from dataclasses import replace
 
+    from ..exceptions import CanConfigError
     from .eds import default_drives, eds_text
 
-    drives = default_drives(list(joints))
+    unknown = sorted(set(settings.drives) - set(joints))
+    if unknown:
+        raise CanConfigError(f"can.drives names {', '.join(map(repr, unknown[:5]))}, not a joint of the robot")
+    drives = [replace(d, **{("node_id" if k == "node" else k): v for k, v in settings.drives.get(d.joint, {}).items()})
+              for d in default_drives(list(joints))]
+    ids = [d.node_id for d in drives]
+    if len(set(ids)) != len(ids):
+        twice = sorted({i for i in ids if ids.count(i) > 1})
+        raise CanConfigError(f"node id(s) {twice} given to two joints (the defaults number joint i as node i + 1); "
+                             "give every joint of can.drives a free node")
     if settings.eds:
         return drives, settings.eds
     handle = tempfile.NamedTemporaryFile("w", suffix=".eds", prefix="hqpbench-", delete=False)

@@ -26,6 +26,7 @@ class CanSettings:
     allow_coarse: bool = False  # accept a position step coarser than protocol.COARSEST_POSITION_STEP
     profile: str = "dbc"  # dbc: hqpbench's DBC protocol (classic, or packed with fd); cia402: CANopen drives
     eds: str | None = None  # cia402: the drives' EDS; None: generated from the joints (hqpbench eds)
+    drives: dict = field(default_factory=dict)  # cia402: joint -> {node, counts_per_rad, direction, offset}
 
     @classmethod
     def from_section(cls, section: dict, **overrides) -> CanSettings:
@@ -36,7 +37,7 @@ class CanSettings:
         base = cls(bus=bus, dbc=section.get("dbc"), mapping=section.get("mapping", {}), log=section.get("log"),
                    speed=section.get("speed", 1.0), reply_every=section.get("reply_every"),
                    allow_coarse=section.get("allow_coarse", False), profile=section.get("profile", "dbc"),
-                   eds=section.get("eds"))
+                   eds=section.get("eds"), drives=section.get("drives", {}))
         return base.overridden(**overrides)
 
     def overridden(self, **values) -> CanSettings:

@@ -190,8 +190,9 @@ def _obstacle(node: Node) -> dict:
     return out
 
 
-CAN_KEYS = ("profile", "interface", "channel", "bitrate", "data_bitrate", "fd", "dbc", "eds", "mapping", "log", "speed",
-            "reply_every", "allow_coarse")
+CAN_KEYS = ("profile", "interface", "channel", "bitrate", "data_bitrate", "fd", "dbc", "eds", "mapping", "drives",
+            "log", "speed", "reply_every", "allow_coarse")
+DRIVE_KEYS = ("node", "counts_per_rad", "direction", "offset")
 MAPPING_KEYS = ("command", "state", "position", "velocity", "counter")
 
 
@@ -228,6 +229,27 @@ def can_section(node: Node) -> dict:
                 raise spec.error(f"joints {commands[command]!r} and {joint!r} are both mapped onto message "
                                  f"{command}; each joint needs its own command message", spec.child_key("command"))
             commands[command] = joint
+    if node.has("drives"):  # cia402: joint -> {node, counts_per_rad, direction, offset}
+        out["drives"], nodes = {}, {}
+        for joint, spec in node["drives"].entries():
+            spec.mapping(DRIVE_KEYS)
+            entry = {}
+            if spec.has("node"):
+                entry["node"] = int(spec["node"].number(1, 127, integer=True))
+                if entry["node"] in nodes:
+                    raise spec.error(f"joints {nodes[entry['node']]!r} and {joint!r} are both on node {entry['node']}; "
+                                     "a CANopen node id is one drive", spec.child_key("node"))
+                nodes[entry["node"]] = joint
+            if spec.has("counts_per_rad"):
+                entry["counts_per_rad"] = spec["counts_per_rad"].number(1e-3, 1e9, lo_open=True)
+            if spec.has("direction"):
+                direction = spec["direction"].value
+                if direction not in (1, -1) or isinstance(direction, bool):
+                    raise spec.error(f"expected 1 or -1, got {show(direction)}", spec.child_key("direction"))
+                entry["direction"] = int(direction)
+            if spec.has("offset"):
+                entry["offset"] = spec["offset"].number(-1e3, 1e3)
+            out["drives"][joint] = entry
     for key in ("dbc", "eds"):
         if key in out and not Path(out[key]).is_absolute():
             out[key] = str((Path(node.file).parent / out[key]).resolve())
