@@ -170,3 +170,26 @@ def test_paper_does_not_reuse_a_run_made_by_other_software(runs, tmp_path):
         manifest[key] = value
         (copy / "manifest.json").write_text(json.dumps(manifest))
         assert reusable_run(copy.parent, same) is None
+
+
+def test_the_target_mark_sits_on_the_rendered_target(runs):
+    """The ring drawn over the snapshots (so that a reached target stays visible) is where the
+    renderer put the target sphere: inside the box of its green pixels, found in the image."""
+    from hqpbench._c_output import c_output_silenced
+    from hqpbench.plots.snapshots import _Scene
+    from hqpbench.run_folder import RunFolder
+
+    run = RunFolder.open(runs["scenario1_prioritized"])
+    with c_output_silenced((1, 2)):
+        scene = _Scene(run)
+    try:
+        scene.place(0)  # at t = 0 the hand is far from the target: the sphere is in plain view
+        image = scene.image().astype(int)
+        (u, v), = scene.project(scene.targets)
+    finally:
+        scene.close()
+    green = (image[:, :, 1] > image[:, :, 0] + 30) & (image[:, :, 1] > image[:, :, 2] + 30)
+    rows, cols = np.nonzero(green)
+    assert len(rows) > 20
+    assert cols.min() <= u <= cols.max() + 1 and rows.min() <= v <= rows.max() + 1
+    assert abs(u - (cols.min() + cols.max() + 1) / 2) < 2 and abs(v - (rows.min() + rows.max() + 1) / 2) < 2

@@ -102,10 +102,23 @@ class _Scene:
                                     centre.tolist(), quat))
         return bodies
 
-    def image(self) -> np.ndarray:
+    def _camera(self):
         pb = self.pb
         view = pb.computeViewMatrix([2.3, -2.6, 1.6], [0.4, 0.0, 0.75], [0, 0, 1])
         proj = pb.computeProjectionMatrixFOV(36, IMAGE[0] / IMAGE[1], 0.1, 10)
+        return view, proj
+
+    def project(self, points) -> np.ndarray:
+        """Pixel (column, row) of world points in the image, with the camera of ``image``."""
+        view, proj = (np.asarray(m, dtype=float).reshape(4, 4).T for m in self._camera())  # column-major
+        p = np.c_[np.asarray(points, dtype=float).reshape(-1, 3), np.ones(len(points))]
+        clip = (proj @ view @ p.T).T
+        ndc = clip[:, :2] / clip[:, 3:4]
+        return np.c_[(ndc[:, 0] + 1) / 2 * IMAGE[0], (1 - ndc[:, 1]) / 2 * IMAGE[1]]
+
+    def image(self) -> np.ndarray:
+        pb = self.pb
+        view, proj = self._camera()
         w, h, rgb, _, _ = pb.getCameraImage(*IMAGE, view, proj, renderer=pb.ER_TINY_RENDERER,
                                             lightDirection=[1.0, -0.5, 2.0], shadow=0, physicsClientId=self.cid)
         return np.asarray(rgb, dtype=np.uint8).reshape(h, w, 4)[:, :, :3]
@@ -117,7 +130,7 @@ class _Scene:
 def snapshots(frames, out_dir: Path, formats, name: str, title: str) -> list[Path]:
     """Three frames side by side; ``frames`` is [(run, state index, label)], runs may differ
     (Fig. 5 sets the single-level trade-off beside the prioritized run)."""
-    images, scenes = [], {}
+    images, scenes, marks = [], {}, []
     try:
         for run, k, _ in frames:
             if id(run) not in scenes:
@@ -125,13 +138,17 @@ def snapshots(frames, out_dir: Path, formats, name: str, title: str) -> list[Pat
                     scenes[id(run)] = _Scene(run)
             scenes[id(run)].place(k)
             images.append(scenes[id(run)].image())
+            targets = scenes[id(run)].targets
+            marks.append(scenes[id(run)].project(targets) if targets else np.zeros((0, 2)))
     finally:
         for scene in scenes.values():
             scene.close()
     plt = pyplot()
     fig, axes = plt.subplots(1, len(frames), figsize=(TEXT_WIDTH, 2.9))
-    for i, (ax, image, (run, k, label)) in enumerate(zip(axes, images, frames)):
+    for i, (ax, image, (run, k, label), mark) in enumerate(zip(axes, images, frames, marks)):
         ax.imshow(image)
+        # the target drawn again on top: once reached, the hand hides the rendered sphere
+        ax.plot(mark[:, 0], mark[:, 1], "o", ms=7, mfc="none", mec=TARGET_RGBA[:3], mew=1.2)
         ax.set_title(f"({'abc'[i]}) {label}, t = {run.q.data[k, 0]:.2f} s")
         ax.axis("off")
     fig.suptitle(title)
