@@ -71,18 +71,45 @@ class Cia402Stats:
                 "busy_ms": stats(self.busy), "latency_ms": stats(self.latency), "answered_cycles": self.answered}
 
 
-class Cia402Master:
+class CanopenPeer:
+    """A canopen Network listening on a python-can bus: the master's side and the emulated
+    drives' side alike. ``close`` stops the listener and shuts the bus down when owned."""
+
+    def __init__(self, bus, owns_bus: bool = True):
+        import can
+        import canopen
+
+        self.bus, self.owns_bus = bus, owns_bus
+        self.network = canopen.Network(bus)
+        self.network.notifier = can.Notifier(bus, self.network.listeners, 0.1)
+
+    def _leave(self) -> None:
+        """What a side says before it goes (NMT, heartbeats)."""
+
+    def close(self) -> None:
+        self._leave()
+        if self.network.notifier is not None:
+            self.network.notifier.stop(1.0)
+            self.network.notifier = None
+        if self.owns_bus and self.bus is not None:
+            self.bus.shutdown()
+            self.bus = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class Cia402Master(CanopenPeer):
     """Drives one CiA 402 node per joint over ``bus`` (``close`` shuts the bus down when owned)."""
 
     def __init__(self, bus, drives: list[JointDrive], eds: str, dt: float, owns_bus: bool = True,
                  state_timeout: float = STATE_TIMEOUT):
-        import can
-        import canopen
-
-        self.bus, self.drives, self.dt, self.owns_bus = bus, drives, dt, owns_bus
+        super().__init__(bus, owns_bus)
+        self.drives, self.dt = drives, dt
         self.state_timeout = state_timeout
-        self.network = canopen.Network(bus)
-        self.network.notifier = can.Notifier(bus, self.network.listeners, 0.1)
         self.nodes = [self.network.add_node(d.node_id, eds) for d in drives]
         self.stats = Cia402Stats()
         self._lock = threading.Lock()
@@ -224,21 +251,9 @@ class Cia402Master:
         while time.perf_counter() < deadline and self.stats.answered < self.stats.cycles:
             time.sleep(0.01)
 
-    def close(self) -> None:
+    def _leave(self) -> None:
         for node in self.nodes:
             try:
                 node.nmt.state = "PRE-OPERATIONAL"
             except Exception:  # noqa: BLE001 - closing: a dead bus must not hide the first error
                 pass
-        if self.network.notifier is not None:
-            self.network.notifier.stop(1.0)
-            self.network.notifier = None
-        if self.owns_bus and self.bus is not None:
-            self.bus.shutdown()
-            self.bus = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()

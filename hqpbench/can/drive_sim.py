@@ -18,7 +18,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from .cia402 import FAULT_BIT
+from .cia402 import FAULT_BIT, CanopenPeer
 
 _TPDO = struct.Struct("<Hi")
 SWITCH_ON_DISABLED, READY, SWITCHED_ON, ENABLED, FAULT = 0x0040, 0x0021, 0x0023, 0x0027, 0x0008
@@ -71,17 +71,15 @@ class _Drive:
         self._publish()
 
 
-class DriveEmulator:
+class DriveEmulator(CanopenPeer):
     """The drives of ``drives`` on ``bus`` until ``close`` (which shuts the bus down when owned)."""
 
     def __init__(self, bus, drives, eds: str, dt: float, max_speed: float = 10.0, fault: tuple | None = None,
                  owns_bus: bool = True):
-        import can
         import canopen
 
-        self.bus, self.owns_bus, self.dt, self.fault = bus, owns_bus, dt, fault
-        self.network = canopen.Network(bus)
-        self.network.notifier = can.Notifier(bus, self.network.listeners, 0.1)
+        super().__init__(bus, owns_bus)
+        self.dt, self.fault = dt, fault
         self.stats = DriveSimStats()
         self._lock = threading.Lock()
         self._last_sync: float | None = None
@@ -131,18 +129,6 @@ class DriveEmulator:
             self.network.send_message(drive.tpdo_cob, _TPDO.pack(drive.state | (FAULT_BIT if drive.state == FAULT
                                                                                else 0), drive.actual))
 
-    def close(self) -> None:
+    def _leave(self) -> None:
         for drive in self.drives.values():
             drive.node.nmt.stop_heartbeat()
-        if self.network.notifier is not None:
-            self.network.notifier.stop(1.0)
-            self.network.notifier = None
-        if self.owns_bus and self.bus is not None:
-            self.bus.shutdown()
-            self.bus = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()

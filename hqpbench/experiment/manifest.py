@@ -21,9 +21,9 @@ KEY_PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "osqp", "daqp", "pybullet
 # The three facts below describe the code this process loaded, which cannot change while it
 # runs: computed once per process (a sweep worker makes hundreds of runs; 25 ms each otherwise).
 @functools.cache
-def _package_versions() -> tuple:
+def _versions(names: tuple[str, ...]) -> tuple:
     out = {}
-    for name in KEY_PACKAGES:
+    for name in names:
         try:
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
@@ -31,8 +31,9 @@ def _package_versions() -> tuple:
     return tuple(out.items())
 
 
-def package_versions() -> dict[str, str | None]:
-    return dict(_package_versions())
+def package_versions(names: tuple[str, ...] = KEY_PACKAGES) -> dict[str, str | None]:
+    """Installed version of each package (None: not installed)."""
+    return dict(_versions(tuple(names)))
 
 
 def git_state() -> dict | None:

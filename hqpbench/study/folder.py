@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 from ..exceptions import RunFolderError
-from ..experiment.manifest import base_manifest, source_digest
+from ..experiment.manifest import base_manifest, package_versions, source_digest
 from ..experiment.overrides import apply_overrides
 from ..run_folder import new_run_dir, now, write_json, write_yaml
 from ..run_folder.writer import _replace
@@ -36,18 +36,6 @@ from ..yamlio import read_yaml
 
 TABLE_SECONDS = 2.0
 STUDY_PACKAGES = ("optuna", "dask", "distributed")
-
-
-def _versions() -> dict:
-    from importlib import metadata
-
-    out = {}
-    for name in STUDY_PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = None
-    return out
 
 
 class Digests:
@@ -85,7 +73,7 @@ class StudyFolder:
         manifest.pop("format_version", None)
         manifest.update(kind=spec.kind, study_format=1, name=spec.name, description=spec.description,
                         file=str(Path(spec.path).resolve()), experiment=spec.experiment, engine=engine,
-                        study_packages=_versions(), variants=total, counts={}, resumed=[])
+                        study_packages=package_versions(STUDY_PACKAGES), variants=total, counts={}, resumed=[])
         folder = cls(path, manifest)
         (path / "runs").mkdir()
         write_yaml(path / f"{spec.kind}.yaml", spec.data)
