@@ -30,6 +30,22 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "experiments" / "scenario1_prioritized.yaml"
 
 
+def assert_rpdo_stream(messages, positions, steps: int) -> None:
+    """The stream as a decoder that knows only CiA 301 sees it: per cycle RPDO1 of nodes 1 to 28
+    (0x200 + node, 4 bytes LE int32 counts), then a SYNC; every target within half an increment
+    of ``positions[cycle]`` at the default counts per radian."""
+    cycles, pending = 0, {}
+    for msg in messages:
+        cob = msg.arbitration_id
+        if cob == 0x080 and cycles < steps and len(pending) == 28:  # a SYNC closes a cycle
+            for node, counts in pending.items():
+                assert abs(counts - positions[cycles][node - 1] * COUNTS_PER_RADIAN) <= 0.5 + 1e-9, (cycles, node)
+            cycles, pending = cycles + 1, {}
+        elif 0x201 <= cob <= 0x21C and len(msg.data) == 4:
+            pending[cob - 0x200] = struct.unpack("<i", bytes(msg.data))[0]
+    assert cycles == steps
+
+
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     config = load_experiment(SCENARIO, [("steps", 40), ("solver.backend", "direct")])
@@ -65,18 +81,7 @@ def test_every_rpdo_carries_the_runs_position_and_the_drives_follow(trajectory, 
     finally:
         notifier.stop()
         log.shutdown()
-    # the stream as a decoder that knows only CiA 301: RPDO1 = 0x200 + node, 4 bytes LE int32
-    steps, pending = 0, {}
-    for msg in frames:
-        cob = msg.arbitration_id
-        if cob == 0x080 and steps < trajectory.steps and len(pending) == 28:  # a SYNC closes a cycle
-            for node, counts in pending.items():
-                want = trajectory.positions[steps][node - 1] * COUNTS_PER_RADIAN
-                assert abs(counts - want) <= 0.5 + 1e-9, (steps, node)
-            steps, pending = steps + 1, {}
-        elif 0x201 <= cob <= 0x21C and len(msg.data) == 4:
-            pending[cob - 0x200] = struct.unpack("<i", bytes(msg.data))[0]
-    assert steps == trajectory.steps
+    assert_rpdo_stream(frames, trajectory.positions, trajectory.steps)
 
 
 def test_a_faulting_drive_stops_the_stream_naming_its_node(trajectory, settings):

@@ -41,6 +41,24 @@ def _decode(frame_id: int, data: bytes, n_joints: int) -> dict[int, tuple[float,
     return out
 
 
+def assert_fd_stream(messages, positions, steps: int) -> None:
+    """Per cycle three packed command frames then a SYNC, in step order with its counter, and
+    every joint's position within one increment of ``positions[step]`` (what a candump shows)."""
+    assert len(messages) == 4 * steps
+    step, seen = -1, {}
+    for m in messages:
+        if m.arbitration_id == 0x080:
+            sync_step, counter = struct.unpack_from("<IB", bytes(m.data))
+            assert sync_step == step + 1 and counter == sync_step % 256 and len(seen) == 28
+            for j, (pos, _, c) in seen.items():
+                assert c == counter and abs(pos - positions[sync_step][j]) <= 1e-6
+            step, seen = sync_step, {}
+        else:
+            assert m.is_fd and len(m.data) == 64
+            seen.update(_decode(m.arbitration_id, bytes(m.data), 28))
+    assert step == steps - 1
+
+
 def _settings(channel, **kw):
     return CanSettings(bus=BusConfig("virtual", channel, fd=True), **kw)
 
@@ -75,17 +93,7 @@ def test_end_to_end_on_the_virtual_bus_every_frame_is_the_runs_trajectory(trajec
     np.testing.assert_allclose(sim.position, trajectory.positions[-1], atol=0.5e-6 + 1e-12)
     messages = list(can.LogReader(str(log)))
     assert len(messages) == 4 * n and all(m.is_fd and m.bitrate_switch for m in messages)
-    step, positions = -1, {}
-    for m in messages:  # SYNC order and counters, and every position within one increment
-        if m.arbitration_id == 0x080:
-            sync_step, counter = struct.unpack_from("<IB", bytes(m.data))
-            assert sync_step == step + 1 and counter == sync_step % 256 and len(positions) == 28
-            for j, (pos, _, c) in positions.items():
-                assert c == counter and abs(pos - trajectory.positions[sync_step][j]) <= 1e-6
-            step, positions = sync_step, {}
-        else:
-            positions.update(_decode(m.arbitration_id, bytes(m.data), 28))
-    assert step == n - 1
+    assert_fd_stream(messages, trajectory.positions, n)
 
 
 def test_a_classic_frame_costs_the_known_worst_case_and_fd_carries_more_per_bit():

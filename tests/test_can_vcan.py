@@ -2,6 +2,7 @@
 emulator), and candump checks the frames where it is installed. Runs where vcan0 exists: in
 CI, inside the VM of ../shared/tools/vcan-vm (``pytest -m vcan``); skipped elsewhere."""
 
+import contextlib
 import json
 import os
 import shutil
@@ -28,26 +29,45 @@ def _cli(*args):
     return [sys.executable, "-m", "hqpbench.cli", *args]
 
 
-def test_stream_over_vcan0_to_a_second_process(tmp_path):
+def _short_run(tmp_path) -> Path:
     # direct backend: under the VM's emulated CPU, numpy's sort inside cvxpy's canonicalisation
     # crashed (SIGSEGV in np.unique); the trajectory, not the solver, is under test here
-    run = run_experiment(load_experiment(ROOT / "experiments" / "scenario1_prioritized.yaml", [("steps", STEPS)]),
-                         out_dir=tmp_path / "runs", backend="direct").path
-    candump = None
-    if shutil.which("candump"):
-        candump_log = open(tmp_path / "candump.log", "w")  # -L writes the candump .log format
-        candump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=candump_log)
-    receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", "--channel", "vcan0",
-                                     "--cycles", str(STEPS), "--duration", "240", "--reply-every", "0"),
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    ready = receiver.stderr.readline()  # printed once its bus is open
-    assert "joint emulator for 28 joints" in ready, ready + receiver.stderr.read()
-    time.sleep(0.5)
-    sender = subprocess.run(_cli("stream", str(run), "--interface", "socketcan", "--channel", "vcan0",
-                                 "--speed", "0.5", "--log", str(tmp_path / "sent.log")),
-                            capture_output=True, text=True, cwd=ROOT, timeout=300)
-    assert sender.returncode == 0, sender.stderr
-    out, err = receiver.communicate(timeout=300)
+    return run_experiment(load_experiment(ROOT / "experiments" / "scenario1_prioritized.yaml", [("steps", STEPS)]),
+                          out_dir=tmp_path / "runs", backend="direct").path
+
+
+@contextlib.contextmanager
+def _candump(tmp_path):
+    """``candump -L vcan0`` while the block runs; yields its log's path (None without can-utils),
+    complete once the block has ended."""
+    if not shutil.which("candump"):
+        yield None
+        return
+    path = tmp_path / "candump.log"
+    with open(path, "w") as log:  # -L writes the candump .log format
+        candump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=log)
+        try:
+            yield path
+        finally:
+            time.sleep(0.5)
+            candump.terminate()
+            candump.wait(timeout=10)
+
+
+def test_stream_over_vcan0_to_a_second_process(tmp_path):
+    run = _short_run(tmp_path)
+    with _candump(tmp_path) as dump:
+        receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", "--channel",
+                                         "vcan0", "--cycles", str(STEPS), "--duration", "240", "--reply-every", "0"),
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        ready = receiver.stderr.readline()  # printed once its bus is open
+        assert "joint emulator for 28 joints" in ready, ready + receiver.stderr.read()
+        time.sleep(0.5)
+        sender = subprocess.run(_cli("stream", str(run), "--interface", "socketcan", "--channel", "vcan0",
+                                     "--speed", "0.5", "--log", str(tmp_path / "sent.log")),
+                                capture_output=True, text=True, cwd=ROOT, timeout=300)
+        assert sender.returncode == 0, sender.stderr
+        out, err = receiver.communicate(timeout=300)
     assert receiver.returncode == 0, err
     stats = {line.split()[0]: line.split()[-1] for line in out.splitlines() if line.startswith("  ")}
     assert stats["cycles"] == str(STEPS) and stats["frames"] == str(STEPS * 29)
@@ -58,12 +78,8 @@ def test_stream_over_vcan0_to_a_second_process(tmp_path):
     expected = [f for k in range(STEPS) for f in protocol.encode_step(k, traj.positions[k], traj.velocities[k])]
     sent = [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(str(tmp_path / "sent.log"))]
     assert sent == expected
-    if candump is not None:
-        time.sleep(0.5)
-        candump.terminate()
-        candump.wait(timeout=10)
-        candump_log.close()
-        seen = [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(str(tmp_path / "candump.log"))]
+    if dump is not None:
+        seen = [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(str(dump))]
         assert seen == expected
     json.loads((run / "manifest.json").read_text())  # the run folder is intact
 
@@ -78,97 +94,57 @@ def test_missing_channel_is_a_clear_error_on_a_can_kernel():
 def test_fd_profile_over_vcan0_to_a_second_process(tmp_path):
     """The FD profile on real SocketCAN: vcan0 with the CAN FD MTU (72), a second process
     receiving, candump recording; every packed frame decoded here from the documented layout."""
-    from test_can_fd import _decode
+    from test_can_fd import assert_fd_stream
 
     for args in (["link", "set", "vcan0", "down"], ["link", "set", "vcan0", "mtu", "72"],
                  ["link", "set", "vcan0", "up"]):
         done = subprocess.run(["ip", *args], capture_output=True, text=True)
         if done.returncode != 0:
             pytest.skip(f"cannot give vcan0 the CAN FD MTU: ip {' '.join(args)}: {done.stderr.strip()}")
-    run = run_experiment(load_experiment(ROOT / "experiments" / "scenario1_prioritized.yaml", [("steps", STEPS)]),
-                         out_dir=tmp_path / "runs", backend="direct").path
-    candump = None
-    if shutil.which("candump"):
-        candump_log = open(tmp_path / "candump.log", "w")
-        candump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=candump_log)
-    receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", "--channel", "vcan0",
-                                     "--fd", "--cycles", str(STEPS), "--duration", "240", "--reply-every", "0"),
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    ready = receiver.stderr.readline()
-    assert "joint emulator for 28 joints" in ready, ready + receiver.stderr.read()
-    time.sleep(0.5)
-    sender = subprocess.run(_cli("stream", str(run), "--interface", "socketcan", "--channel", "vcan0", "--fd",
-                                 "--speed", "0.5", "--log", str(tmp_path / "sent.log")),
-                            capture_output=True, text=True, cwd=ROOT, timeout=300)
-    assert sender.returncode == 0, sender.stderr
-    assert "bus budget: 4 frames a cycle" in sender.stderr
-    out, err = receiver.communicate(timeout=300)
+    run = _short_run(tmp_path)
+    with _candump(tmp_path) as dump:
+        receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", "--channel",
+                                         "vcan0", "--fd", "--cycles", str(STEPS), "--duration", "240",
+                                         "--reply-every", "0"),
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        ready = receiver.stderr.readline()
+        assert "joint emulator for 28 joints" in ready, ready + receiver.stderr.read()
+        time.sleep(0.5)
+        sender = subprocess.run(_cli("stream", str(run), "--interface", "socketcan", "--channel", "vcan0", "--fd",
+                                     "--speed", "0.5", "--log", str(tmp_path / "sent.log")),
+                                capture_output=True, text=True, cwd=ROOT, timeout=300)
+        assert sender.returncode == 0, sender.stderr
+        assert "bus budget: 4 frames a cycle" in sender.stderr
+        out, err = receiver.communicate(timeout=300)
     assert receiver.returncode == 0, err
     stats = {line.split()[0]: line.split()[-1] for line in out.splitlines() if line.startswith("  ")}
     assert stats["cycles"] == str(STEPS) and stats["frames"] == str(STEPS * 4)
     assert stats["missing_steps"] == stats["repeated_steps"] == stats["incomplete_cycles"] == "0"
     traj = JointTrajectory.from_run(run)
-    logs = [tmp_path / "sent.log"]
-    if candump is not None:
-        time.sleep(0.5)
-        candump.terminate()
-        candump.wait(timeout=10)
-        candump_log.close()
-        logs.append(tmp_path / "candump.log")
-    for log in logs:
-        messages = list(can.LogReader(str(log)))
-        assert len(messages) == STEPS * 4, log
-        step, positions = -1, {}
-        for m in messages:
-            if m.arbitration_id == 0x080:
-                sync_step = int.from_bytes(bytes(m.data)[:4], "little")
-                assert sync_step == step + 1 and bytes(m.data)[4] == sync_step % 256 and len(positions) == 28
-                for j, (pos, _, counter) in positions.items():
-                    assert counter == sync_step % 256 and abs(pos - traj.positions[sync_step][j]) <= 1e-6
-                step, positions = sync_step, {}
-            else:
-                assert m.is_fd and len(m.data) == 64, log
-                positions.update(_decode(m.arbitration_id, bytes(m.data), 28))
-        assert step == STEPS - 1
+    for log in [tmp_path / "sent.log"] + ([dump] if dump is not None else []):
+        assert_fd_stream(list(can.LogReader(str(log))), traj.positions, STEPS)
 
 
 def test_cia402_over_vcan0_to_drives_in_a_second_process(tmp_path):
     """The CiA 402 profile on real SocketCAN: the emulated drives in one process, the master in
     another; candump's record decoded here: 28 RPDOs (0x200 + node, int32 counts) then a SYNC
     per cycle, every target within one increment of the run's position."""
-    from hqpbench.can.eds import COUNTS_PER_RADIAN
+    from test_can_cia402 import assert_rpdo_stream
 
-    run = run_experiment(load_experiment(ROOT / "experiments" / "scenario1_prioritized.yaml", [("steps", STEPS)]),
-                         out_dir=tmp_path / "runs", backend="direct").path
-    candump = None
-    if shutil.which("candump"):
-        candump_log = open(tmp_path / "candump.log", "w")
-        candump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=candump_log)
-    drives = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--profile", "cia402", "--interface", "socketcan",
-                                   "--channel", "vcan0", "--cycles", str(STEPS), "--duration", "1200"),
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    ready = drives.stderr.readline()
-    assert "CiA 402 drive emulator for 28 joints" in ready, ready + drives.stderr.read()
-    master = subprocess.run(_cli("stream", str(run), "--profile", "cia402", "--interface", "socketcan", "--channel",
-                                 "vcan0", "--speed", "0.5"), capture_output=True, text=True, cwd=ROOT, timeout=1200)
-    assert master.returncode == 0, master.stderr
-    out, err = drives.communicate(timeout=1200)  # the VM's emulated CPU makes 28 nodes' SDO start-up slow
+    run = _short_run(tmp_path)
+    with _candump(tmp_path) as dump:
+        drives = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--profile", "cia402", "--interface",
+                                       "socketcan", "--channel", "vcan0", "--cycles", str(STEPS), "--duration", "1200"),
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        ready = drives.stderr.readline()
+        assert "CiA 402 drive emulator for 28 joints" in ready, ready + drives.stderr.read()
+        master = subprocess.run(_cli("stream", str(run), "--profile", "cia402", "--interface", "socketcan",
+                                     "--channel", "vcan0", "--speed", "0.5"), capture_output=True, text=True, cwd=ROOT,
+                                timeout=1200)
+        assert master.returncode == 0, master.stderr
+        out, err = drives.communicate(timeout=1200)  # the VM's emulated CPU makes 28 nodes' SDO start-up slow
     assert drives.returncode == 0, err
     stats = {line.split()[0]: line.split()[-1] for line in out.splitlines() if line.startswith("  ")}
     assert stats["cycles"] == str(STEPS) and stats["rpdos"] == str(STEPS * 28) and stats["missing_rpdos"] == "0"
-    if candump is None:
-        return
-    time.sleep(0.5)
-    candump.terminate()
-    candump.wait(timeout=10)
-    candump_log.close()
-    traj = JointTrajectory.from_run(run)
-    cycles, pending = 0, {}
-    for m in can.LogReader(str(tmp_path / "candump.log")):
-        if m.arbitration_id == 0x080 and len(pending) == 28:
-            for node, counts in pending.items():
-                assert abs(counts - traj.positions[cycles][node - 1] * COUNTS_PER_RADIAN) <= 0.5 + 1e-9
-            cycles, pending = cycles + 1, {}
-        elif 0x201 <= m.arbitration_id <= 0x21C and len(m.data) == 4:
-            pending[m.arbitration_id - 0x200] = int.from_bytes(bytes(m.data), "little", signed=True)
-    assert cycles == STEPS
+    if dump is not None:
+        assert_rpdo_stream(list(can.LogReader(str(dump))), JointTrajectory.from_run(run).positions, STEPS)

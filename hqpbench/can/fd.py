@@ -205,14 +205,14 @@ def budget(frames: list[tuple[int, bool]], rate: float, nominal: float = NOMINAL
 
 def cycle_frames(protocol: CommandProtocol, reply_joints: int | None) -> list[tuple[int, bool]]:
     """(payload bytes, fd) of one cycle's frames: commands and SYNC, and the answers expected."""
-    out = [(len(payload), getattr(protocol, "fd", False)) for _, payload in
-           protocol.encode_step(0, _mid(protocol, "lower"), np.zeros(len(protocol.joints)))]
+    out = [(len(payload), protocol.fd) for _, payload in
+           protocol.encode_step(0, _mid(protocol), np.zeros(len(protocol.joints)))]
     answers = len(protocol.joints) if reply_joints is None else min(reply_joints, len(protocol.joints))
     out += [(8, False)] * answers
     return out
 
 
-def _mid(protocol, _):
+def _mid(protocol):
     # a value every position signal accepts: the middle of its range, or 0
     values = []
     for i, joint in enumerate(protocol.joints):

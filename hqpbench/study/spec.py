@@ -25,6 +25,7 @@ TUNE_KEYS = (*COMMON_KEYS, "objectives", "constraints", "trials", "batch", "seed
 SAMPLERS = ("tpe", "nsga2", "random")
 MAX_TRIALS = 100_000
 MAX_WORKERS = 1024
+NOT_MET = 1e300  # the violation of a constraint whose metric has no finite value
 
 
 @dataclass(frozen=True)
@@ -48,9 +49,10 @@ class Constraint:
     min: float | None = None
 
     def violation(self, value: float) -> float:
-        """<= 0 when the constraint holds (Optuna's convention); NaN counts as violated."""
+        """<= 0 when the constraint holds (Optuna's convention). A metric with no finite value
+        counts as violated by NOT_MET, a finite number so that Optuna's storage keeps it."""
         if not math.isfinite(value):
-            return math.inf
+            return NOT_MET
         return value - self.max if self.max is not None else self.min - value
 
 

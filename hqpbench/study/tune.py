@@ -203,9 +203,7 @@ def _tell(study, spec: TuneSpec, folder, asked: dict, outcomes: dict, progress, 
         trial.set_user_attr("status", row["status"])
         trial.set_user_attr("metrics", {k: (v if v is None or math.isfinite(v) else None) for k, v in found.items()})
         if row["status"] == "completed" and all(v is not None and math.isfinite(v) for v in objectives):
-            trial.set_user_attr("constraints", [c.violation(found.get(c.metric, math.nan))
-                                                if math.isfinite(c.violation(found.get(c.metric, math.nan)))
-                                                else 1e300 for c in spec.constraints])
+            trial.set_user_attr("constraints", [c.violation(found.get(c.metric, math.nan)) for c in spec.constraints])
             study.tell(trial, objectives)
         else:
             trial.set_user_attr("error", (row["error"] or row["status"]).splitlines()[0])
