@@ -304,3 +304,20 @@ def test_a_signal_swallowed_by_the_code_it_lands_in_still_stops_the_run(tmp_path
     (path,) = tmp_path.iterdir()
     run = RunFolder.open(path)
     assert run.status == "interrupted" and run.steps == run.manifest["steps_completed"] == 6
+
+
+def test_the_pairs_stream_holds_each_pairs_closest_points_and_their_distance(tmp_path):
+    """Recorded for the viewer: per state and pair, d and the two closest points. Checked
+    against geometry (|a - b| = d when apart) and against the collision task's own margin
+    column, min over pairs of (d - d_min), recorded from another code path."""
+    result = run_experiment(_short(40), out_dir=tmp_path)
+    run = RunFolder.open(result.path)
+    names, pairs = run.pairs()
+    scene_pairs = run.scene["pairs"]
+    assert names == [p["name"] for p in scene_pairs] and len(names) == 33
+    assert pairs.shape == (41, 33, 7)
+    d, a, b = pairs[..., 0], pairs[..., 1:4], pairs[..., 4:7]
+    assert (d > 0).all()
+    np.testing.assert_allclose(np.linalg.norm(a - b, axis=2), d, atol=2e-6)  # float32 points
+    d_min = np.array([p["d_min"] for p in scene_pairs])
+    np.testing.assert_allclose((d - d_min).min(axis=1), run.margins["collision"], atol=1e-6)

@@ -71,8 +71,9 @@ class _Recorder:
         t1 = time.perf_counter()
         residuals = [r for r, _ in measures]
         shapes, frames = self.scene.poses()
+        extra = {"pairs": self.scene.pair_rows()} if self.scene.pair_names else {}
         self.writer.state(q=self.exp.model.q, tasks=residuals, margins=[measures[i][1] for i in self.inequalities],
-                          shapes=shapes, frames=frames)
+                          shapes=shapes, frames=frames, **extra)
         self.residual_time, self.record_time = t1 - t0, time.perf_counter() - t1
         return dict(zip(self.names, residuals))
 
@@ -94,7 +95,7 @@ def _streams(exp: Experiment, scene: Scene, record_stacks: bool) -> dict:
     tasks = [task for _, task in exp.tasks]
     specs = rf.stream_specs(exp.model.joint_names, [t.name for t in tasks],
                             [t.name for t in tasks if t.kind == "inequality"], [lv.name for lv in exp.levels],
-                            scene.shape_names, scene.frame_names)
+                            scene.shape_names, scene.frame_names, scene.pair_names)
     if record_stacks:
         levels = build_levels(exp.levels, exp.model.nq)
         specs["stacks"] = rf.stacks_spec(exp.model.nq, [(lv.name, lv.rho, lv.m_eq, lv.m_in) for lv in levels])

@@ -1,8 +1,9 @@
 """What a run folder's readers draw without the robot: scene.json and the poses recorded per step.
 
 The shapes are the URDF's collision elements, the frames those the tasks act on (hands, the
-camera); their world poses are recorded at every step (``robot.poses``), so that snapshots,
-the viewer and videos never reload the robot or re-simulate.
+camera); their world poses are recorded at every step (``robot.poses``), and so are the
+closest points of every collision pair, so that snapshots, the viewer and videos never reload
+the robot or re-simulate.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import numpy as np
 
 from ..robot.description import rpy_matrix
 from ..robot.poses import PoseRecorder, matrix_to_quaternion
+from ..tasks.collision_task import CollisionTask
 from .builder import Experiment
 
 FRAME_KEYS = {"position": "frame", "orientation": "frame", "pose": "frame", "attractor": "frame",
@@ -25,11 +27,25 @@ class Scene:
     shape_names: list[str]
     frame_names: list[str]
     recorder: PoseRecorder  # the shapes, then the frames: one vectorised pass a step
+    collision_tasks: tuple = ()  # their closest points are recorded as the pairs stream
 
     def poses(self) -> tuple[np.ndarray, np.ndarray]:
         """(shapes, 7) and (frames, 7) world poses at the model's current configuration."""
         poses = self.recorder.poses()
         return poses[: len(self.shape_names)], poses[len(self.shape_names):]
+
+    @property
+    def pair_names(self) -> list[str]:
+        return [pair["name"] for pair in self.data["pairs"]]
+
+    def pair_rows(self) -> np.ndarray:
+        """(pairs, 7): distance and both closest points of every collision pair, at the current q
+        (the tasks' own query of this configuration, cached: no second closest-point pass)."""
+        rows = []
+        for task in self.collision_tasks:
+            prox = task.proximities()
+            rows.append(np.c_[prox.distance, prox.point_a, prox.point_b])
+        return np.concatenate(rows) if rows else np.zeros((0, 7))
 
 
 def _obstacle(o: dict) -> dict:
@@ -73,6 +89,9 @@ def build_scene(exp: Experiment) -> Scene:
                 fields.append({"task": spec.name, "frame": p["frame"], "camera": camera.frame,
                                "axis": camera.axis.tolist(), "radius": p["radius"], "length": p["length"]})
     shapes = list(model.collision_shapes)
+    collision = [task for _, task in exp.tasks if isinstance(task, CollisionTask)]
+    pairs = [{"name": f"{task.name}:{a}|{b}", "task": task.name, "a": a, "b": b, "d_min": task.d_min}
+             for task in collision for a, b in task.pairs]
     data = {
         "robot": config.robot,
         "floating": model.description.floating,
@@ -83,6 +102,8 @@ def build_scene(exp: Experiment) -> Scene:
         "gaze": gaze,
         "vision_fields": fields,
         "camera": None if camera is None else {"frame": camera.frame, "axis": camera.axis.tolist()},
+        "pairs": pairs,
     }
     return Scene(data, [s.name for s in shapes], frames,
-                 PoseRecorder.for_shapes(model, shapes).joined(PoseRecorder.for_frames(model, frames)))
+                 PoseRecorder.for_shapes(model, shapes).joined(PoseRecorder.for_frames(model, frames)),
+                 tuple(collision))

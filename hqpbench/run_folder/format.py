@@ -37,6 +37,9 @@ rows once the run completed), step streams one row per solved step 0 .. N-1:
 | shapes  | state | float32 | world pose of every collision shape of scene.json: x y z [m] and   |
 |         |       |         | the quaternion qx qy qz qw, 7 columns a shape                      |
 | frames  | state | float32 | world pose of every frame of scene.json, 7 columns a frame         |
+| pairs   | state | float32 | every collision pair (``task:A|B``): distance d [m] and the        |
+|         |       |         | closest points ax ay az on A, bx by bz on B, 7 columns a pair      |
+|         |       |         | (absent when no collision task; scene.json lists the pairs)        |
 | qdot    | step  | float64 | qdot per joint [m/s or rad/s]                                      |
 | levels  | step  | float64 | value:<level> (optimal value), saturated:<level> (inequality rows  |
 |         |       |         | with C qdot >= d - 1e-6), saturated:total, worst_margin:<level>    |
@@ -75,6 +78,7 @@ STATUSES = ("running", "completed", "failed", "interrupted")
 ENDED = ("completed", "failed", "interrupted")
 TIMING_COLUMNS = ("kinematics", "build", "solve", "residuals", "record", "total")
 POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
+PAIR_COLUMNS = ("d", "ax", "ay", "az", "bx", "by", "bz")
 MAX_MANIFEST_BYTES = 16 * 2**20  # a manifest is a few kB; anything larger is not one
 CSV_EXPORTS = ("q", "qdot", "tasks", "margins", "levels", "timing")
 
@@ -121,8 +125,12 @@ def pose_columns(names) -> tuple[str, ...]:
     return tuple(f"{name}:{c}" for name in names for c in POSE_COLUMNS)
 
 
-def stream_specs(joints, tasks, inequality_tasks, levels, shapes, frames) -> dict[str, StreamSpec]:
-    """The streams of a run with these joints, tasks, levels, shapes and frames."""
+def pair_columns(names) -> tuple[str, ...]:
+    return tuple(f"{name}:{c}" for name in names for c in PAIR_COLUMNS)
+
+
+def stream_specs(joints, tasks, inequality_tasks, levels, shapes, frames, pairs=()) -> dict[str, StreamSpec]:
+    """The streams of a run with these joints, tasks, levels, shapes, frames and collision pairs."""
     level_cols = ([f"value:{n}" for n in levels] + [f"saturated:{n}" for n in levels] + ["saturated:total"]
                   + [f"worst_margin:{n}" for n in levels] + [f"fallback:{n}" for n in levels])
     specs = [
@@ -131,6 +139,7 @@ def stream_specs(joints, tasks, inequality_tasks, levels, shapes, frames) -> dic
         StreamSpec("margins", "<f8", tuple(inequality_tasks), "state"),
         StreamSpec("shapes", "<f4", pose_columns(shapes), "state"),
         StreamSpec("frames", "<f4", pose_columns(frames), "state"),
+        *([StreamSpec("pairs", "<f4", pair_columns(pairs), "state")] if pairs else []),
         StreamSpec("qdot", "<f8", tuple(joints), "step"),
         StreamSpec("levels", "<f8", tuple(level_cols), "step"),
         StreamSpec("timing", "<f8", TIMING_COLUMNS, "step"),

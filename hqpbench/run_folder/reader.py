@@ -405,6 +405,18 @@ class RunFolder:
         names = [c.rsplit(":", 1)[0] for c in spec.columns[::7]]
         return names, raw.reshape(len(raw), len(names), 7).astype(float)
 
+    def pairs(self) -> tuple[list[str], np.ndarray]:
+        """Names (``task:A|B``) and (states, pairs, 7) distance and closest points (d, a xyz, b xyz)
+        of every collision pair; no names and an empty array for a run without them (older runs,
+        runs without a collision task)."""
+        spec = self.streams.get("pairs") if self.version != 1 else None
+        if spec is None:
+            return [], np.zeros((len(self.q.data), 0, 7))
+        raw = self._raw("pairs")
+        self._check_values("pairs", list(spec.columns), raw, str(self.path / spec.file))
+        names = [c.rsplit(":", 1)[0] for c in spec.columns[::7]]
+        return names, raw.reshape(len(raw), len(names), 7).astype(float)
+
     def stacks(self) -> tuple[int, list[list[dict]]]:
         """(n, per step the levels {name, rho, A, b, C, d}) of a run made with --record-stacks."""
         spec = self.streams.get("stacks")
