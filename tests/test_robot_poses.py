@@ -2,6 +2,7 @@
 PyBullet's own link states and transform composition; the rotation vector against scipy."""
 
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pybullet
@@ -91,3 +92,18 @@ def test_rotation_vector_equals_scipys(angle):
         if angle > 3.0:  # at pi, v and -v are the same rotation
             scipys = scipys if np.linalg.norm(ours - scipys) < np.linalg.norm(ours + scipys) else -scipys
         np.testing.assert_allclose(ours, scipys, atol=1e-7 if angle > 3.0 else 1e-12)
+
+
+def test_package_mesh_addresses_resolve_to_the_files_pybullet_loads():
+    """The Panda names its meshes package://meshes/collision/linkN.obj: each one is found beside
+    the URDF (the viewer and the snapshots draw them), as PyBullet finds it."""
+    import pybullet_data
+
+    from hqpbench.robot.poses import collision_shapes
+
+    urdf = Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"
+    shapes = [s for s in collision_shapes(ET.parse(urdf).getroot(), urdf.parent) if s.type == "mesh"]
+    assert len(shapes) >= 8
+    for shape in shapes:
+        assert shape.mesh is not None and Path(shape.mesh).is_file(), shape.name
+        assert Path(shape.mesh).parent == urdf.parent / "meshes" / "collision"

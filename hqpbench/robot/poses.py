@@ -93,6 +93,25 @@ def _group(link: str) -> str:
     return head.lower()
 
 
+def mesh_path(filename: str, urdf_dir: Path) -> str | None:
+    """The mesh file a URDF names, as PyBullet finds it: relative to the URDF, and a
+    ``package://PKG/rest`` address tried as ``rest`` and as ``PKG/rest`` there; None if absent."""
+    if filename.startswith("file://"):
+        filename = filename[len("file://"):]
+    if filename.startswith("package://"):
+        rest = filename[len("package://"):]
+        candidates = [rest.split("/", 1)[1] if "/" in rest else rest, rest]
+    elif "://" in filename:
+        return None
+    else:
+        candidates = [filename]
+    for candidate in candidates:
+        path = (urdf_dir / candidate).resolve()
+        if path.is_file():
+            return str(path)
+    return None
+
+
 def collision_shapes(robot: ET.Element, urdf_dir: Path) -> list[CollisionShape]:
     """Every collision element of the URDF, in document order; unknown geometry kinds are skipped."""
     shapes = []
@@ -116,10 +135,9 @@ def collision_shapes(robot: ET.Element, urdf_dir: Path) -> list[CollisionShape]:
                 size = _floats(geo.get("size"), (0, 0, 0))
                 shapes.append(CollisionShape(type="box", half_extents=tuple(float(v) / 2 for v in size), **base))
             elif geo.tag == "mesh":
-                filename = geo.get("filename", "")
-                path = filename if "://" in filename else str((urdf_dir / filename).resolve())
+                path = mesh_path(geo.get("filename", ""), urdf_dir)
                 scale = tuple(float(v) for v in _floats(geo.get("scale"), (1, 1, 1)))
-                shapes.append(CollisionShape(type="mesh", mesh=path if Path(path).is_file() else None,
+                shapes.append(CollisionShape(type="mesh", mesh=path,
                                              scale=scale, **base))
     return shapes
 
