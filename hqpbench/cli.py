@@ -269,6 +269,41 @@ def plot(run_dirs: tuple[str, ...], out_dir: str, fmt: str, illustrations: bool)
 
 
 @cli.command()
+@click.argument("run_dirs", nargs=-1, required=True, type=click.Path())
+@click.option("-o", "--output", default=None, type=click.Path(dir_okay=False),
+              help="The page to write [default: view.html in the first RUN_DIR].")
+@click.option("--max-frames", default=4000, show_default=True, type=click.IntRange(2, 10**6),
+              help="States kept per run; longer runs are thinned evenly.")
+def view(run_dirs: tuple[str, ...], output: str | None, max_frames: int) -> None:
+    """Write one self-contained HTML page of RUN_DIRS (side by side, in sync), or of a sweep or
+    tuning folder (its table; a row opens its run). Opens from disk, offline."""
+    from .view import write_view
+
+    path = write_view(run_dirs, output, max_frames=max_frames)
+    click.echo(f"{path} ({path.stat().st_size / 1e6:.1f} MB)")
+
+
+@cli.command()
+@click.argument("run_dirs", nargs=-1, required=True, type=click.Path())
+@click.option("-o", "--output", default=None, type=click.Path(dir_okay=False),
+              help="The file to write [default: run.mp4 or run.gif in the first RUN_DIR].")
+@click.option("--fps", default=30.0, show_default=True, type=click.FloatRange(0, 120, min_open=True),
+              help="Frames per second of run time (a GIF keeps at most 10).")
+@click.option("--gif", is_flag=True, help="A small looping GIF (half size, 10 fps) instead of an MP4.")
+@click.option("--quiet", is_flag=True, help="No progress line.")
+def video(run_dirs: tuple[str, ...], output: str | None, fps: float, gif: bool, quiet: bool) -> None:
+    """Render RUN_DIRS side by side to a video from their stored poses (never re-simulates)."""
+    from .view.video import write_video
+
+    def progress(done: int, total: int) -> None:
+        if not quiet and (done == total or done % 25 == 0):
+            click.echo(f"\rframe {done}/{total}", err=True, nl=done == total)
+
+    path = write_video(run_dirs, output, fps=fps, gif=gif, progress=progress)
+    click.echo(f"{path} ({path.stat().st_size / 1e6:.2f} MB)")
+
+
+@cli.command()
 def schema() -> None:
     """Print every key of an experiment file with its valid forms and default (Markdown)."""
     from .experiment.schema import schema_table
@@ -292,13 +327,15 @@ def experiments() -> None:
               help="Folder of the paper's experiment files (default: the shipped ones).")
 @click.option("--format", "fmt", default="pdf,png", show_default=True)
 @click.option("--rerun", is_flag=True, help="Run every experiment again instead of reusing matching runs.")
-def paper(out_dir: str, runs_dir: str, experiments_dir: str, fmt: str, rerun: bool) -> None:
-    """Run (or reuse) the paper's experiments and regenerate every figure into plots/."""
+@click.option("--no-videos", is_flag=True, help="Figures only: no viewer pages, videos or GIF.")
+def paper(out_dir: str, runs_dir: str, experiments_dir: str, fmt: str, rerun: bool, no_videos: bool) -> None:
+    """Run (or reuse) the paper's experiments and regenerate every figure into plots/, with the
+    scenarios' viewer pages, videos and the README's GIF."""
     from .experiment.shipped import experiments_dir as shipped
     from .paper import make_paper
 
     written = make_paper(experiments_dir or shipped(), runs_dir, out_dir, _formats(fmt), rerun=rerun,
-                         report=lambda text: click.echo(text, err=True))
+                         report=lambda text: click.echo(text, err=True), videos=not no_videos)
     click.echo(f"{len(written)} files in {out_dir}")
 
 

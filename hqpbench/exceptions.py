@@ -94,3 +94,7 @@ class CanConfigError(HQPBenchError, ValueError):
 
 class CanBusError(HQPBenchError, OSError):
     """A CAN interface or channel that cannot be opened, or a bus error while streaming."""
+
+
+class MissingDependencyError(HQPBenchError, ImportError):
+    """An optional package a command needs is not installed (exit 4)."""

@@ -20,6 +20,7 @@ FORBIDDEN = {
     "hqpbench.experiment": ("hqpbench.study", "optuna", "distributed", "dask"),
     # readers of run folders: never re-simulate, reload the robot or solve
     "hqpbench.plots": READERS_MUST_NOT,
+    "hqpbench.view": READERS_MUST_NOT,
     "hqpbench.can": READERS_MUST_NOT,
     # sweeps and tuning: variants through run_experiment only, results through run_folder only
     "hqpbench.study": ("hqpbench.robot", "hqpbench.hqp", "hqpbench.tasks", "hqpbench.can", "hqpbench.cli",

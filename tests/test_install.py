@@ -84,3 +84,20 @@ def test_shipped_experiments_are_listed_and_run_by_name(installed):
     unknown = _hqpbench(installed, "run", "scenario9")
     assert unknown.returncode == 2 and "no shipped experiment of that name; shipped: scenario1_prioritized" in \
         unknown.stderr
+
+
+def test_the_installed_viewer_carries_its_libraries(installed):
+    """The page is built from the wheel's own copies of three.js, OrbitControls and uPlot."""
+    wheel, _, elsewhere = installed
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for path in (ROOT / "hqpbench" / "view" / "static").iterdir():
+        assert f"hqpbench/view/static/{path.name}" in names
+    run = _hqpbench(installed, "run", "scenario1_single_level", "--set", "steps=3", "--backend", "direct", "-o",
+                    "view-runs", "--quiet")
+    assert run.returncode == 0, run.stderr
+    (folder,) = (elsewhere / "view-runs").iterdir()
+    page = _hqpbench(installed, "view", str(folder), "-o", "page.html")
+    assert page.returncode == 0, page.stderr
+    text = (elsewhere / "page.html").read_text()
+    for name in ("three.min.js", "uPlot.iife.min.js", "viewer.js"):
+        assert (ROOT / "hqpbench" / "view" / "static" / name).read_text()[-200:] in text

@@ -176,12 +176,12 @@ def test_the_target_mark_sits_on_the_rendered_target(runs):
     """The ring drawn over the snapshots (so that a reached target stays visible) is where the
     renderer put the target sphere: inside the box of its green pixels, found in the image."""
     from hqpbench._c_output import c_output_silenced
-    from hqpbench.plots.snapshots import _Scene
+    from hqpbench.plots.snapshots import RenderedScene
     from hqpbench.run_folder import RunFolder
 
     run = RunFolder.open(runs["scenario1_prioritized"])
     with c_output_silenced((1, 2)):
-        scene = _Scene(run)
+        scene = RenderedScene(run)
     try:
         scene.place(0)  # at t = 0 the hand is far from the target: the sphere is in plain view
         image = scene.image().astype(int)

@@ -31,7 +31,10 @@ def _rotation(quat) -> np.ndarray:
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-class _Scene:
+class RenderedScene:
+    """The run's shapes, obstacles, targets and vision fields in a PyBullet DIRECT client of their
+    own (primitive shapes only, placed at the recorded poses; the robot is never loaded)."""
+
     def __init__(self, run: RunFolder):
         import pybullet
 
@@ -135,7 +138,7 @@ def snapshots(frames, out_dir: Path, formats, name: str, title: str) -> list[Pat
         for run, k, _ in frames:
             if id(run) not in scenes:
                 with c_output_silenced((1, 2)):
-                    scenes[id(run)] = _Scene(run)
+                    scenes[id(run)] = RenderedScene(run)
             scenes[id(run)].place(k)
             images.append(scenes[id(run)].image())
             targets = scenes[id(run)].targets
