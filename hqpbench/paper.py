@@ -16,6 +16,8 @@ from .experiment import ExperimentConfig, load_experiment, run_experiment
 from .experiment.manifest import package_versions, source_digest
 from .plots.figures import PAPER_EXPERIMENTS, plot_illustrations, plot_runs
 from .run_folder import RunFolder
+from .view import write_view
+from .view.video import write_video
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +44,9 @@ def reusable_run(runs_dir: Path, config: ExperimentConfig) -> Path | None:
 
 def make_paper(experiments_dir: str | Path = "experiments", runs_dir: str | Path = "runs",
                out_dir: str | Path = "plots", formats=("pdf", "png"), rerun: bool = False,
-               report: Callable[[str], None] | None = None) -> list[Path]:
+               report: Callable[[str], None] | None = None, videos: bool = True) -> list[Path]:
+    """Every figure; with ``videos`` also the viewer pages and videos of both scenarios
+    (Scenario 1 prioritized beside single level) and the README's GIF."""
     runs_dir, report = Path(runs_dir), report or log.info
     runs = []
     for name in PAPER_EXPERIMENTS:
@@ -58,7 +62,22 @@ def make_paper(experiments_dir: str | Path = "experiments", runs_dir: str | Path
         else:
             report(f"reused {name}: {path}")
         runs.append(path)
-    return plot_runs(runs, out_dir, formats, report) + plot_illustrations(illustrations.compute(), out_dir, formats)
+    written = plot_runs(runs, out_dir, formats, report) + plot_illustrations(illustrations.compute(), out_dir, formats)
+    if videos:
+        written += _motion(dict(zip(PAPER_EXPERIMENTS, runs)), Path(out_dir), report)
+    return written
+
+
+def _motion(runs: dict[str, Path], out_dir: Path, report: Callable[[str], None]) -> list[Path]:
+    scenario1 = [runs["scenario1_prioritized"], runs["scenario1_single_level"]]
+    scenario2 = [runs["scenario2"]]
+    written = [write_view(scenario1, out_dir / "scenario1_view.html"),
+               write_view(scenario2, out_dir / "scenario2_view.html")]
+    for paths, name in ((scenario1, "scenario1"), (scenario2, "scenario2")):
+        report(f"rendering {name}.mp4")
+        written.append(write_video(paths, out_dir / f"{name}.mp4"))
+    written.append(write_video(scenario1, out_dir / "scenario1.gif", gif=True))
+    return written
 
 
 class PaperRunError(HQPBenchError, RuntimeError):
