@@ -385,7 +385,7 @@ def _stream_cia402(traj, settings, speed, with_joint_sim: bool, run_dir: str) ->
 
     beside = drives_beside(traj.joints, settings, traj.dt) if with_joint_sim else contextlib.nullcontext()
     with beside as drives:
-        master = open_cia402(traj.joints, settings, traj.dt)
+        master = open_cia402(traj.joints, settings, traj.dt, rate=None if speed is None else speed / traj.dt)
         with master:
             master.replay(traj, speed=speed)
             master.wait_for_answers()

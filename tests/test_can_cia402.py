@@ -24,6 +24,7 @@ from hqpbench.can import (
 )
 from hqpbench.can.cia402 import DriveError
 from hqpbench.can.eds import COUNTS_PER_RADIAN, default_drives, eds_text
+from hqpbench.exceptions import CanConfigError
 from hqpbench.experiment import load_experiment, run_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -176,3 +177,41 @@ def test_a_bad_drive_table_is_refused_before_anything_is_sent(trajectory, drives
 
     with pytest.raises(CanConfigError, match=message):
         open_cia402(trajectory.joints, settings, trajectory.dt)
+
+
+def _classic_bits(n: int) -> int:
+    # a classic data frame with an 11-bit id: SOF, id, RTR, IDE, r0, DLC (19), data, CRC (15),
+    # CRC delimiter, ACK slot and delimiter, EOF (10), and a stuff bit after every 4 of the 34 + 8 n
+    # bits that are stuffed (worst case), then 3 bits of interframe space
+    return 19 + 8 * n + 15 + 10 + (34 + 8 * n - 1) // 4 + 3
+
+
+def test_the_cia402_budget_is_the_worst_case_bits_of_its_frames():
+    from hqpbench.can.bus import BusConfig
+    from hqpbench.can.cia402 import bus_budget
+
+    can0 = BusConfig("socketcan", "can0")
+    bits = 28 * _classic_bits(4) + _classic_bits(0) + 28 * _classic_bits(6)  # RPDOs, SYNC, TPDOs
+    result = bus_budget(28, 100.0, can0)
+    assert result["bits_nominal"] == bits
+    assert result["load"] == pytest.approx(bits * 100 / 1e6)
+    assert result["max_rate"] == pytest.approx(0.7 * 1e6 / bits)
+    # at 1 kHz a bus within 70 % carries k drives with k (bits of RPDO + TPDO) + SYNC <= 700 bits
+    per_bus = max(k for k in range(1, 29) if k * (_classic_bits(4) + _classic_bits(6)) + _classic_bits(0) <= 700)
+    assert bus_budget(28, 1000.0, can0, check=False)["buses"] == -(-28 // per_bus)
+    with pytest.raises(CanConfigError, match=r"28 drives at 1000 Hz .* load the 1 Mbit/s bus \d+ %.*up to \d+ Hz"):
+        bus_budget(28, 1000.0, can0)
+    assert bus_budget(28, 1000.0, BusConfig("udp_multicast", "239.74.163.2"))["load"] > 1  # reported, not refused
+
+
+def test_a_cia402_stream_the_bus_cannot_carry_is_refused_before_the_bus_opens(run):
+    """1 kHz (dt 0.01 at --speed 10) on can0: refused with exit 2 naming the rate a bus carries;
+    this machine has no can0, so an attempt to open it first would have ended in exit 5."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "hqpbench.cli", "stream", str(run), "--profile", "cia402",
+                           "--interface", "socketcan", "--channel", "can0", "--speed", "10"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert "28 drives at 1000 Hz" in done.stderr and "split the drives over 10 buses" in done.stderr

@@ -132,9 +132,12 @@ def run_cia402_benchmark(run_dir: str | None, rate: float, duration: float) -> d
                 drives.kill()
     emulated = {line.split()[0]: int(line.split()[-1]) for line in out.splitlines() if line.startswith("  ")}
     sent = master.stats.summary()
+    from ..can.cia402 import bus_budget
+
+    wire = bus_budget(len(traj.joints), rate, None, check=False)  # what a real 1 Mbit/s bus would carry
     busy = sent["busy_ms"]
     return {"run": str(path), "profile": "cia402", "rate": rate, "duration": duration, "joints": len(traj.joints),
-            "sent": sent, "received": emulated, "period_ms": period * 1e3, "stopped": stopped,
+            "sent": sent, "received": emulated, "period_ms": period * 1e3, "stopped": stopped, "bus": wire,
             "headroom": 1.0 - busy["p99"] / (period * 1e3),
             "lost_rpdos": sent["cycles"] * len(traj.joints) - emulated.get("rpdos", 0) if not stopped else None,
             "sustainable": stopped is None and sent["jitter_ms"]["p99"] < 1.0 and busy["p99"] < period * 1e3}
@@ -158,6 +161,11 @@ def format_cia402_report(result: dict) -> str:
                      f"max {lat['max']:.3f}; cycles answered by every drive {s['answered_cycles']}")
     if result["stopped"]:
         lines.append(f"  the master stopped the stream after {s['cycles']} cycles: {result['stopped']}")
+    w = result["bus"]
+    lines.append(f"  on a real {w['nominal_bitrate'] / 1e6:g} Mbit/s bus: {w['bits_nominal']} bits a cycle (worst-case "
+                 f"stuffing), load {100 * w['load']:.0f} % at {result['rate']:.0f} Hz; one bus carries these drives "
+                 f"up to {w['max_rate']:.0f} Hz within {100 * w['max_load']:.0f} %"
+                 + (f"; {result['rate']:.0f} Hz needs {w['buses']} buses" if w["load"] > w["max_load"] else ""))
     if not result["sustainable"]:
         lines.append(f"  NOT SUSTAINABLE at {result['rate']:.0f} Hz on this machine: a cycle takes {b['p99']:.3f} ms "
                      f"at p99 (p99 jitter {j['p99']:.3f} ms)")

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import CanBusError
+from ..exceptions import CanBusError, CanConfigError
 from .eds import CSP_MODE, HEARTBEAT_MS, JointDrive
 
 log = logging.getLogger(__name__)
@@ -38,6 +38,39 @@ STATES = {  # (mask, value) of the statusword, CiA 402 Table 30
 }
 WALK = ((0x06, "ready to switch on"), (0x07, "switched on"), (0x0F, "operation enabled"))
 FAULT_BIT = 0x0008
+RPDO_BYTES, TPDO_BYTES, SYNC_BYTES = 4, 6, 0  # target 0x607A; statusword 0x6041 + position 0x6064; SYNC
+
+
+def cycle_frames(drives: int) -> list[tuple[int, bool]]:
+    """(payload bytes, fd) of one CSP cycle: an RPDO per drive, the SYNC, a TPDO per drive."""
+    return [(RPDO_BYTES, False)] * drives + [(SYNC_BYTES, False)] + [(TPDO_BYTES, False)] * drives
+
+
+def bus_budget(drives: int, rate: float, bus=None, check: bool = True) -> dict:
+    """Worst-case load of the CSP stream at ``rate`` cycles a second on ``bus`` (1 Mbit/s when it
+    names no bit rate); ``max_rate`` is the highest rate within ``fd.MAX_LOAD``, ``buses`` how many
+    buses the drives need at ``rate``. Refused above the bound on a bus with a bit rate."""
+    import math
+
+    from . import fd
+
+    bitrate = (getattr(bus, "bitrate", None) or fd.NOMINAL_BITRATE)
+    result = fd.budget(cycle_frames(drives), rate, bitrate)
+    sync_us = fd.frame_bits(SYNC_BYTES, False)[0] / bitrate * 1e6
+    per_drive = fd.budget(cycle_frames(1), rate, bitrate)["cycle_us"] - sync_us
+    result["max_rate"] = fd.MAX_LOAD / (result["cycle_us"] * 1e-6)
+    # drives per bus within the bound (each bus has its own SYNC), and the buses that makes
+    fit = int((fd.MAX_LOAD / rate * 1e6 - sync_us) // per_drive) if rate > 0 else drives
+    result["buses"] = math.ceil(drives / fit) if fit >= 1 else None
+    if check and bus is not None and bus.interface not in fd.UNTIMED_INTERFACES and result["load"] > fd.MAX_LOAD:
+        more = (f"split the drives over {result['buses']} buses" if result["buses"]
+                else "no split fits: lower the rate")
+        raise CanConfigError(
+            f"cia402: {drives} drives at {rate:g} Hz (an RPDO of {RPDO_BYTES} bytes and a TPDO of {TPDO_BYTES} bytes "
+            f"per drive, and a SYNC: {result['bits_nominal']} bits a cycle with worst-case stuffing) load the "
+            f"{bitrate / 1e6:g} Mbit/s bus {100 * result['load']:.0f} %, above the {100 * fd.MAX_LOAD:.0f} % bound; "
+            f"this bus carries these drives up to {result['max_rate']:.0f} Hz; lower the rate or {more}")
+    return result
 
 
 def state_of(statusword: int) -> str:

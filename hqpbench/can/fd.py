@@ -37,6 +37,7 @@ from .protocol import (
 FD_JOINTS_PER_FRAME = 10  # 1 + 10 x 6 = 61 of 64 bytes
 FD_FRAME_BYTES = 64
 MAX_LOAD = 0.7
+UNTIMED_INTERFACES = ("virtual", "udp_multicast")  # python-can buses without a bit rate: load reported only
 NOMINAL_BITRATE = 1_000_000  # [bit/s] defaults when the bus settings give none
 DATA_BITRATE = 5_000_000
 

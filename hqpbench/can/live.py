@@ -31,7 +31,7 @@ class LiveStream:
         The cia402 profile also brings every drive to "operation enabled" first."""
         pacer = Pacer(None if settings.speed is None else dt / settings.speed)
         if settings.profile == "cia402":
-            master = open_cia402(joints, settings, dt)
+            master = open_cia402(joints, settings, dt, rate=None if settings.speed is None else settings.speed / dt)
             return cls(master, pacer, first_column, len(joints))
         protocol = protocol_for(joints, lower, upper, velocity, settings)
         if settings.speed is not None:  # paced: the bus must carry it
@@ -72,10 +72,13 @@ def drives_and_eds(joints, settings: CanSettings, dt: float):
     return drives, handle.name
 
 
-def open_cia402(joints, settings: CanSettings, dt: float):
-    """A started CiA 402 master on a bus of its own (every drive in operation enabled)."""
-    from .cia402 import Cia402Master
+def open_cia402(joints, settings: CanSettings, dt: float, rate: float | None = None):
+    """A started CiA 402 master on a bus of its own (every drive in operation enabled). ``rate``
+    [Hz], when paced: a bus with a bit rate must carry it (checked before the bus opens)."""
+    from .cia402 import Cia402Master, bus_budget
 
+    if rate is not None:
+        bus_budget(len(joints), rate, settings.bus)
     drives, eds = drives_and_eds(joints, settings, dt)
     master = Cia402Master(open_bus(settings.bus), drives, eds, dt)
     try:

@@ -74,7 +74,7 @@ def bus_budget(protocol: CommandProtocol, settings: CanSettings, rate: float, re
     frames = fd.cycle_frames(protocol, answers if answers else 0)
     result = fd.budget(frames, rate, settings.bus.bitrate or fd.NOMINAL_BITRATE,
                        settings.bus.data_bitrate or fd.DATA_BITRATE)
-    if check and settings.bus.interface != "virtual":
+    if check and settings.bus.interface not in fd.UNTIMED_INTERFACES:
         fd.check_budget(result)
     return result
 
