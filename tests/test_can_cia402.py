@@ -215,3 +215,59 @@ def test_a_cia402_stream_the_bus_cannot_carry_is_refused_before_the_bus_opens(ru
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2, done.stderr
     assert "28 drives at 1000 Hz" in done.stderr and "split the drives over 10 buses" in done.stderr
+
+
+def _drives_process(group: str, *extra: str):
+    import subprocess
+    import sys
+
+    drives = subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "joint-sim", "--robot", "hrp2_standin",
+                               "--profile", "cia402", "--interface", "udp_multicast", "--channel", group, "--dt",
+                               "0.01", "--duration", "120", *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True)
+    ready = drives.stderr.readline()
+    assert "CiA 402 drive emulator for 28 joints" in ready, ready + drives.stderr.read()
+    return drives
+
+
+def _run_cli(tmp_path, group: str, steps: int):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "hqpbench.cli", "run", str(SCENARIO), "--set", f"steps={steps}",
+                           "--backend", "direct", "--quiet", "-o", str(tmp_path), "--can", "--profile", "cia402",
+                           "--interface", "udp_multicast", "--channel", group], capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_run_can_cia402_drives_another_process_through_the_cli(tmp_path):
+    """hqpbench run --can --profile cia402, the drives in a second process (udp_multicast joins
+    the two without kernel CAN): every step reaches every drive, one SYNC each, none missing."""
+    group = "239.74.163.11"  # a group of this test's own
+    drives = _drives_process(group, "--cycles", "30")
+    try:
+        done = _run_cli(tmp_path, group, 30)
+        out, err = drives.communicate(timeout=120)
+    finally:
+        if drives.poll() is None:
+            drives.kill()
+    assert done.returncode == 0, done.stderr
+    stats = {line.split()[0]: int(line.split()[-1]) for line in out.splitlines() if line.startswith("  ")}
+    assert stats["cycles"] == 30 and stats["rpdos"] == 30 * 28 and stats["missing_rpdos"] == 0, out + err
+    (folder,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    assert json.loads((folder / "manifest.json").read_text())["status"] == "completed"
+
+
+def test_run_can_cia402_to_a_faulting_drive_exits_5_with_a_failed_folder_naming_it(tmp_path):
+    group = "239.74.163.12"
+    drives = _drives_process(group, "--fault", "9:12")
+    try:
+        done = _run_cli(tmp_path, group, 60)
+    finally:
+        drives.kill()
+        drives.communicate(timeout=60)
+    assert done.returncode == 5, done.stderr
+    assert "node 9" in done.stderr and "Traceback" not in done.stderr
+    (folder,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and "node 9" in manifest["error"]
