@@ -513,12 +513,14 @@ def _emulate_drives(joints, settings, dt, fault, duration, cycles, idle_timeout)
 @click.option("--dt", type=click.FloatRange(min=1e-6, max=1.0), default=0.005, show_default=True,
               help="The default interpolation period (0x60C2) [s].")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), default=None, help="Write here (default: stdout).")
-def eds(robot: str, dt: float, output: str | None) -> None:
+@click.option("--velocity-offset", is_flag=True,
+              help="Map the velocity offset 0x60B1 into RPDO1 after the target: the master then sends qdot too.")
+def eds(robot: str, dt: float, output: str | None, velocity_offset: bool) -> None:
     """Write the EDS of a robot's CiA 402 drives (CSP), with its joint table and default units."""
     from .can.eds import default_drives, eds_text
     from .robot import actuated_joints
 
-    text = eds_text(robot, default_drives(actuated_joints(robot)[0]), dt)
+    text = eds_text(robot, default_drives(actuated_joints(robot)[0]), dt, velocity_offset=velocity_offset)
     if output is None:
         click.echo(text, nl=False)
     else:

@@ -271,3 +271,68 @@ def test_run_can_cia402_to_a_faulting_drive_exits_5_with_a_failed_folder_naming_
     (folder,) = [p for p in tmp_path.iterdir() if p.is_dir()]
     manifest = json.loads((folder / "manifest.json").read_text())
     assert manifest["status"] == "failed" and "node 9" in manifest["error"]
+
+
+def test_a_drive_whose_eds_maps_the_velocity_offset_receives_qdot_beside_each_target(trajectory, tmp_path):
+    """With 0x60B1 mapped in the EDS's RPDO1 (hqpbench eds --velocity-offset), every RPDO is 8
+    bytes: the target within one increment of q_k+1, the velocity offset within one increment/s
+    of qdot_k, decoded here from the bus."""
+    eds = tmp_path / "offset.eds"
+    eds.write_text(eds_text("robot", default_drives(trajectory.joints), trajectory.dt, velocity_offset=True))
+    settings = CanSettings(bus=BusConfig("virtual", f"cia402-{uuid.uuid4().hex[:8]}"), profile="cia402", eds=str(eds))
+    log = open_bus(settings.bus)
+    frames = []
+    notifier = can.Notifier(log, [frames.append], 0.1)
+    try:
+        with drives_beside(trajectory.joints, settings, trajectory.dt) as drives:
+            with open_cia402(trajectory.joints, settings, trajectory.dt) as master:
+                assert all(master.velocity_offset)
+                master.replay(trajectory, speed=4.0)
+                master.wait_for_answers()
+            last = {node: d.velocity_offset for node, d in drives.drives.items()}
+    finally:
+        notifier.stop()
+        log.shutdown()
+    cycle, pending, checked = 0, {}, 0
+    for msg in frames:
+        if msg.arbitration_id == 0x080 and len(pending) == 28:
+            for node, (counts, velocity) in pending.items():
+                assert abs(counts - trajectory.positions[cycle][node - 1] * COUNTS_PER_RADIAN) <= 0.5 + 1e-9
+                assert abs(velocity - trajectory.velocities[cycle][node - 1] * COUNTS_PER_RADIAN) <= 0.5 + 1e-9
+                checked += 1
+            cycle, pending = cycle + 1, {}
+        elif 0x201 <= msg.arbitration_id <= 0x21C:
+            assert len(msg.data) == 8
+            pending[msg.arbitration_id - 0x200] = struct.unpack("<ii", bytes(msg.data))
+    assert cycle == trajectory.steps and checked == 28 * trajectory.steps
+    assert np.abs(trajectory.velocities[-1]).max() > 0  # the check saw moving joints
+    for node, velocity in last.items():  # the drives stored what they received
+        assert velocity == round(trajectory.velocities[-1][node - 1] * COUNTS_PER_RADIAN)
+
+
+def test_the_velocity_offset_is_counted_in_the_budget(tmp_path):
+    from hqpbench.can.bus import BusConfig
+    from hqpbench.can.cia402 import bus_budget
+    from hqpbench.can.eds import maps_velocity_offset
+
+    plain, offset = tmp_path / "plain.eds", tmp_path / "offset.eds"
+    drives = default_drives([f"j{i}" for i in range(28)])
+    plain.write_text(eds_text("robot", drives, 0.01))
+    offset.write_text(eds_text("robot", drives, 0.01, velocity_offset=True))
+    assert not maps_velocity_offset(str(plain)) and maps_velocity_offset(str(offset))
+    bits = 28 * _classic_bits(8) + _classic_bits(0) + 28 * _classic_bits(6)
+    assert bus_budget(28, 100.0, BusConfig("socketcan", "can0"), check=False, rpdo_bytes=8)["bits_nominal"] == bits
+
+
+@pytest.mark.parametrize("text", ["garbage\n[x", "[FileInfo]\nFileName=x.eds\n"])
+def test_a_file_that_is_not_a_csp_eds_is_one_line_naming_it(run, tmp_path, text):
+    import subprocess
+    import sys
+
+    eds = tmp_path / "bad.eds"
+    eds.write_text(text)
+    done = subprocess.run([sys.executable, "-m", "hqpbench.cli", "stream", str(run), "--profile", "cia402", "--eds",
+                           str(eds), "--interface", "virtual", "--with-joint-sim"], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert str(eds) in done.stderr and len(done.stderr.strip().splitlines()) == 1

@@ -29,6 +29,7 @@ from .eds import CSP_MODE, HEARTBEAT_MS, JointDrive
 
 log = logging.getLogger(__name__)
 _TARGET = struct.Struct("<i")
+_TARGET_AND_VELOCITY = struct.Struct("<ii")
 HEARTBEAT_LOSS = 3  # heartbeat periods of silence that count as a lost drive
 STATE_TIMEOUT = 1.0  # [s] for one state-machine transition
 STATES = {  # (mask, value) of the statusword, CiA 402 Table 30
@@ -41,12 +42,12 @@ FAULT_BIT = 0x0008
 RPDO_BYTES, TPDO_BYTES, SYNC_BYTES = 4, 6, 0  # target 0x607A; statusword 0x6041 + position 0x6064; SYNC
 
 
-def cycle_frames(drives: int) -> list[tuple[int, bool]]:
+def cycle_frames(drives: int, rpdo_bytes: int = RPDO_BYTES) -> list[tuple[int, bool]]:
     """(payload bytes, fd) of one CSP cycle: an RPDO per drive, the SYNC, a TPDO per drive."""
-    return [(RPDO_BYTES, False)] * drives + [(SYNC_BYTES, False)] + [(TPDO_BYTES, False)] * drives
+    return [(rpdo_bytes, False)] * drives + [(SYNC_BYTES, False)] + [(TPDO_BYTES, False)] * drives
 
 
-def bus_budget(drives: int, rate: float, bus=None, check: bool = True) -> dict:
+def bus_budget(drives: int, rate: float, bus=None, check: bool = True, rpdo_bytes: int = RPDO_BYTES) -> dict:
     """Worst-case load of the CSP stream at ``rate`` cycles a second on ``bus`` (1 Mbit/s when it
     names no bit rate); ``max_rate`` is the highest rate within ``fd.MAX_LOAD``, ``buses`` how many
     buses the drives need at ``rate``. Refused above the bound on a bus with a bit rate."""
@@ -55,9 +56,9 @@ def bus_budget(drives: int, rate: float, bus=None, check: bool = True) -> dict:
     from . import fd
 
     bitrate = (getattr(bus, "bitrate", None) or fd.NOMINAL_BITRATE)
-    result = fd.budget(cycle_frames(drives), rate, bitrate)
+    result = fd.budget(cycle_frames(drives, rpdo_bytes), rate, bitrate)
     sync_us = fd.frame_bits(SYNC_BYTES, False)[0] / bitrate * 1e6
-    per_drive = fd.budget(cycle_frames(1), rate, bitrate)["cycle_us"] - sync_us
+    per_drive = fd.budget(cycle_frames(1, rpdo_bytes), rate, bitrate)["cycle_us"] - sync_us
     result["max_rate"] = fd.MAX_LOAD / (result["cycle_us"] * 1e-6)
     # drives per bus within the bound (each bus has its own SYNC), and the buses that makes
     fit = int((fd.MAX_LOAD / rate * 1e6 - sync_us) // per_drive) if rate > 0 else drives
@@ -66,7 +67,7 @@ def bus_budget(drives: int, rate: float, bus=None, check: bool = True) -> dict:
         more = (f"split the drives over {result['buses']} buses" if result["buses"]
                 else "no split fits: lower the rate")
         raise CanConfigError(
-            f"cia402: {drives} drives at {rate:g} Hz (an RPDO of {RPDO_BYTES} bytes and a TPDO of {TPDO_BYTES} bytes "
+            f"cia402: {drives} drives at {rate:g} Hz (an RPDO of {rpdo_bytes} bytes and a TPDO of {TPDO_BYTES} bytes "
             f"per drive, and a SYNC: {result['bits_nominal']} bits a cycle with worst-case stuffing) load the "
             f"{bitrate / 1e6:g} Mbit/s bus {100 * result['load']:.0f} %, above the {100 * fd.MAX_LOAD:.0f} % bound; "
             f"this bus carries these drives up to {result['max_rate']:.0f} Hz; lower the rate or {more}")
@@ -154,6 +155,7 @@ class Cia402Master(CanopenPeer):
         self.position = np.zeros(len(drives))  # [rad] the drives' position actual values
         self._index = {d.node_id: i for i, d in enumerate(drives)}
         self._rpdo_cob: list[int] = []  # RPDO1 COB-ID of every node, as its saved map says
+        self.velocity_offset: list[bool] = []  # whether a node's RPDO1 maps 0x60B1 after the target
 
     # -- start-up ------------------------------------------------------------------------------
     def start(self) -> None:
@@ -169,8 +171,12 @@ class Cia402Master(CanopenPeer):
                 node.sdo[0x60C2][2].raw = exponent
                 node.sdo[0x1017].raw = HEARTBEAT_MS
                 node.rpdo.read(from_od=True)
+                # the EDS's own RPDO1 map says whether the drive takes a velocity offset
+                offset = any(v.index == 0x60B1 for v in node.rpdo[1].map)
                 node.rpdo[1].clear()
                 node.rpdo[1].add_variable(0x607A)
+                if offset:
+                    node.rpdo[1].add_variable(0x60B1)
                 node.rpdo[1].trans_type = 1
                 node.rpdo[1].enabled = True
                 node.tpdo.read(from_od=True)
@@ -190,6 +196,7 @@ class Cia402Master(CanopenPeer):
             except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
                 raise DriveError(f"{where}: no answer to the start-up SDO ({exc})") from None
             self._rpdo_cob.append(node.rpdo[1].cob_id)
+            self.velocity_offset.append(offset)
             node.tpdo[1].add_callback(self._on_tpdo)
             node.nmt.add_heartbeat_callback(lambda state, nid=drive.node_id: self._on_heartbeat(nid))
             node.emcy.add_callback(lambda entry, d=drive: self._fault(d, f"EMCY {entry.code:#06x}"))
@@ -245,7 +252,8 @@ class Cia402Master(CanopenPeer):
 
     # -- streaming -------------------------------------------------------------------------------
     def send_step(self, step: int, positions, velocities=None, pacer=None) -> None:
-        """One RPDO per joint with its target [increments], then the SYNC, at the pacer's deadline."""
+        """One RPDO per joint with its target [increments] (and velocity offset [increments/s]
+        where the drive maps 0x60B1), then the SYNC, at the pacer's deadline."""
         lateness = pacer.wait(step) if pacer is not None else None
         if lateness is not None:
             self.stats.jitter.append(lateness)
@@ -254,11 +262,17 @@ class Cia402Master(CanopenPeer):
 
         t0 = time.perf_counter()
         try:
-            # RPDO1 maps exactly 0x607A (INTEGER32, 4 bytes LE): packed here rather than through
-            # PdoMap's per-variable encoding, which cost 40 % of a cycle (the same bytes; tested)
+            # RPDO1 maps 0x607A (INTEGER32, 4 bytes LE), then 0x60B1 where mapped: packed here rather
+            # than through PdoMap's per-variable encoding, which cost 40 % of a cycle (same bytes; tested)
             send = self.network.send_message
-            for cob, drive, q in zip(self._rpdo_cob, self.drives, positions):
-                send(cob, _TARGET.pack(drive.counts(float(q))))
+            if velocities is None:
+                velocities = np.zeros(len(self.drives))
+            for cob, drive, q, v, offset in zip(self._rpdo_cob, self.drives, positions, velocities,
+                                                self.velocity_offset):
+                if offset:
+                    send(cob, _TARGET_AND_VELOCITY.pack(drive.counts(float(q)), drive.counts_per_second(float(v))))
+                else:
+                    send(cob, _TARGET.pack(drive.counts(float(q))))
             with self._lock:
                 self._syncs += 1
                 self._answers = {}
@@ -276,7 +290,7 @@ class Cia402Master(CanopenPeer):
         n = trajectory.steps
         pacer = Pacer(None if speed is None else (period or trajectory.dt) / speed)
         for k in range(n if cycles is None else cycles):
-            self.send_step(k, trajectory.positions[k % n], None, pacer)
+            self.send_step(k, trajectory.positions[k % n], trajectory.velocities[k % n], pacer)
         return self.stats
 
     def wait_for_answers(self, timeout: float = 2.0) -> None:

@@ -44,7 +44,7 @@ class _Drive:
     def __init__(self, node, max_step: int):
         self.node, self.max_step = node, max_step
         self.state = SWITCH_ON_DISABLED
-        self.target = self.actual = 0
+        self.target = self.actual = self.velocity_offset = 0
         self.fresh = False
         self._publish()
         node.add_write_callback(self._on_write)
@@ -99,6 +99,9 @@ class DriveEmulator(CanopenPeer):
         drive = self.drives[can_id - 0x200]
         if drive.node.nmt.state == "OPERATIONAL" and len(data) >= 4:
             drive.target = struct.unpack_from("<i", data)[0]
+            if len(data) >= 8:  # RPDO1 maps the velocity offset 0x60B1 after the target
+                drive.velocity_offset = struct.unpack_from("<i", data, 4)[0]
+                drive.node.data_store.setdefault(0x60B1, {})[0] = bytes(data[4:8])
             drive.fresh = True
             self.stats.rpdos += 1
 

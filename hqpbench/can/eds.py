@@ -17,6 +17,7 @@ CANopen tool; ``hqpbench`` loads it with the ``canopen`` package on both sides.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 
@@ -38,6 +39,10 @@ class JointDrive:
 
     def counts(self, q: float) -> int:
         return int(round(self.direction * self.counts_per_rad * (q - self.offset)))
+
+    def counts_per_second(self, qdot: float) -> int:
+        """A joint velocity [rad/s] in increments per second (0x60B1 velocity offset)."""
+        return int(round(self.direction * self.counts_per_rad * qdot))
 
     def radians(self, counts: int) -> float:
         return counts / (self.direction * self.counts_per_rad) + self.offset
@@ -66,8 +71,9 @@ def _record(index: int, name: str, members: list[tuple[str, int, str, object]]):
 U8, U16, U32, I8, I32 = 0x0005, 0x0006, 0x0007, 0x0002, 0x0004
 
 
-def eds_text(robot: str, drives: list[JointDrive], dt: float) -> str:
-    """The EDS of the robot's drives; ``dt`` [s] is the default interpolation period (0x60C2)."""
+def eds_text(robot: str, drives: list[JointDrive], dt: float, velocity_offset: bool = False) -> str:
+    """The EDS of the robot's drives; ``dt`` [s] is the default interpolation period (0x60C2);
+    ``velocity_offset`` maps 0x60B1 after the target in RPDO1 (the master then sends qdot too)."""
     exponent = -3 if dt >= 1e-3 else -6
     value = int(round(dt / 10**exponent))
     if not 0 < value <= 255:
@@ -94,7 +100,10 @@ def eds_text(robot: str, drives: list[JointDrive], dt: float) -> str:
     lines += _var(0x1017, "Producer heartbeat time", U16, "rw", HEARTBEAT_MS)
     lines += _record(0x1400, "RPDO1 communication parameter", [("COB-ID used by RPDO", U32, "rw", "$NODEID+0x200"),
                                                                ("Transmission type", U8, "rw", 1)])
-    lines += _record(0x1600, "RPDO1 mapping parameter", [("Mapped object 1", U32, "rw", "0x607A0020")])
+    rpdo = [("Mapped object 1", U32, "rw", "0x607A0020")]
+    if velocity_offset:
+        rpdo.append(("Mapped object 2", U32, "rw", "0x60B10020"))
+    lines += _record(0x1600, "RPDO1 mapping parameter", rpdo)
     lines += _record(0x1800, "TPDO1 communication parameter", [("COB-ID used by TPDO", U32, "rw", "$NODEID+0x180"),
                                                                ("Transmission type", U8, "rw", 1)])
     lines += _record(0x1A00, "TPDO1 mapping parameter", [("Mapped object 1", U32, "rw", "0x60410010"),
@@ -111,3 +120,35 @@ def eds_text(robot: str, drives: list[JointDrive], dt: float) -> str:
     lines += _record(0x60C2, "Interpolation time period", [("Interpolation time period value", U8, "rw", value),
                                                            ("Interpolation time index", I8, "rw", exponent)])
     return "\n".join(lines) + "\n"
+
+
+def maps_velocity_offset(eds: str) -> bool:
+    """Whether the EDS's RPDO1 mapping (0x1600) carries the velocity offset 0x60B1."""
+    od = read_eds(eds)
+    if 0x1600 not in od:
+        return False
+    record = od[0x1600]
+    return any(sub and (int(record[sub].default or 0) >> 16) == 0x60B1 for sub in record.subindices)
+
+
+def read_eds(eds: str):
+    """The object dictionary of an EDS file, or one CanConfigError naming the file."""
+    import canopen
+
+    from ..exceptions import CanConfigError
+
+    quiet = logging.getLogger("canopen.objectdictionary.eds")  # its warnings would come before our one line
+    level = quiet.level
+    quiet.setLevel(logging.ERROR)
+    try:
+        od = canopen.import_od(eds, 1)
+    except Exception as exc:  # noqa: BLE001 - configparser, OSError, ValueError...: one line for all
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise CanConfigError(f"{eds}: not an EDS file canopen can read ({first})") from None
+    finally:
+        quiet.setLevel(level)
+    for index in (0x6040, 0x6041, 0x607A, 0x6064):
+        if index not in od:
+            raise CanConfigError(f"{eds}: no object {index:#06x}; a CiA 402 CSP drive needs 0x6040, 0x6041, "
+                                 "0x607A and 0x6064 (hqpbench eds writes one)")
+    return od

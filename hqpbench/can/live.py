@@ -65,6 +65,9 @@ def drives_and_eds(joints, settings: CanSettings, dt: float):
         raise CanConfigError(f"node id(s) {twice} given to two joints (the defaults number joint i as node i + 1); "
                              "give every joint of can.drives a free node")
     if settings.eds:
+        from .eds import read_eds
+
+        read_eds(settings.eds)  # one clear line for a file that is not an EDS, before any bus opens
         return drives, settings.eds
     handle = tempfile.NamedTemporaryFile("w", suffix=".eds", prefix="hqpbench-", delete=False)
     with handle:
@@ -75,11 +78,12 @@ def drives_and_eds(joints, settings: CanSettings, dt: float):
 def open_cia402(joints, settings: CanSettings, dt: float, rate: float | None = None):
     """A started CiA 402 master on a bus of its own (every drive in operation enabled). ``rate``
     [Hz], when paced: a bus with a bit rate must carry it (checked before the bus opens)."""
-    from .cia402 import Cia402Master, bus_budget
+    from .cia402 import RPDO_BYTES, Cia402Master, bus_budget
+    from .eds import maps_velocity_offset
 
-    if rate is not None:
-        bus_budget(len(joints), rate, settings.bus)
     drives, eds = drives_and_eds(joints, settings, dt)
+    if rate is not None:
+        bus_budget(len(joints), rate, settings.bus, rpdo_bytes=RPDO_BYTES + 4 * maps_velocity_offset(eds))
     master = Cia402Master(open_bus(settings.bus), drives, eds, dt)
     try:
         master.start()
