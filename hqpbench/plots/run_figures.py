@@ -44,6 +44,24 @@ def fig6(single: RunFolder, prioritized: RunFolder, out_dir: Path, formats) -> l
     return save(fig, out_dir, "fig6_prioritization", formats, columns)
 
 
+#: the unit of each task type's residual ||f|| (or ||max(0, g)||), for legends
+RESIDUAL_UNITS = {"PositionTask": "m", "OrientationTask": "rad", "PoseTask": "m, rad", "PostureTask": "rad",
+                  "JointLimitTask": "rad", "CollisionTask": "m", "ComPolygonTask": "m", "ComPointTask": "m",
+                  "GazeTask": "m$^2$", "AttractorTask": "m$^2$", "VisionFieldTask": "m"}
+
+
+def _clip_first_step(ax, x, series) -> None:
+    """The first step compiles the solver (tens of ms): clip the axis to the steady cost and say so."""
+    if len(x) < 3 or not series:
+        return
+    steady = max(float(np.percentile(s[1:], 99.5)) for s in series)
+    first = max(float(s[0]) for s in series)
+    if first > 2 * steady > 0:
+        ax.set_ylim(0, 1.6 * steady)
+        ax.annotate(f"step 0: {first:.0f} ms (compiling), clipped", xy=(x[0], 1.55 * steady), fontsize=6,
+                    va="top", ha="left", xytext=(4, 0), textcoords="offset points")
+
+
 def fig7(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     """Cost of preparing and solving the stack per step; saturated inequalities per step."""
     plt = pyplot()
@@ -61,12 +79,13 @@ def fig7(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     top.plot(step, prepare, label="prepare (kinematics, distances, rows)")
     top.plot(step, solve, label="solve")
     top.set_ylabel("time per step [ms]")
-    top.legend(loc="upper right")
+    _clip_first_step(top, step, [prepare, solve])
+    top.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=2, frameon=False, fontsize=6)
     bottom.plot(step, saturated, color="C2")
     bottom.set_ylabel(r"saturated $N_c$")
     bottom.set_xlabel("iteration")
-    bottom.set_title(f"saturated: of {n_collision} collision and {n_limits} joint-limit inequalities "
-                     f"({level.split(':', 1)[1]} level)")
+    bottom.set_title(f"saturated rows of the {level.split(':', 1)[1]} level "
+                     f"({n_collision} collision, {n_limits} joint-limit rows)")
     fig.tight_layout()
     columns = {"step": step, "prepare_ms": prepare, "solve_ms": solve, "saturated": saturated,
                "collision_rows": np.array([n_collision]), "joint_limit_rows": np.array([n_limits])}
@@ -101,10 +120,12 @@ def overview(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     fig, axes = plt.subplots(3, 1, figsize=(COLUMN_WIDTH, 4.6), sharex=True)
     t = run.tasks["t"]
     columns = {"t": t}
+    types = {row.get("task"): row.get("type") for row in run.manifest.get("tasks") or [] if isinstance(row, dict)}
     for name in run.tasks.header[1:]:
-        axes[0].semilogy(t, _positive(run.tasks[name]), label=name)
+        unit = RESIDUAL_UNITS.get(types.get(name))
+        axes[0].semilogy(t, _positive(run.tasks[name]), label=f"{name} [{unit}]" if unit else name)
         columns[f"residual:{name}"] = run.tasks[name]
-    axes[0].set_ylabel("residual (task units)")  # m, m^2 or rad: each task's own, see the legend
+    axes[0].set_ylabel("residual (each task's unit)")  # m, m^2 or rad: given in the legend
     axes[0].legend(fontsize=5, ncol=2, loc="best")
     t_lv = run.levels["t"]
     columns["t_step"] = t_lv
@@ -113,9 +134,12 @@ def overview(run: RunFolder, out_dir: Path, formats) -> list[Path]:
         columns[name] = run.levels[name]
     axes[1].set_ylabel("level optimal value")
     axes[1].legend(fontsize=5, loc="best")
+    parts = []
     for part in (p for p in ("kinematics", "build", "residuals", "solve", "record") if p in run.timing.header):
         axes[2].plot(t_lv[: len(run.timing[part])], run.timing[part] * 1e3, label=part)
         columns[f"{part}_ms"] = run.timing[part] * 1e3
+        parts.append(run.timing[part] * 1e3)
+    _clip_first_step(axes[2], t_lv, parts)
     axes[2].set_ylabel("time per step [ms]")
     axes[2].set_xlabel("time [s]")
     axes[2].legend(fontsize=5, loc="upper right")
