@@ -18,6 +18,7 @@ from hqpbench.tasks import (
     PoseTask,
     PositionTask,
     PostureTask,
+    RepulsionTask,
     TaskLevel,
     VisionFieldTask,
     bounded,
@@ -54,6 +55,8 @@ def _tasks(robot, world):
         AttractorTask(robot, "r_hand", target, GAIN),
         VisionFieldTask(robot, "r_hand", 0.14, GAIN),
         CollisionTask(world, list(robot.description.collision_pairs) + [("HEAD_LINK1_capsule", "bar")], GAIN),
+        RepulsionTask(world, list(robot.description.collision_pairs) + [("HEAD_LINK1_capsule", "bar")], GAIN,
+                      d_act=0.3),
         JointLimitTask(robot, GAIN),
         ComPolygonTask(robot, GAIN),
         ComPointTask(robot, GAIN, target=[0.02, 0.01]),
@@ -214,3 +217,41 @@ def test_margins_are_the_room_left_before_the_closest_bound(robot, world):
         expected = d - 0.14 if 0 <= s <= 2.0 else None
         assert (np.isnan(field.margin()) if expected is None else field.margin() == pytest.approx(expected))
     assert np.isnan(PositionTask(robot, "r_hand", [0.5, 0, 1], GAIN).margin())  # equality tasks have none
+
+
+def test_repulsion_rows_prescribe_the_separation_speed_of_the_pairs_inside_d_act(robot, world):
+    """Active pairs (d < d_act): the row is -grad_d and b = -lambda (d_act - d), so the solved
+    qdot moves d at +lambda (d_act - d), pushing it apart; inactive pairs give 0 = 0."""
+    robot.update(robot.half_sitting())
+    pairs = list(robot.description.collision_pairs)
+    d = CollisionTask(world, pairs, GAIN).distances()
+    d_act = float(np.median(d))  # half the pairs inside
+    task = RepulsionTask(world, pairs, GAIN, d_act=d_act)
+    rows = task.compute()
+    active = d < d_act
+    assert 0 < active.sum() < len(pairs)
+    assert np.abs(rows.A[~active]).max() == 0 and np.abs(rows.b[~active]).max() == 0
+    qdot = np.linalg.lstsq(rows.A[active], rows.b[active], rcond=None)[0]
+    gradient = CollisionTask(world, pairs, GAIN).proximities().gradient
+    np.testing.assert_allclose(gradient[active] @ qdot, GAIN * (d_act - d[active]), rtol=1e-6, atol=1e-9)
+
+
+def test_the_normalised_attractor_row_is_the_exact_row_scaled_by_one_over_k_distance(robot):
+    """Same equation, divided by K |p_h - p_t| > 0: A by central differences of P_a, b the
+    clipped feedback over K |.|, capped by max_speed and by lambda |.|."""
+    rng = np.random.default_rng(3)
+    q = random_configuration(robot, rng, margin=0.2)
+    q[:6] = robot.half_sitting()[:6]
+    robot.update(q)
+    hand = robot.frame_position("r_hand")
+    for offset, max_speed in ((0.5, None), (0.5, 0.05), (0.1, None), (0.002, None)):
+        target = hand + [offset, 0.0, 0.0]
+        exact = AttractorTask(robot, "r_hand", target, GAIN, stiffness=0.02, lower=2.5e-5, upper=1e-3)
+        task = AttractorTask(robot, "r_hand", target, GAIN, stiffness=0.02, lower=2.5e-5, upper=1e-3, normalize=True,
+                             max_speed=max_speed)
+        scale = 0.02 * offset
+        fd = fd_jacobian(robot, q, task.error)
+        np.testing.assert_allclose(task.compute().A * scale, fd, atol=FD_TOL * max(1.0, np.abs(fd).max()))
+        speed = -exact.compute().b[0] / scale
+        speed = min(speed, GAIN * offset, max_speed or np.inf)
+        assert task.compute().b[0] == pytest.approx(-speed)

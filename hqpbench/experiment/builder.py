@@ -24,6 +24,7 @@ from ..tasks import (
     PoseTask,
     PositionTask,
     PostureTask,
+    RepulsionTask,
     Task,
     TaskLevel,
     VisionFieldTask,
@@ -78,11 +79,13 @@ def make_task(spec: TaskSpec, model: RobotModel, world: CollisionWorld) -> Task:
         return GazeTask(model, p["target"], p["gain"], p["max_rate"], p["axis_length"], name=name)
     if spec.type == "attractor":
         return AttractorTask(model, p["frame"], p["target"], p["gain"], p["stiffness"], p["lower"], p["upper"],
-                             name=name)
+                             name=name, normalize=p["normalize"], max_speed=p["max_speed"])
     if spec.type == "vision_field":
         return VisionFieldTask(model, p["frame"], p["radius"], p["gain"], p["epsilon"], p["length"], name=name)
     if spec.type == "collision":
         return CollisionTask(world, _collision_pairs(spec, model, world), p["gain"], p["d_min"], name=name)
+    if spec.type == "repulsion":
+        return RepulsionTask(world, _collision_pairs(spec, model, world), p["gain"], p["d_act"], name=name)
     if spec.type == "joint_limits":
         return JointLimitTask(model, p["gain"], p["margin"], name=name)
     if spec.type == "com":

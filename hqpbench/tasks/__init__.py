@@ -12,12 +12,14 @@ from .joint_limit_task import JointLimitTask
 from .orientation_task import OrientationTask, PoseTask
 from .position_task import PositionTask
 from .posture_task import PostureTask
+from .repulsion_task import RepulsionTask
 from .stack_builder import TaskLevel, build_levels
 from .vision_field_task import VisionFieldTask
 
 __all__ = [
     "AttractorTask",
     "CollisionTask",
+    "RepulsionTask",
     "ComPointTask",
     "ComPolygonTask",
     "GazeTask",
