@@ -50,6 +50,9 @@ class LevelSolveError(HQPBenchError, RuntimeError):
             f"status {status!r}"
         )
 
+    def __reduce__(self):  # pickled by process pools: rebuild from the constructor's arguments
+        return type(self), (self.level_index, self.level_name, self.status, self.solver, self.data)
+
 
 class InputFileError(HQPBenchError, ValueError):
     """A file given by the user is unreadable or does not follow its schema.
@@ -66,6 +69,9 @@ class InputFileError(HQPBenchError, ValueError):
         where = f"{path}: {key}: " if key else f"{path}: "
         text = where + message
         super().__init__(text if len(text) <= self.MAX_CHARS else text[: self.MAX_CHARS - 3] + "...")
+
+    def __reduce__(self):  # pickled by process pools: rebuild from the constructor's arguments
+        return type(self), (self.path, self.key, self.message)
 
 
 class RobotModelError(HQPBenchError, ValueError):

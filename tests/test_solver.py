@@ -292,3 +292,16 @@ def test_scaled_stacks_have_the_stated_sizes_and_are_solved_alike():
     a = HierarchicalSolver(backend="cvxpy").solve(stack).x
     b = HierarchicalSolver(backend="direct").solve(stack).x
     np.testing.assert_allclose(a, b, atol=1e-7)
+
+
+def test_errors_with_their_own_arguments_survive_pickling():
+    """A process pool sends a worker's exception back pickled; these two once failed to unpickle
+    (their constructors take more than a message), which broke the pool instead of the run."""
+    import pickle
+
+    from hqpbench.exceptions import InputFileError, LevelSolveError
+
+    for exc in (InputFileError("a.yaml", "levels[0].rho", "expected a number >= 0"),
+                LevelSolveError(1, "gaze", "infeasible", "daqp", {"H": [1.0]})):
+        again = pickle.loads(pickle.dumps(exc))
+        assert type(again) is type(exc) and str(again) == str(exc) and vars(again) == vars(exc)
