@@ -121,7 +121,7 @@ def test_a_changed_parameter_value_is_a_new_variant_on_resume(tmp_path):
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_signal_leaves_a_consistent_folder_that_resume_completes(tmp_path, sig):
-    path = sweep_file(tmp_path, steps=400, gains=(0.3, 0.4, 0.5), rhos=(0.1,))
+    path = sweep_file(tmp_path, steps=1500, gains=(0.3, 0.4, 0.5), rhos=(0.1,))
     proc = subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "sweep", str(path), "--workers", "2", "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     out_dir = tmp_path / "out"
