@@ -7,9 +7,11 @@
 # - held: the time until the vision-field residual first exceeds 1e-4 m (the hand enters the
 #   field); maximised.
 # - reach: the attractor's potential P_a at the end of the 30 s; "converged fully" is
-#   P_a <= 2e-5 m^2 (hand within about 4.5 cm of the object, the hand-tuned run ends at 1.2e-5).
+#   P_a <= 1e-8 m^2 (the hand within 1 mm of the object; the hand-tuned run ends at 2.5e-13,
+#   5 micrometres).
 # - shaky: the total variation of qdot, sum over steps of |qdot_k+1 - qdot_k| [rad/s]: how much
-#   the command jumps; the hand-tuned run has 0.50, the constraint allows 0.60.
+#   the command jumps (the study's total_variation of all qdot columns); the hand-tuned run has
+#   0.66, the constraint allows 1.0.
 # The first trial is the experiment's own (hand-tuned) values; the direct backend gives the same
 # outcome as cvxpy here, a little faster.
 name: tune_scenario2
@@ -17,7 +19,7 @@ description: Scenario 2 gains, rho and epsilon, tuned so that the vision field h
 experiment: scenario2.yaml
 set: {solver.backend: direct}
 parameters:
-  levels[0].rho: {range: [5.0e-4, 2.0e-2], log: true}             # attractor level
+  levels[0].rho: {range: [0.01, 1.0], log: true}                   # attractor level
   levels[0].tasks[0].gain: {range: [0.1, 2.0], log: true}          # lambda_1
   levels[2].rho: {range: [0.01, 1.0], log: true}                   # vision-field level
   levels[2].tasks[0].gain: {range: [0.1, 2.0], log: true}          # lambda_3
@@ -30,8 +32,8 @@ metrics:
 objectives:
   - {metric: held, direction: maximize}
 constraints:
-  - {metric: reach, max: 2.0e-5}
-  - {metric: shaky, max: 0.6}
+  - {metric: reach, max: 1.0e-8}
+  - {metric: shaky, max: 1.0}
 trials: 60
 batch: 2
 seed: 0

@@ -7,6 +7,7 @@ loop (ARCHITECTURE.md); this module is the one place that does both.
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -14,12 +15,14 @@ from . import illustrations
 from .exceptions import HQPBenchError, RunFolderError
 from .experiment import ExperimentConfig, load_experiment, run_experiment
 from .experiment.manifest import package_versions, source_digest
-from .plots.figures import PAPER_EXPERIMENTS, plot_illustrations, plot_runs
+from .plots.figures import FOIL_EXPERIMENT, PAPER_EXPERIMENTS, plot_illustrations, plot_runs
+from .plots.outcomes import write_outcomes
 from .run_folder import RunFolder
 from .view import write_view
 from .view.video import write_video
 
 log = logging.getLogger(__name__)
+VARIANT_FOLDERS = ("variants", "paper_values")  # beside the paper's experiments, run by hqpbench paper too
 
 
 def reusable_run(runs_dir: Path, config: ExperimentConfig) -> Path | None:
@@ -45,27 +48,39 @@ def reusable_run(runs_dir: Path, config: ExperimentConfig) -> Path | None:
 def make_paper(experiments_dir: str | Path = "experiments", runs_dir: str | Path = "runs",
                out_dir: str | Path = "plots", formats=("pdf", "png"), rerun: bool = False,
                report: Callable[[str], None] | None = None, videos: bool = True) -> list[Path]:
-    """Every figure; with ``videos`` also the viewer pages and videos of both scenarios
-    (Scenario 1 prioritized beside single level) and the README's GIF."""
+    """Every figure; the outcomes of the paper's experiments, of the variants (ablations, the
+    potential-field foil, the CoM relaxation) and of the paper's own values where hqpbench
+    differs (``outcomes.md``); with ``videos`` also the viewer pages and videos of both
+    scenarios (Scenario 1 prioritized beside single level) and the README's GIF."""
+    started = time.monotonic()
     runs_dir, report = Path(runs_dir), report or log.info
-    runs = []
-    for name in PAPER_EXPERIMENTS:
-        config = load_experiment(Path(experiments_dir) / f"{name}.yaml")
-        path = None if rerun else reusable_run(runs_dir, config)
-        if path is None:
-            result = run_experiment(config, out_dir=runs_dir)
-            if result.status != "completed":
-                first = (result.error or "").splitlines()[0] if result.error else result.status
-                raise PaperRunError(f"{name}: the run {result.status} ({first}); its folder is {result.path}")
-            path = result.path
-            report(f"ran {name}: {path}")
-        else:
-            report(f"reused {name}: {path}")
-        runs.append(path)
-    written = plot_runs(runs, out_dir, formats, report) + plot_illustrations(illustrations.compute(), out_dir, formats)
+    experiments_dir = Path(experiments_dir)
+    runs = [_run_or_reuse(experiments_dir / f"{name}.yaml", runs_dir, rerun, report) for name in PAPER_EXPERIMENTS]
+    others = [_run_or_reuse(path, runs_dir, rerun, report)
+              for folder in VARIANT_FOLDERS for path in sorted((experiments_dir / folder).glob("*.yaml"))]
+    foil = [p for p in others if RunFolder.open(p).name == FOIL_EXPERIMENT]
+    written = plot_runs(runs + foil, out_dir, formats, report, overviews=runs)
+    written += plot_illustrations(illustrations.compute(), out_dir, formats)
+    written += write_outcomes(runs + others, Path(out_dir))
     if videos:
         written += _motion(dict(zip(PAPER_EXPERIMENTS, runs)), Path(out_dir), report)
+    report(f"hqpbench paper: {len(runs) + len(others)} experiments, {len(written)} files in "
+           f"{time.monotonic() - started:.0f} s")
     return written
+
+
+def _run_or_reuse(path: Path, runs_dir: Path, rerun: bool, report: Callable[[str], None]) -> Path:
+    config = load_experiment(path)
+    found = None if rerun else reusable_run(runs_dir, config)
+    if found is not None:
+        report(f"reused {config.name}: {found}")
+        return found
+    result = run_experiment(config, out_dir=runs_dir)
+    if result.status != "completed":
+        first = (result.error or "").splitlines()[0] if result.error else result.status
+        raise PaperRunError(f"{config.name}: the run {result.status} ({first}); its folder is {result.path}")
+    report(f"ran {config.name}: {result.path}")
+    return result.path
 
 
 def _motion(runs: dict[str, Path], out_dir: Path, report: Callable[[str], None]) -> list[Path]:

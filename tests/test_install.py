@@ -56,8 +56,8 @@ def test_the_wheel_carries_the_robots_and_the_experiments(installed):
     for path in (ROOT / "robots").rglob("*"):
         if path.suffix in (".urdf", ".yaml"):
             assert f"hqpbench/_robots/{path.relative_to(ROOT / 'robots').as_posix()}" in names
-    for path in (ROOT / "experiments").glob("*.yaml"):
-        assert f"hqpbench/_experiments/{path.name}" in names
+    for path in [*(ROOT / "experiments").glob("*.yaml"), *(ROOT / "experiments").glob("*/*.yaml")]:
+        assert f"hqpbench/_experiments/{path.relative_to(ROOT / 'experiments').as_posix()}" in names
     assert "hqpbench/data/hrp2_standin.dbc" in names
     packages = {p.parent.relative_to(ROOT).as_posix() for p in (ROOT / "hqpbench").rglob("__init__.py")}
     assert all(f"{package}/__init__.py" in names for package in packages)

@@ -193,3 +193,32 @@ def test_the_target_mark_sits_on_the_rendered_target(runs):
     assert len(rows) > 20
     assert cols.min() <= u <= cols.max() + 1 and rows.min() <= v <= rows.max() + 1
     assert abs(u - (cols.min() + cols.max() + 1) / 2) < 2 and abs(v - (rows.min() + rows.max() + 1) / 2) < 2
+
+
+def test_outcomes_are_what_the_robot_model_says_of_the_stored_configurations(runs):
+    """plots/outcomes.md in the paper's terms, from the recorded frames; checked against forward
+    kinematics of the stored q by the robot layer: the hand's final distance to its target, and
+    the gaze angle between the camera's optical axis and the direction of the object."""
+    from hqpbench.plots.outcomes import gaze_angles, outcomes
+    from hqpbench.robot import load_robot
+
+    run = RunFolder.open(runs["scenario1_prioritized"])
+    row = outcomes(run)
+    robot = load_robot("hrp2_standin")
+    try:
+        q = run.q.data[:, 1:]
+        robot.update(q[-1], check_limits=False)
+        target = np.asarray(run.scene["targets"][0]["position"])
+        assert row["reaching: final distance [m]"] == pytest.approx(
+            np.linalg.norm(robot.frame_position("r_hand") - target), abs=1e-6)  # float32 poses
+        gaze = run.scene["gaze"][0]
+        angles = gaze_angles(run)
+        for k in (0, len(q) // 2, len(q) - 1):
+            robot.update(q[k], check_limits=False)
+            origin, rotation = robot.frame_pose(gaze["camera"])
+            axis = rotation @ np.asarray(gaze["axis"])
+            to = (np.asarray(gaze["target"]) - origin) / np.linalg.norm(np.asarray(gaze["target"]) - origin)
+            assert angles[k] == pytest.approx(np.degrees(np.arccos(np.clip(axis @ to, -1, 1))), abs=1e-3)
+    finally:
+        robot.close()
+    assert row["gaze: final [deg]"] == pytest.approx(angles[-1])

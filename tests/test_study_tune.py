@@ -127,7 +127,7 @@ def test_the_shipped_tuning_improves_on_the_hand_tuned_scenario_2(tmp_path):
     (best,) = result.best
     assert best["values"][0] > float(first["held"]) + 1.0  # at least a second longer
     winner = next(r for r in rows if int(r["number"]) == best["number"])
-    assert float(winner["reach"]) <= 2e-5 and float(winner["shaky"]) <= 0.6
+    assert float(winner["reach"]) <= 1e-8 and float(winner["shaky"]) <= 1.0
     assert not math.isnan(float(winner["held"]))
     assert (result.path / "figures" / "history.png").is_file()
 

@@ -21,6 +21,7 @@ from . import illustrations, run_figures
 from .snapshots import fig5_frames, fig8_frames, snapshots
 
 PAPER_EXPERIMENTS = ("scenario1_prioritized", "scenario1_single_level", "scenario2")
+FOIL_EXPERIMENT = "scenario1_potential_field"  # experiments/variants/: the paper's Sec. I alternative
 log = logging.getLogger(__name__)
 
 
@@ -36,14 +37,17 @@ def open_runs(run_dirs, report: Callable[[str], None] | None = None) -> list[Run
 
 
 def plot_runs(run_dirs, out_dir: str | Path, formats=("pdf", "png"),
-              report: Callable[[str], None] | None = None) -> list[Path]:
-    """Every figure the runs make, from their folders only."""
+              report: Callable[[str], None] | None = None, overviews=None) -> list[Path]:
+    """Every figure the runs make, from their folders only; an overview of each run (of those
+    in ``overviews`` only, when given)."""
     out_dir = Path(out_dir)
     runs = open_runs(run_dirs, report)
     by_name = {run.name: run for run in runs}  # the last folder given wins for a name
     written = []
+    wanted = None if overviews is None else {Path(p).resolve() for p in overviews}
     for run in runs:
-        written += run_figures.overview(run, out_dir, formats)
+        if wanted is None or run.path.resolve() in wanted:
+            written += run_figures.overview(run, out_dir, formats)
     prioritized, single, scenario2 = (by_name.get(n) for n in PAPER_EXPERIMENTS)
     if prioritized is not None:
         written += snapshots(fig5_frames(prioritized, single), out_dir, formats, "fig5_scenario1_snapshots",
@@ -55,6 +59,8 @@ def plot_runs(run_dirs, out_dir: str | Path, formats=("pdf", "png"),
         written += snapshots(fig8_frames(scenario2), out_dir, formats, "fig8_scenario2_snapshots",
                              "Scenario 2: reaching while keeping the hand out of the vision field")
         written += run_figures.fig9(scenario2, out_dir, formats)
+    if prioritized is not None and by_name.get(FOIL_EXPERIMENT) is not None:
+        written += run_figures.foil(prioritized, by_name[FOIL_EXPERIMENT], out_dir, formats)
     return written
 
 

@@ -44,10 +44,43 @@ def fig6(single: RunFolder, prioritized: RunFolder, out_dir: Path, formats) -> l
     return save(fig, out_dir, "fig6_prioritization", formats, columns)
 
 
+def foil(hqp: RunFolder, field: RunFolder, out_dir: Path, formats) -> list[Path]:
+    """The paper's Section I foil: collision avoidance as inequalities (the hierarchy) against a
+    repulsive potential field written as an equality task; the reach, and how close the arm
+    comes to the bars."""
+    plt = pyplot()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH, 3.4), sharex=True)
+    columns = {}
+    for run, label, style in ((hqp, "inequalities (HQP)", "-"), (field, "potential field (equality)", "--")):
+        t = run.tasks["t"]
+        reach = _task(run, "reaching")
+        top.semilogy(t, _positive(reach), style, label=label)
+        names, pairs = run.pairs()
+        arm = [i for i, n in enumerate(names) if "ARM" in n and "bar" in n]
+        closest = pairs[:, arm, 0].min(axis=1) if arm else np.full(len(t), np.nan)
+        bottom.plot(t, closest, style, label=label)
+        key = "hqp" if run is hqp else "field"
+        columns.update({f"{key}:t": t, f"{key}:reaching": reach, f"{key}:arm_bar_distance": closest})
+    d_min = next((c.get("d_min") for c in hqp.config.get("constraints", []) if c.get("type") == "collision"), None)
+    d_act = next((c.get("d_act") for c in field.config.get("constraints", []) if c.get("type") == "repulsion"), None)
+    for value, text in ((d_min, "d_min"), (d_act, "d_act")):
+        if value is not None:
+            bottom.axhline(value, color="0.5", lw=0.6, ls=":")
+            bottom.annotate(text, xy=(0, value), xytext=(2, 2), textcoords="offset points", fontsize=6)
+    top.set_ylabel(r"reaching $\|p_h - p_t\|$ [m]")
+    top.legend(loc="lower left", fontsize=6)
+    top.set_title("Scenario 1: collision avoidance as inequalities or as a potential field")
+    bottom.set_ylabel("arm to bars [m]")
+    bottom.set_xlabel("time [s]")
+    bottom.set_ylim(0, 0.15)
+    fig.tight_layout()
+    return save(fig, out_dir, "foil_potential_field", formats, columns)
+
+
 #: the unit of each task type's residual ||f|| (or ||max(0, g)||), for legends
 RESIDUAL_UNITS = {"PositionTask": "m", "OrientationTask": "rad", "PoseTask": "m, rad", "PostureTask": "rad",
                   "JointLimitTask": "rad", "CollisionTask": "m", "ComPolygonTask": "m", "ComPointTask": "m",
-                  "GazeTask": "m$^2$", "AttractorTask": "m$^2$", "VisionFieldTask": "m"}
+                  "GazeTask": "m$^2$", "AttractorTask": "m$^2$", "VisionFieldTask": "m", "RepulsionTask": "m"}
 
 
 def _clip_first_step(ax, x, series) -> None:
