@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from study_files import SCENARIO1, series_bytes, sweep_file, write
 
 from hqpbench.experiment import load_experiment, run_experiment
@@ -167,3 +168,19 @@ def test_a_bad_sweep_file_is_one_line_and_exit_2_before_anything_runs(tmp_path, 
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and str(path) in lines[0] and key in lines[0] and message in lines[0], lines
     assert not (tmp_path / "out").exists()
+
+
+def test_a_relative_output_dir_is_the_working_directorys_not_the_files(tmp_path):
+    """As an experiment's output.dir: a shipped study run by name from an installed package must
+    not write beside its file, inside the package."""
+    folder = tmp_path / "files"
+    folder.mkdir()
+    path = sweep_file(folder, steps=5, gains=(0.3,), rhos=(0.1,))
+    doc = yaml.safe_load(path.read_text())
+    doc["output"] = {"dir": "my-sweeps"}
+    path.write_text(yaml.safe_dump(doc))
+    work = tmp_path / "work"
+    work.mkdir()
+    done = _cli("sweep", str(path), "--workers", "1", "--quiet", cwd=work)
+    assert done.returncode == 0, done.stderr
+    assert len(list((work / "my-sweeps").iterdir())) == 1 and not (folder / "my-sweeps").exists()

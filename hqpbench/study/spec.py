@@ -127,12 +127,13 @@ def _common(path: Path, kind: str, keys: tuple[str, ...], need_num: bool) -> tup
     if clash:
         raise root["set"].error(f"{clash[0]} is both set and a parameter; remove one", root["set"].child_key(clash[0]))
     found = metrics(root["metrics"])
-    output = str((path.parent / "sweeps").resolve()) if kind == "sweep" else str((path.parent / "tunes").resolve())
+    # relative to the working directory, as an experiment's output.dir: a shipped study run by
+    # name must not write into the installed package
+    output = str(Path("sweeps" if kind == "sweep" else "tunes").resolve())
     if root.has("output"):
         node = root["output"].mapping(("dir",))
         if node.has("dir"):
-            out = Path(node["dir"].string(max_length=4096))
-            output = str(out if out.is_absolute() else (path.parent / out).resolve())
+            output = str(Path(node["dir"].string(max_length=4096)).resolve())
     common = dict(path=str(path), kind=kind, data=raw, name=root.get("name", path.stem).string(max_length=100),
                   description=root.get("description", "").string(), experiment=str(resolved), fixed=fixed,
                   parameters=params, metrics=found, output_dir=output, engine=_engine(root.get("engine")),
