@@ -155,3 +155,26 @@ def test_a_panda_page_embeds_its_collision_meshes_triangle_for_triangle(tmp_path
         assert index.shape == (sum(len(f) - 2 for f in faces), 3)  # fans of each polygon
         assert decode(embedded["mesh"]["positions"]).shape == (vertices, 3)
         assert 0 <= index.min() and index.max() < vertices
+
+
+def test_a_run_recorded_before_the_pairs_stream_is_still_drawn(runs, tmp_path):
+    """A folder of the format without per-pair distances (made before they were recorded): the
+    page draws it, with no pair segments and no closest-pair plot, instead of refusing it."""
+    import json
+    import shutil
+
+    old = tmp_path / runs["single"].name
+    shutil.copytree(runs["single"], old)
+    manifest = json.loads((old / "manifest.json").read_text())
+    # no pairs stream, no pairs in scene.json (so no checksum of the rewritten scene.json either)
+    del manifest["series"]["pairs"], manifest["files"]["series/pairs.bin"], manifest["files"]["scene.json"]
+    (old / "manifest.json").write_text(json.dumps(manifest))
+    (old / "series" / "pairs.bin").unlink()
+    scene = json.loads((old / "scene.json").read_text())
+    del scene["pairs"]
+    (old / "scene.json").write_text(json.dumps(scene))
+    data = page_data(write_view([old], tmp_path / "old.html"))["runs"][0]
+    assert data["pairs"] is None and data["scene"]["pairs"] == []
+    titles = [p["title"] for p in data["plots"]]
+    assert "closest collision pair" not in titles and "task residuals" in titles
+    assert decoded_poses(data, "shapes").shape[0] == len(RunFolder.open(old).q.data)
