@@ -222,6 +222,10 @@ def test_a_sweep_page_lists_its_rows_and_opens_a_rows_run(browser, tmp_path):
         page.ready()
         labels = page.page.locator(".run-label")
         assert labels.count() == 2 and rows[0]["id"] in labels.nth(1).inner_text()
+        box = page.page.locator("#scene").bounding_box()
+        for fx in (0.2, 0.5, 0.8):  # hovering the rebuilt stage: its tooltip is still there
+            page.page.mouse.move(box["x"] + fx * box["width"], box["y"] + 0.5 * box["height"])
+        page.page.wait_for_timeout(100)
         assert page.errors == [] and page.refused == []
     finally:
         page.close()

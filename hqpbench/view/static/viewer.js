@@ -525,7 +525,7 @@ class StudyTable {
     for (const tr of document.querySelectorAll("#study-table tbody tr")) {
       tr.classList.toggle("open", this.open.includes(tr.dataset.id));
     }
-    document.getElementById("stage").innerHTML = "";
+    document.getElementById("stage").innerHTML = "<div id=\"tooltip\"></div>";  // the tooltip lives in the stage
     document.getElementById("plots").innerHTML = "";
     document.getElementById("viewer").style.display = "";
     delete document.body.dataset.ready;
