@@ -515,12 +515,15 @@ def _emulate_drives(joints, settings, dt, fault, duration, cycles, idle_timeout)
 @click.option("-o", "--output", type=click.Path(dir_okay=False), default=None, help="Write here (default: stdout).")
 @click.option("--velocity-offset", is_flag=True,
               help="Map the velocity offset 0x60B1 into RPDO1 after the target: the master then sends qdot too.")
-def eds(robot: str, dt: float, output: str | None, velocity_offset: bool) -> None:
+@click.option("--heartbeat-ms", type=click.IntRange(1, 65535), default=100, show_default=True,
+              help="Producer heartbeat time 0x1017 [ms]; the master stops the stream after 3 silent periods.")
+def eds(robot: str, dt: float, output: str | None, velocity_offset: bool, heartbeat_ms: int) -> None:
     """Write the EDS of a robot's CiA 402 drives (CSP), with its joint table and default units."""
     from .can.eds import default_drives, eds_text
     from .robot import actuated_joints
 
-    text = eds_text(robot, default_drives(actuated_joints(robot)[0]), dt, velocity_offset=velocity_offset)
+    text = eds_text(robot, default_drives(actuated_joints(robot)[0]), dt, velocity_offset=velocity_offset,
+                    heartbeat_ms=heartbeat_ms)
     if output is None:
         click.echo(text, nl=False)
     else:

@@ -336,3 +336,17 @@ def test_a_file_that_is_not_a_csp_eds_is_one_line_naming_it(run, tmp_path, text)
                           timeout=120)
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert str(eds) in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_the_heartbeat_period_is_the_eds_own_and_supervised_as_such(trajectory, tmp_path):
+    """0x1017 from the EDS (hqpbench eds --heartbeat-ms): the master gives every drive that
+    producer time and counts silence in its periods, as its message says."""
+    eds = tmp_path / "slow.eds"
+    eds.write_text(eds_text("robot", default_drives(trajectory.joints), trajectory.dt, heartbeat_ms=250))
+    settings = CanSettings(bus=BusConfig("virtual", f"cia402-{uuid.uuid4().hex[:8]}"), profile="cia402", eds=str(eds))
+    with drives_beside(trajectory.joints, settings, trajectory.dt, fault=(5, 2, "heartbeat")) as drives:
+        with open_cia402(trajectory.joints, settings, trajectory.dt) as master:
+            assert set(master.heartbeat_ms.values()) == {250}
+            assert {d.node.sdo[0x1017].raw for d in drives.drives.values()} == {250}  # written by SDO
+            with pytest.raises(DriveError, match=r"node 5 \(joint .*\): no heartbeat for .* \(producer time 250 ms\)"):
+                master.replay(trajectory, cycles=400, speed=1.0)  # 4 s at dt = 10 ms

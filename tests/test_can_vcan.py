@@ -131,15 +131,23 @@ def test_cia402_over_vcan0_to_drives_in_a_second_process(tmp_path):
     per cycle, every target within one increment of the run's position."""
     from test_can_cia402 import assert_rpdo_stream
 
+    from hqpbench.can.eds import default_drives, eds_text
+
     run = _short_run(tmp_path)
+    # heartbeats every second (3 s of silence stop the stream): the VM's emulated CPU once stalled
+    # the 28 emulated drives for 0.34 s, past the default 3 x 100 ms, though nothing was wrong
+    eds = tmp_path / "vm.eds"
+    eds.write_text(eds_text("robot", default_drives(JointTrajectory.from_run(run).joints), 0.01, heartbeat_ms=1000))
     with _candump(tmp_path) as dump:
-        drives = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--profile", "cia402", "--interface",
-                                       "socketcan", "--channel", "vcan0", "--cycles", str(STEPS), "--duration", "1200"),
+        drives = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--profile", "cia402", "--eds", str(eds),
+                                       "--interface", "socketcan", "--channel", "vcan0", "--cycles", str(STEPS),
+                                       "--duration", "1200"),
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
         ready = drives.stderr.readline()
         assert "CiA 402 drive emulator for 28 joints" in ready, ready + drives.stderr.read()
-        master = subprocess.run(_cli("stream", str(run), "--profile", "cia402", "--interface", "socketcan",
-                                     "--channel", "vcan0", "--speed", "0.5"), capture_output=True, text=True, cwd=ROOT,
+        master = subprocess.run(_cli("stream", str(run), "--profile", "cia402", "--eds", str(eds), "--interface",
+                                     "socketcan", "--channel", "vcan0", "--speed", "0.5"), capture_output=True,
+                                text=True, cwd=ROOT,
                                 timeout=1200)
         assert master.returncode == 0, master.stderr
         out, err = drives.communicate(timeout=1200)  # the VM's emulated CPU makes 28 nodes' SDO start-up slow

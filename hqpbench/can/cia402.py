@@ -136,6 +136,15 @@ class CanopenPeer:
         self.close()
 
 
+def _heartbeat_of(node) -> int:
+    """[ms] the producer heartbeat time of a node's object dictionary (0x1017), else the default."""
+    try:
+        value = int(node.object_dictionary[0x1017].default or 0)
+    except (KeyError, TypeError, ValueError):
+        value = 0
+    return value if value > 0 else HEARTBEAT_MS
+
+
 class Cia402Master(CanopenPeer):
     """Drives one CiA 402 node per joint over ``bus`` (``close`` shuts the bus down when owned)."""
 
@@ -145,6 +154,8 @@ class Cia402Master(CanopenPeer):
         self.drives, self.dt = drives, dt
         self.state_timeout = state_timeout
         self.nodes = [self.network.add_node(d.node_id, eds) for d in drives]
+        # the producer heartbeat time each drive is given and supervised with: the EDS's 0x1017
+        self.heartbeat_ms = {d.node_id: _heartbeat_of(node) for d, node in zip(drives, self.nodes)}
         self.stats = Cia402Stats()
         self._lock = threading.Lock()
         self._answers: dict[int, int] = {}  # node id -> SYNC count it last answered
@@ -169,7 +180,7 @@ class Cia402Master(CanopenPeer):
                 exponent = -3 if self.dt >= 1e-3 else -6
                 node.sdo[0x60C2][1].raw = int(round(self.dt / 10**exponent))
                 node.sdo[0x60C2][2].raw = exponent
-                node.sdo[0x1017].raw = HEARTBEAT_MS
+                node.sdo[0x1017].raw = self.heartbeat_ms[drive.node_id]
                 node.rpdo.read(from_od=True)
                 # the EDS's own RPDO1 map says whether the drive takes a velocity offset
                 offset = any(v.index == 0x60B1 for v in node.rpdo[1].map)
@@ -242,13 +253,13 @@ class Cia402Master(CanopenPeer):
         """Raise DriveError if a drive faulted or its heartbeat stopped."""
         if self._problem is not None:
             raise DriveError(self._problem)
-        limit = HEARTBEAT_LOSS * HEARTBEAT_MS / 1000.0
         now = time.monotonic()
         for drive in self.drives:
+            period = self.heartbeat_ms[drive.node_id]
             silent = now - self._heartbeat[drive.node_id]
-            if silent > limit:
+            if silent > HEARTBEAT_LOSS * period / 1000.0:
                 raise DriveError(f"node {drive.node_id} (joint {drive.joint}): no heartbeat for {silent:.2f} s "
-                                 f"(producer time {HEARTBEAT_MS} ms)")
+                                 f"(producer time {period} ms)")
 
     # -- streaming -------------------------------------------------------------------------------
     def send_step(self, step: int, positions, velocities=None, pacer=None) -> None:

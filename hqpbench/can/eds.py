@@ -71,9 +71,14 @@ def _record(index: int, name: str, members: list[tuple[str, int, str, object]]):
 U8, U16, U32, I8, I32 = 0x0005, 0x0006, 0x0007, 0x0002, 0x0004
 
 
-def eds_text(robot: str, drives: list[JointDrive], dt: float, velocity_offset: bool = False) -> str:
+def eds_text(robot: str, drives: list[JointDrive], dt: float, velocity_offset: bool = False,
+             heartbeat_ms: int = HEARTBEAT_MS) -> str:
     """The EDS of the robot's drives; ``dt`` [s] is the default interpolation period (0x60C2);
-    ``velocity_offset`` maps 0x60B1 after the target in RPDO1 (the master then sends qdot too)."""
+    ``velocity_offset`` maps 0x60B1 after the target in RPDO1 (the master then sends qdot too);
+    ``heartbeat_ms`` is the producer heartbeat time 0x1017, which the master configures and
+    supervises (3 periods of silence stop the stream)."""
+    if not 1 <= int(heartbeat_ms) <= 65535:
+        raise ValueError(f"heartbeat {heartbeat_ms} ms does not fit 0x1017 (1 to 65535 ms)")
     exponent = -3 if dt >= 1e-3 else -6
     value = int(round(dt / 10**exponent))
     if not 0 < value <= 255:
@@ -97,7 +102,7 @@ def eds_text(robot: str, drives: list[JointDrive], dt: float, velocity_offset: b
     lines += _var(0x1001, "Error register", U8, "ro", 0)
     lines += _record(0x1018, "Identity object", [("Vendor-ID", U32, "ro", 0), ("Product code", U32, "ro", 402),
                                                   ("Revision number", U32, "ro", 1), ("Serial number", U32, "ro", 0)])
-    lines += _var(0x1017, "Producer heartbeat time", U16, "rw", HEARTBEAT_MS)
+    lines += _var(0x1017, "Producer heartbeat time", U16, "rw", int(heartbeat_ms))
     lines += _record(0x1400, "RPDO1 communication parameter", [("COB-ID used by RPDO", U32, "rw", "$NODEID+0x200"),
                                                                ("Transmission type", U8, "rw", 1)])
     rpdo = [("Mapped object 1", U32, "rw", "0x607A0020")]
