@@ -28,15 +28,12 @@ class Scene:
     frame_names: list[str]
     recorder: PoseRecorder  # the shapes, then the frames: one vectorised pass a step
     collision_tasks: tuple = ()  # their closest points are recorded as the pairs stream
+    pair_names: tuple = ()  # "task:A|B" of every pair of those tasks, in their order
 
     def poses(self) -> tuple[np.ndarray, np.ndarray]:
         """(shapes, 7) and (frames, 7) world poses at the model's current configuration."""
         poses = self.recorder.poses()
         return poses[: len(self.shape_names)], poses[len(self.shape_names):]
-
-    @property
-    def pair_names(self) -> list[str]:
-        return [pair["name"] for pair in self.data["pairs"]]
 
     def pair_rows(self) -> np.ndarray:
         """(pairs, 7): distance and both closest points of every collision pair, at the current q
@@ -106,4 +103,4 @@ def build_scene(exp: Experiment) -> Scene:
     }
     return Scene(data, [s.name for s in shapes], frames,
                  PoseRecorder.for_shapes(model, shapes).joined(PoseRecorder.for_frames(model, frames)),
-                 tuple(collision))
+                 tuple(collision), tuple(pair["name"] for pair in pairs))
