@@ -55,10 +55,11 @@ def make_paper(experiments_dir: str | Path = "experiments", runs_dir: str | Path
     started = time.monotonic()
     runs_dir, report = Path(runs_dir), report or log.info
     experiments_dir = Path(experiments_dir)
-    runs = [_run_or_reuse(experiments_dir / f"{name}.yaml", runs_dir, rerun, report) for name in PAPER_EXPERIMENTS]
-    others = [_run_or_reuse(path, runs_dir, rerun, report)
-              for folder in VARIANT_FOLDERS for path in sorted((experiments_dir / folder).glob("*.yaml"))]
-    foil = [p for p in others if RunFolder.open(p).name == FOIL_EXPERIMENT]
+    runs = [_run_or_reuse(experiments_dir / f"{name}.yaml", runs_dir, rerun, report)[1] for name in PAPER_EXPERIMENTS]
+    named = [_run_or_reuse(path, runs_dir, rerun, report)
+             for folder in VARIANT_FOLDERS for path in sorted((experiments_dir / folder).glob("*.yaml"))]
+    others = [path for _, path in named]
+    foil = [path for name, path in named if name == FOIL_EXPERIMENT]
     written = plot_runs(runs + foil, out_dir, formats, report, overviews=runs)
     written += plot_illustrations(illustrations.compute(), out_dir, formats)
     written += write_outcomes(runs + others, Path(out_dir))
@@ -69,18 +70,19 @@ def make_paper(experiments_dir: str | Path = "experiments", runs_dir: str | Path
     return written
 
 
-def _run_or_reuse(path: Path, runs_dir: Path, rerun: bool, report: Callable[[str], None]) -> Path:
+def _run_or_reuse(path: Path, runs_dir: Path, rerun: bool, report: Callable[[str], None]) -> tuple[str, Path]:
+    """(experiment name, completed run folder) of the experiment file at ``path``."""
     config = load_experiment(path)
     found = None if rerun else reusable_run(runs_dir, config)
     if found is not None:
         report(f"reused {config.name}: {found}")
-        return found
+        return config.name, found
     result = run_experiment(config, out_dir=runs_dir)
     if result.status != "completed":
         first = (result.error or "").splitlines()[0] if result.error else result.status
         raise PaperRunError(f"{config.name}: the run {result.status} ({first}); its folder is {result.path}")
     report(f"ran {config.name}: {result.path}")
-    return result.path
+    return config.name, result.path
 
 
 def _motion(runs: dict[str, Path], out_dir: Path, report: Callable[[str], None]) -> list[Path]:
