@@ -181,6 +181,7 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
     """Run EXPERIMENT (a YAML file, or a shipped experiment by name) and write a new run folder."""
     from .experiment import load_experiment, run_experiment
     from .experiment.shipped import experiment_path
+    from .experiment.signals import exit_guard
 
     config = load_experiment(experiment_path(experiment), _overrides(sets))
     live = _live_stream(config, profile=profile, eds=eds, interface=interface, channel=channel, bitrate=bitrate,
@@ -194,8 +195,9 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
                 bar.update(1, info)
 
             try:
-                result = run_experiment(config, out_dir=out_dir, command=sys.argv, on_step=on_step, backend=backend,
-                                        record_stacks=record_stacks)
+                with exit_guard():
+                    result = run_experiment(config, out_dir=out_dir, command=sys.argv, on_step=on_step,
+                                            backend=backend, record_stacks=record_stacks)
             except KeyboardInterrupt as exc:
                 what = getattr(exc, "signal_name", "SIGINT")
                 click.echo(f"\ninterrupted ({what}); the run folder keeps every step computed so far", err=True)
@@ -586,6 +588,7 @@ def _progress_text(item) -> str:
 
 def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: bool):
     from .experiment.shipped import experiment_path
+    from .experiment.signals import exit_guard
     from .study import load_sweep, load_tune, run_sweep
     from .study.tune import run_tune
 
@@ -601,8 +604,9 @@ def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: 
 
         run = run_sweep if kind == "sweep" else run_tune
         try:
-            return spec, run(spec, parent=parent, resume=resume, workers=workers, scheduler=scheduler,
-                             command=sys.argv, on_progress=on_progress)
+            with exit_guard():
+                return spec, run(spec, parent=parent, resume=resume, workers=workers, scheduler=scheduler,
+                                 command=sys.argv, on_progress=on_progress)
         except KeyboardInterrupt as exc:
             click.echo(f"\ninterrupted ({getattr(exc, 'signal_name', 'SIGINT')}); the {kind} folder keeps every "
                        "finished variant; continue it with --resume", err=True)

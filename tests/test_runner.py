@@ -258,6 +258,32 @@ def test_a_second_ctrl_c_during_the_final_write_cannot_corrupt_it(tmp_path, gap)
     assert not list(path.glob(".*.tmp"))
 
 
+def test_ctrl_c_held_down_until_the_process_exits_still_gives_exit_130(tmp_path):
+    """Signals every 2 ms from the first until the process is gone: some land while the folder is
+    written, some after the run's handler is gone (the CLI's last lines, interpreter shutdown).
+    None may turn the clean exit 130 into death by SIGINT or a traceback."""
+    import signal
+    import time
+
+    proc = _start_run(tmp_path)
+    _wait_for_steps(tmp_path, 300)
+    sent = 0
+    while proc.poll() is None and sent < 20000:
+        try:
+            proc.send_signal(signal.SIGINT)
+        except ProcessLookupError:
+            break
+        sent += 1
+        time.sleep(0.002)
+    _, err = proc.communicate(timeout=120)
+    assert sent > 1
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    (path,) = tmp_path.iterdir()
+    run = RunFolder.open(path)
+    assert run.status == "interrupted" and run.steps == run.manifest["steps_completed"] >= 300
+
+
 def test_a_full_disk_fails_the_run_with_one_line_and_a_readable_folder(tmp_path):
     import os
 

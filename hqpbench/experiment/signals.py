@@ -68,3 +68,37 @@ def interrupt_signals():
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
+
+
+class _ExitGuard:
+    """Outside a run's own handler: the first signal raises as Python's default would, any
+    later one is ignored, because the process is already on its way out."""
+
+    def __init__(self):
+        self.stopping = False
+
+    def __call__(self, signum, frame):
+        if not self.stopping:
+            self.stopping = True
+            raise RunInterrupted(signum)
+
+
+@contextlib.contextmanager
+def exit_guard():
+    """For a command that exits when its run ends: a second Ctrl-C that lands after the run's
+    handler is gone (while the command prints its last lines, or during interpreter shutdown)
+    must not turn a clean exit 130 into death by signal. Any other ending restores the handlers."""
+    guard = _ExitGuard()
+    if threading.current_thread() is not threading.main_thread():
+        yield guard
+        return
+    previous = {sig: signal.signal(sig, guard) for sig in SIGNALS}
+    try:
+        yield guard
+    except KeyboardInterrupt:  # the run's own RunInterrupted, re-raised after its folder was written
+        guard.stopping = True
+        raise
+    finally:
+        for sig, old in previous.items():
+            # once exiting, ignore: restoring the default handler would let a late signal kill us
+            signal.signal(sig, signal.SIG_IGN if guard.stopping else old)
