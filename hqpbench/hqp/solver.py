@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -40,8 +40,9 @@ def split_rank(AZ: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 
-def implicit_equalities_eliminated(x, Z, G, g):
-    """(Z, G, g) with the implicit equalities of {x + Z z : G (x + Z z) <= g} eliminated.
+def implicit_equalities_eliminated(x, Z, G, g, G_norm=None):
+    """(Z, G, g, G_norm) with the implicit equalities of {x + Z z : G (x + Z z) <= g}
+    eliminated; G_norm (G's row norms, computed when omitted) follows the rows kept.
 
     Kept inequality rows can pin the set below to lower dimension without any of them being an
     equality: a violated row kept as ``c x <= c x*`` beside the rows that made it violated, or
@@ -52,26 +53,33 @@ def implicit_equalities_eliminated(x, Z, G, g):
     of them hold with equality on the whole set; those become equalities, eliminated like the
     levels' own, and leave G.
     """
+    if G_norm is None:
+        G_norm = row_norms(G)
     p = Z.shape[1]
     if p == 0 or G.shape[0] < 2:
-        return Z, G, g
+        return Z, G, g, G_norm
     Gz = G @ Z
     room = g - G @ x
-    live = np.linalg.norm(Gz, axis=1) > ZERO_ROW * np.maximum(1.0, np.linalg.norm(G, axis=1))
+    live = row_norms(Gz) > ZERO_ROW * np.maximum(1.0, G_norm)
     active = np.flatnonzero((room <= ACTIVE * np.maximum(1.0, np.abs(g))) & live)
     if len(active) < 2:
-        return Z, G, g
+        return Z, G, g, G_norm
     R = Gz[active]
     if np.linalg.matrix_rank(R) == len(active):
-        return Z, G, g  # independent: the set has an interior near x
+        return Z, G, g, G_norm  # independent: the set has an interior near x
     implicit = _implicit_rows(R)
     if not implicit.any():
-        return Z, G, g
+        return Z, G, g, G_norm
     rows = active[implicit]
     Z = Z @ split_rank(R[implicit], float(np.linalg.norm(G[rows])))[1]
     keep = np.ones(G.shape[0], dtype=bool)
     keep[rows] = False
-    return Z, G[keep], g[keep]
+    return Z, G[keep], g[keep], G_norm[keep]
+
+
+def row_norms(M: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each row (einsum: a third of np.linalg.norm's cost on small matrices)."""
+    return np.sqrt(np.einsum("ij,ij->i", M, M))
 
 
 def _implicit_rows(R: np.ndarray) -> np.ndarray:
@@ -93,6 +101,20 @@ def _implicit_rows(R: np.ndarray) -> np.ndarray:
             break
         undecided &= ~strict
     return undecided
+
+
+class _Prior(NamedTuple):
+    """The inequality rows kept from the levels above: G x <= g, G's row norms, and the norm
+    below which a row's part in z is round-off (ZERO_ROW max(1, norm))."""
+
+    G: np.ndarray
+    g: np.ndarray
+    norm: np.ndarray
+    floor: np.ndarray
+
+    @classmethod
+    def of(cls, G: np.ndarray, g: np.ndarray, norm: np.ndarray) -> _Prior:
+        return cls(G, g, norm, ZERO_ROW * np.maximum(1.0, norm))
 
 
 class HierarchicalSolver:
@@ -163,25 +185,27 @@ class HierarchicalSolver:
         n = levels[0].n
         x = np.zeros(n)
         Z = np.eye(n)  # orthonormal basis of the directions the levels above leave free
-        G, g = np.zeros((0, n)), np.zeros(0)
+        prior = _Prior.of(np.zeros((0, n)), np.zeros(0), np.zeros(0))
         outcomes = []
         for k, level in enumerate(levels):
-            out, x, Z, G, g = self._solve_level(backend, k, level.name, x, Z, G, g, level)
+            out, x, Z, prior = self._solve_level(backend, k, level.name, x, Z, prior, level)
             outcomes.append((out, x))  # the level's own optimum x_k*, for its report
-            G = np.vstack([G, level.C])
-            # the slack x* implies, not the solver's w: an interior-point w is only accurate
-            # to the square root of its tolerance, and would loosen S_k+1 by as much
-            g = np.concatenate([g, np.maximum(level.d, level.C @ x)])
+            if level.m_in:
+                # the slack x* implies, not the solver's w: an interior-point w is only accurate
+                # to the square root of its tolerance, and would loosen S_k+1 by as much
+                prior = _Prior.of(np.vstack([prior.G, level.C]),
+                               np.concatenate([prior.g, np.maximum(level.d, level.C @ x)]),
+                               np.concatenate([prior.norm, row_norms(level.C)]))
         min_norm_time = 0.0
         if self.min_norm:
-            out, x, *_ = self._solve_level(backend, len(levels), "min-norm", x, Z, G, g, None)
+            out, x, *_ = self._solve_level(backend, len(levels), "min-norm", x, Z, prior, None)
             min_norm_time = out.build_time + out.solve_time
         reports = [self._report(level, out, x_k, x) for level, (out, x_k) in zip(levels, outcomes)]
         return Solution(x=x, levels=reports, backend=backend.name, solver=backend.solver,
                         min_norm_time=min_norm_time)
 
-    def _solve_level(self, backend, key: int, name: str, x_last, Z, G, g, level: Level | None):
-        """One level: (outcome, x_k*, Z and G, g for the levels below).
+    def _solve_level(self, backend, key: int, name: str, x_last, Z, prior: _Prior, level: Level | None):
+        """One level: (outcome, x_k*, Z and the prior rows for the levels below).
 
         The primary solver first; if it fails, the prior set's implicit equalities are found
         and eliminated (``implicit_equalities_eliminated``: the degenerate sets a dual
@@ -191,27 +215,27 @@ class HierarchicalSolver:
         """
         t0 = time.perf_counter()
         try:
-            out, x, Z_next = self._solve_reduced(backend, key, name, x_last, Z, G, g, level, "primary")
-            return out, x, Z_next, G, g
+            out, x, Z_next = self._solve_reduced(backend, key, name, x_last, Z, prior, level, "primary")
+            return out, x, Z_next, prior
         except LevelSolveError as exc:
             first = exc
-        Z2, G2, g2 = implicit_equalities_eliminated(x_last, Z, G, g)
+        Z2, *rows = implicit_equalities_eliminated(x_last, Z, prior.G, prior.g, prior.norm)
         if Z2.shape[1] < Z.shape[1]:
             log.info("level %s (%s): %s; implicit equalities eliminated (%d free directions of %d)", key, name,
                      first.status, Z2.shape[1], Z.shape[1])
-            Z, G, g = Z2, G2, g2
+            Z, prior = Z2, _Prior.of(*rows)
             try:
-                out, x, Z_next = self._solve_reduced(backend, key, name, x_last, Z, G, g, level, "primary")
-                return replace(out, build_time=time.perf_counter() - t0 - out.solve_time), x, Z_next, G, g
+                out, x, Z_next = self._solve_reduced(backend, key, name, x_last, Z, prior, level, "primary")
+                return out._replace(build_time=time.perf_counter() - t0 - out.solve_time), x, Z_next, prior
             except LevelSolveError as exc:
                 first = exc
         if not backend.fallbacks:
             raise first
-        out, x, Z_next = self._solve_reduced(backend, key, name, x_last, Z, G, g, level, "fallbacks", first.status)
-        return replace(out, build_time=time.perf_counter() - t0 - out.solve_time), x, Z_next, G, g
+        out, x, Z_next = self._solve_reduced(backend, key, name, x_last, Z, prior, level, "fallbacks", first.status)
+        return out._replace(build_time=time.perf_counter() - t0 - out.solve_time), x, Z_next, prior
 
     @staticmethod
-    def _solve_reduced(backend, key: int, name: str, x_last, Z, G, g, level: Level | None, solvers: str,
+    def _solve_reduced(backend, key: int, name: str, x_last, Z, prior: _Prior, level: Level | None, solvers: str,
                        failed: str | None = None):
         """Level QP in z, x = x0 + Z z: its outcome, the x it gives, and the basis Z the levels
         below keep (A_k x = A_k x* from there on, exactly); ``level`` None is the min-norm step.
@@ -221,6 +245,7 @@ class HierarchicalSolver:
         """
         t0 = time.perf_counter()
         n, p = Z.shape
+        G = prior.G
         if level is None:
             A, b, C, d, rho = np.zeros((0, n)), np.zeros(0), np.zeros((0, n)), np.zeros(0), 1.0
         else:
@@ -231,8 +256,9 @@ class HierarchicalSolver:
         # term (an interior-point solver that drifted in a flat direction of a rho = 0 level
         # carried the drift into a min-norm term q of that size: 4e-5 off on Fig. 4b)
         x0 = x_last - Z @ (Z.T @ x_last) if level is None else x_last
-        anchored = np.maximum(g, G @ x_last)
-        room = anchored - G @ x0
+        Gx = G @ x_last
+        anchored = np.maximum(prior.g, Gx)
+        room = anchored - (Gx if level is not None else G @ x0)
         if backend.band:
             room = room + backend.band * np.maximum(1.0, np.abs(anchored))
         d_z = d - C @ x0
@@ -248,12 +274,14 @@ class HierarchicalSolver:
         # a kept row with no component left in z (e.g. a violated row frozen by an equality
         # below it) holds by construction; dropped, since 0 z <= 0 leaves an interior-point
         # solver no interior (Clarabel stopped 4e-5 off on Fig. 4b)
-        live = np.linalg.norm(Gz, axis=1) > ZERO_ROW * np.maximum(1.0, np.linalg.norm(G, axis=1))
-        qp = LevelQP(A=Az, b=b - A @ x0, C=C @ Z, d=d_z, G=np.ascontiguousarray(Gz[live]), g=room[live],
+        live = row_norms(Gz) > prior.floor
+        if not live.all():
+            Gz, room = np.ascontiguousarray(Gz[live]), room[live]
+        qp = LevelQP(A=Az, b=b - A @ x0, C=C @ Z, d=d_z, G=Gz, g=room,
                      rho=float(rho), q=(2.0 * rho * rho) * (Z.T @ x0))
         reduce_time = time.perf_counter() - t0
         out = backend.solve_qp(key, name, qp, solvers, failed)
-        return replace(out, build_time=out.build_time + reduce_time), x0 + Z @ out.z, Z_next
+        return out._replace(build_time=out.build_time + reduce_time), x0 + Z @ out.z, Z_next
 
     def _report(self, level: Level, out: LevelOutcome, x_k: np.ndarray, x: np.ndarray) -> LevelReport:
         r_opt = level.A @ x_k - level.b

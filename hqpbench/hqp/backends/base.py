@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -43,9 +44,9 @@ class LevelQP:
         return self.A.shape[1], self.A.shape[0], self.C.shape[0], self.G.shape[0]
 
 
-@dataclass(frozen=True)
-class LevelOutcome:
-    """What a backend returns for one level QP."""
+class LevelOutcome(NamedTuple):
+    """What a backend returns for one level QP (a NamedTuple: built four times a step, and
+    ``_replace`` costs a tenth of ``dataclasses.replace``)."""
 
     z: np.ndarray  # (p,)
     w: np.ndarray  # (m_in,) optimal slack

@@ -220,7 +220,7 @@ class DirectBackend(CascadeBackend):
         t0 = time.perf_counter()
         p, m = qp.A.shape[1], qp.C.shape[0]
         H_z = qp.A.T @ qp.A
-        H_z[np.diag_indices(p)] += qp.rho * qp.rho
+        H_z.flat[:: p + 1] += qp.rho * qp.rho  # the diagonal
         f_z = 0.5 * qp.q - qp.A.T @ qp.b
         if m == 0 and qp.G.shape[0] == 0:
             # no inequality at all: a least-squares problem, solved in closed form (DAQP's
@@ -273,6 +273,8 @@ class DirectBackend(CascadeBackend):
     def _explicit(H_z, f_z, qp: LevelQP) -> _QP:
         """The slack QP over y = (w, z): w >= 0 as bounds, then G z <= g, C z - w <= d."""
         p, m, mg = qp.A.shape[1], qp.C.shape[0], qp.G.shape[0]
+        if m == 0:  # no slack: the QP in z itself (levels below the first, the min-norm step)
+            return _QP(H_z, f_z, qp.G, np.full(mg, -_INF), qp.g, 0)
         H = np.zeros((m + p, m + p))
         H[:m, :m] = np.eye(m)
         H[m:, m:] = H_z
