@@ -58,6 +58,73 @@ def test_real_robot_stacks_equal_the_reference(sample):
     assert max(worst.values()) <= 1e-6, worst
 
 
+def _definitional_last_value(levels):
+    """The last level's value where every level above is met exactly: its rows as hard
+    constraints (no propagation at all), Clarabel at 1e-12."""
+    import cvxpy as cp
+
+    x = cp.Variable(levels[0].n)
+    cons = [c for lv in levels[:-1] for c in ([lv.A @ x == lv.b] if lv.m_eq else []) + ([lv.C @ x <= lv.d] if lv.m_in else [])]
+    last = levels[-1]
+    cost = last.rho**2 * cp.sum_squares(x) + cp.sum_squares(last.A @ x - last.b)
+    if last.m_in:
+        cost = cost + cp.sum_squares(cp.pos(last.C @ x - last.d))
+    prob = cp.Problem(cp.Minimize(cost), cons)
+    prob.solve(solver="CLARABEL", tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+    return prob.value
+
+
+def test_where_kuka_stacks_disagree_with_the_reference_the_reference_cannot_be_trusted(sample):
+    """The KUKA stacks are the ones where hqpbench and the reference differ by more than 1e-6.
+    On each such stack the difference is explained by an independent computation:
+    - either the reference solves a level in a set with no interior (an LP), where a bound
+      moved by the solvers' tolerance moves the levels below by O(1);
+    - or every level above the last is met exactly, and the last level's value computed
+      with no propagation at all equals hqpbench's to 1e-6 and not the reference's."""
+    from hqpbench.bench.corpus import NO_INTERIOR
+    from hqpbench.bench.reference import algorithm1_literal
+
+    hqp = HierarchicalSolver(backend="direct")
+    kinds = {"no interior": 0, "reference off": 0, "agree": 0}
+    for stack in (s for s in sample if s.source == "kuka_iiwa"):
+        try:
+            _, ref, margins = algorithm1_literal(stack.levels, with_margins=True)
+        except AssertionError:
+            continue  # the reference's own classification failed
+        values = hqp.solve(stack.levels).values
+        err = np.max(np.abs(values - ref) / np.maximum(1.0, np.abs(ref)))
+        if err <= 1e-6:
+            kinds["agree"] += 1
+        elif np.min(margins[1:]) < NO_INTERIOR:
+            kinds["no interior"] += 1
+        else:
+            assert np.all(values[:-1] <= 1e-12), (values, ref, margins)
+            exact = _definitional_last_value(stack.levels)
+            assert abs(values[-1] - exact) <= 1e-6 * max(1.0, abs(exact)) < abs(ref[-1] - exact), (values, ref, exact)
+            kinds["reference off"] += 1
+    assert kinds["agree"] and kinds["no interior"], kinds  # the sample holds both kinds
+
+
+def test_on_well_posed_kuka_stacks_the_reference_is_the_one_that_is_off():
+    """Step 28 of each KUKA run: the reach is met exactly, the posture level's set has an
+    interior, and hqpbench differs from the reference by about 1e-5. The last level computed
+    with the levels above as hard constraints (no propagation) sides with hqpbench."""
+    from hqpbench.bench.corpus import NO_INTERIOR
+    from hqpbench.bench.reference import algorithm1_literal
+
+    kuka = {k: v for k, v in SOURCES.items() if "kuka" in k}
+    stacks = recorded_stacks(29, 1, kuka, rhos=(0.0,))[28::29]
+    assert len(stacks) == 4
+    hqp = HierarchicalSolver(backend="direct")
+    for stack in stacks:
+        _, ref, margins = algorithm1_literal(stack.levels, with_margins=True)
+        values = hqp.solve(stack.levels).values
+        assert np.min(margins[1:]) >= NO_INTERIOR and np.all(values[:-1] <= 1e-12)
+        exact = _definitional_last_value(stack.levels)
+        assert abs(values[-1] - exact) <= 1e-7 * abs(exact)
+        assert abs(ref[-1] - exact) > 1e-6 * abs(exact)
+
+
 def test_recorded_stacks_are_the_stacks_that_were_solved(tmp_path, monkeypatch):
     seen = []
     original = HierarchicalSolver.solve

@@ -30,6 +30,7 @@ from .reference import algorithm1_literal
 log = logging.getLogger(__name__)
 CONFIGS = {"cvxpy (DAQP)": {"backend": "cvxpy"}, "direct (daqp)": {"backend": "direct"}}
 RHOS = (0.0, 1e-3, 0.1)
+NO_INTERIOR = 1e-7  # reference.interior_margin below this: the set has no interior a solver can see
 #: experiment -> (robot label, [(key path, values)] varied on top of rho)
 SOURCES = {
     "scenario1_prioritized.yaml": ("hrp2_standin", [("constraints[1].gain", (0.5, 2.0)),
@@ -105,7 +106,10 @@ def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True)
         values = None
         if reference:
             try:
-                values = algorithm1_literal(stack.levels)[1]
+                _, values, margins = algorithm1_literal(stack.levels, with_margins=True)
+                # a level below the first solved in a set without interior: its value (and every
+                # value below) moves by O(1) with bounds moved by a solver's tolerance
+                values = (values, bool(np.min(margins[1:], initial=np.inf) < NO_INTERIOR))
             except (AssertionError, SolverError):  # its classification or Clarabel can fail on degenerate stacks
                 values = None
         references.append(values)
@@ -114,7 +118,9 @@ def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True)
         for stack, ref in zip(stacks, references):
             row = rows.setdefault((name, stack.source, stack.rho), {"stacks": 0, "levels": 0, "failures": 0,
                                                                      "fallback_levels": 0, "compared": 0,
-                                                                     "above_1e-6": 0, "worst_error": 0.0})
+                                                                     "above_1e-6": 0, "above_1e-6_no_interior": 0,
+                                                                     "worst_error": 0.0,
+                                                                     "worst_error_with_interior": 0.0})
             row["stacks"] += 1
             row["levels"] += len(stack.levels)
             try:
@@ -125,10 +131,14 @@ def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True)
                 continue
             row["fallback_levels"] += sol.fallbacks
             if ref is not None:
+                ref, no_interior = ref
                 err = max(abs(v - r) / max(1.0, abs(r)) for v, r in zip(sol.values, ref))
                 row["compared"] += 1
                 row["above_1e-6"] += int(err > 1e-6)
+                row["above_1e-6_no_interior"] += int(err > 1e-6 and no_interior)
                 row["worst_error"] = max(row["worst_error"], float(err))
+                if not no_interior:
+                    row["worst_error_with_interior"] = max(row["worst_error_with_interior"], float(err))
     return {"stacks": len(stacks), "reference_failures": sum(r is None for r in references) if reference else None,
             "reference_seconds": t_ref,
             "rows": [{"config": c, "source": s, "rho": r, **v} for (c, s, r), v in sorted(rows.items())]}
@@ -138,11 +148,14 @@ def format_report(result: dict) -> str:
     lines = [f"stack corpus: {result['stacks']} stacks; the reference failed on "
              f"{result['reference_failures']} (threshold classification), not compared there",
              f"  {'configuration':<15}{'source':<14}{'rho':>7}{'stacks':>8}{'failed':>8}{'fallback %':>12}"
-             f"{'worst err':>11}{'> 1e-6':>8}"]
+             f"{'worst err':>11}{'> 1e-6':>8}{'of which no interior':>22}{'worst err, interior':>21}"]
     for row in result["rows"]:
         share = 100.0 * row["fallback_levels"] / max(1, row["levels"])
         lines.append(f"  {row['config']:<15}{row['source']:<14}{row['rho']:>7g}{row['stacks']:>8}{row['failures']:>8}"
-                     f"{share:>11.2f}%{row['worst_error']:>11.1e}{row['above_1e-6']:>8}")
+                     f"{share:>11.2f}%{row['worst_error']:>11.1e}{row['above_1e-6']:>8}"
+                     f"{row['above_1e-6_no_interior']:>22}{row['worst_error_with_interior']:>21.1e}")
+    lines.append("  no interior: a level below the first is solved, by the reference, in a set whose interior "
+                 f"margin (reference.interior_margin) is below {NO_INTERIOR:g}")
     return "\n".join(lines)
 
 

@@ -12,6 +12,8 @@ imports nothing of ``hqpbench.hqp``):
 
 from __future__ import annotations
 
+import warnings
+
 import cvxpy as cp
 import numpy as np
 
@@ -63,13 +65,35 @@ def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost):
     cost, cons = make_cost(x)
     cons = cons + ([np.array(Cbar) @ x <= np.array(dbar)] if Cbar else [])
     prob = cp.Problem(cp.Minimize(cost), cons)
-    prob.solve(solver="CLARABEL", **_CLARABEL)
+    with warnings.catch_warnings():  # "may be inaccurate": the status says so, and is kept
+        warnings.simplefilter("ignore", UserWarning)
+        prob.solve(solver="CLARABEL", **_CLARABEL)
     assert prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE), prob.status
     return np.asarray(x.value, dtype=float).reshape(n)
 
 
-def algorithm1_literal(levels, min_norm=True, threshold=1e-7):
-    """Algorithm 1 of the paper with eq. (49) regularisation; returns (x, values).
+def interior_margin(Abar, bbar, Cbar, dbar, n) -> float:
+    """How deep inside its inequalities the set {Abar x = bbar, Cbar x <= dbar} reaches: the
+    largest t <= 1 with ``Cbar x + t max(1, |c|) <= dbar`` for some x of the affine part (an LP,
+    HiGHS). Below the solvers' feasibility tolerance (about 1e-7) the set has no interior that
+    a solver can tell from none: its kept rows hold some implicit equalities, and the levels
+    below it can change their value by O(1) when a bound moves by that tolerance."""
+    from scipy.optimize import linprog
+
+    if not Cbar:
+        return float("inf")
+    x0, Z = _affine_param(Abar, bbar, n)
+    C, d = np.array(Cbar), np.array(dbar)
+    p = Z.shape[1]
+    scale = np.maximum(1.0, np.linalg.norm(C, axis=1))
+    res = linprog(np.r_[np.zeros(p), -1.0], A_ub=np.hstack([C @ Z, scale[:, None]]), b_ub=d - C @ x0,
+                  bounds=[(None, None)] * p + [(None, 1.0)], method="highs")
+    return float(res.x[-1]) if res.status == 0 else float("-inf")
+
+
+def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False):
+    """Algorithm 1 of the paper with eq. (49) regularisation; returns (x, values), and with
+    ``with_margins`` the :func:`interior_margin` of the set each level is solved in.
 
     Frozen equalities are eliminated with an SVD null-space basis, as hqpbench now does too,
     but here every row is classified at x* with a threshold (hqpbench keeps every row in a
@@ -77,9 +101,11 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7):
     """
     n = levels[0].A.shape[1]
     Abar, bbar, Cbar, dbar = [], [], [], []
-    values = []
+    values, margins = [], []
     x_star = None
     for lv in levels:
+        if with_margins:
+            margins.append(interior_margin(Abar, bbar, Cbar, dbar, n))
         def make_cost(x, lv=lv):
             cost = lv.rho**2 * cp.sum_squares(x)
             cons = []
@@ -105,4 +131,6 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7):
                 bbar.append(row @ x_star)
     if min_norm:
         x_star = _solve_in(Abar, bbar, Cbar, dbar, n, lambda x: (cp.sum_squares(x), []))
+    if with_margins:
+        return np.asarray(x_star), np.array(values), np.array(margins)
     return np.asarray(x_star), np.array(values)
