@@ -305,3 +305,20 @@ def test_errors_with_their_own_arguments_survive_pickling():
                 LevelSolveError(1, "gaze", "infeasible", "daqp", {"H": [1.0]})):
         again = pickle.loads(pickle.dumps(exc))
         assert type(again) is type(exc) and str(again) == str(exc) and vars(again) == vars(exc)
+
+
+@pytest.mark.parametrize("backend", ["cvxpy", "direct"])
+def test_a_row_violated_by_a_regularised_level_is_frozen_as_algorithm_1_says(backend):
+    """Level 1: x1 = 0 and x2 <= -1 with rho = 0.5, so that (eq. 49) x2* minimises
+    (x2 + 1)^2 + 0.25 x2^2: x2* = -0.8, the row violated by 0.2. Level 2 wants x2 = -3, which
+    would reduce that violation. Algorithm 1 freezes the row (c x = c x*, lines 17-19): x2 stays
+    -0.8 and level 2 is left (−0.8 + 3)^2 = 4.84. Keeping it as c x <= c x* instead would let
+    level 2 reach 0."""
+    levels = [Level(A=[[1.0, 0.0]], b=[0.0], C=[[0.0, 1.0]], d=[-1.0], rho=0.5, name="regularised"),
+              Level(A=[[0.0, 1.0]], b=[-3.0], name="lower")]
+    sol = HierarchicalSolver(backend=backend).solve(levels)
+    np.testing.assert_allclose(sol.x, [0.0, -0.8], atol=1e-7)
+    assert sol.values[1] == pytest.approx(2.2**2, rel=1e-7)
+    ref = algorithm1_literal(levels)[1]
+    np.testing.assert_allclose(sol.values, ref, rtol=1e-6)
+

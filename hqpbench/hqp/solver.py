@@ -21,6 +21,7 @@ log = logging.getLogger(__name__)
 DEFAULT_BACKEND = "cvxpy"
 ACTIVE = 1e-9  # a kept row with less room than this (relative) at the anchor is active there
 ZERO_ROW = 1e-10  # a row (or singular value) below this, relative to the rows in x, is round-off
+FROZEN = 1e-9  # a row violated by more than this (relative) at x* is frozen; below, it is round-off
 
 
 def split_rank(AZ: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
@@ -191,11 +192,24 @@ class HierarchicalSolver:
             out, x, Z, prior = self._solve_level(backend, k, level.name, x, Z, prior, level)
             outcomes.append((out, x))  # the level's own optimum x_k*, for its report
             if level.m_in:
-                # the slack x* implies, not the solver's w: an interior-point w is only accurate
-                # to the square root of its tolerance, and would loosen S_k+1 by as much
-                prior = _Prior.of(np.vstack([prior.G, level.C]),
-                               np.concatenate([prior.g, np.maximum(level.d, level.C @ x)]),
-                               np.concatenate([prior.norm, row_norms(level.C)]))
+                Cx = level.C @ x
+                # Algorithm 1, lines 12-21: a violated row is frozen, c x = c x*, and eliminated
+                # like an equality. Without regularisation Prop. 4.1 makes c x <= c x* the same
+                # set, but one without interior, which a dual active-set solver cannot start
+                # from; with rho > 0 (eq. 49) x* is not the unregularised optimum, and only
+                # freezing keeps the set the paper keeps.
+                frozen = Cx - level.d > FROZEN * np.maximum(1.0, np.abs(level.d))
+                if frozen.any():
+                    Cf = level.C[frozen]
+                    Z = Z @ split_rank(Cf @ Z, float(np.linalg.norm(Cf)))[1]
+                    kept = ~frozen
+                    C, bound = level.C[kept], np.maximum(level.d, Cx)[kept]
+                else:
+                    # the slack x* implies, not the solver's w: an interior-point w is only
+                    # accurate to the square root of its tolerance, and would loosen S_k+1
+                    C, bound = level.C, np.maximum(level.d, Cx)
+                prior = _Prior.of(np.vstack([prior.G, C]), np.concatenate([prior.g, bound]),
+                                  np.concatenate([prior.norm, row_norms(C)]))
         min_norm_time = 0.0
         if self.min_norm:
             out, x, *_ = self._solve_level(backend, len(levels), "min-norm", x, Z, prior, None)
