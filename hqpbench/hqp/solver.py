@@ -21,7 +21,9 @@ log = logging.getLogger(__name__)
 DEFAULT_BACKEND = "cvxpy"
 ACTIVE = 1e-9  # a kept row with less room than this (relative) at the anchor is active there
 ZERO_ROW = 1e-10  # a row (or singular value) below this, relative to the rows in x, is round-off
-FROZEN = 1e-9  # a row violated by more than this (relative) at x* is frozen; below, it is round-off
+FROZEN = 1e-7  # a row violated by more than this (relative) at x* is frozen; below it, the primary
+# solver's primal tolerance (DAQP 1e-7) cannot tell it from a row met with equality (measured on 200
+# random rho = 0.001 stacks: 63 off the reference by > 1e-6 with 1e-9, 45 with 1e-7, 47 with 1e-6)
 
 
 def split_rank(AZ: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
