@@ -64,7 +64,9 @@ def _definitional_last_value(levels):
     import cvxpy as cp
 
     x = cp.Variable(levels[0].n)
-    cons = [c for lv in levels[:-1] for c in ([lv.A @ x == lv.b] if lv.m_eq else []) + ([lv.C @ x <= lv.d] if lv.m_in else [])]
+    cons = []
+    for lv in levels[:-1]:
+        cons += ([lv.A @ x == lv.b] if lv.m_eq else []) + ([lv.C @ x <= lv.d] if lv.m_in else [])
     last = levels[-1]
     cost = last.rho**2 * cp.sum_squares(x) + cp.sum_squares(last.A @ x - last.b)
     if last.m_in:
