@@ -85,6 +85,30 @@ def test_every_rpdo_carries_the_runs_position_and_the_drives_follow(trajectory, 
     assert_rpdo_stream(frames, trajectory.positions, trajectory.steps)
 
 
+def test_a_cycle_answered_after_the_next_sync_is_late_not_lost(trajectory, settings, monkeypatch):
+    """The drives hold their answers to SYNC 5 for three periods, so they arrive after SYNCs 6
+    to 8 have gone out: every cycle still counts as answered, and the latency shows the wait."""
+    import time
+
+    original = drive_sim.DriveEmulator._on_sync
+    seen = {"syncs": 0}
+
+    def slow(self, can_id, data, timestamp):
+        seen["syncs"] += 1
+        if seen["syncs"] == 5:
+            time.sleep(3 * trajectory.dt)
+        original(self, can_id, data, timestamp)
+
+    monkeypatch.setattr(drive_sim.DriveEmulator, "_on_sync", slow)
+    with drives_beside(trajectory.joints, settings, trajectory.dt):
+        with open_cia402(trajectory.joints, settings, trajectory.dt) as master:
+            master.replay(trajectory, speed=1.0, cycles=12)
+            master.wait_for_answers()
+    stats = master.stats.summary()
+    assert stats["cycles"] == stats["answered_cycles"] == 12
+    assert stats["latency_ms"]["max"] >= 2e3 * trajectory.dt  # SYNC 5 answered after SYNC 7 at least
+
+
 def test_a_faulting_drive_stops_the_stream_naming_its_node(trajectory, settings):
     with drives_beside(trajectory.joints, settings, trajectory.dt, fault=(3, 10, "fault")):
         with open_cia402(trajectory.joints, settings, trajectory.dt) as master:

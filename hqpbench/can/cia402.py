@@ -16,6 +16,7 @@ bit 3, or an EMCY) or its heartbeat stops for HEARTBEAT_LOSS periods.
 
 from __future__ import annotations
 
+import collections
 import logging
 import struct
 import threading
@@ -158,9 +159,10 @@ class Cia402Master(CanopenPeer):
         self.heartbeat_ms = {d.node_id: _heartbeat_of(node) for d, node in zip(drives, self.nodes)}
         self.stats = Cia402Stats()
         self._lock = threading.Lock()
-        self._answers: dict[int, int] = {}  # node id -> SYNC count it last answered
-        self._sync_time = 0.0
-        self._syncs = 0
+        # a cycle is answered once every drive has sent as many TPDOs as SYNCs up to it: counted so,
+        # a TPDO that arrives after the next SYNC is late (its latency says so), not lost
+        self._tpdos = {d.node_id: 0 for d in drives}
+        self._unanswered: collections.deque[float] = collections.deque()  # send times of those SYNCs
         self._problem: str | None = None
         self._heartbeat = {d.node_id: time.monotonic() for d in drives}
         self.position = np.zeros(len(drives))  # [rad] the drives' position actual values
@@ -243,11 +245,10 @@ class Cia402Master(CanopenPeer):
             self._fault(self.drives[index], f"statusword {statusword:#06x} ({state_of(statusword)})")
         now = time.perf_counter()
         with self._lock:
-            self._answers[node_id] = self._syncs
-            if len(self._answers) == len(self.drives) and all(v == self._syncs for v in self._answers.values()):
-                self.stats.latency.append(now - self._sync_time)
+            self._tpdos[node_id] += 1
+            while self._unanswered and self.stats.answered < min(self._tpdos.values()):
+                self.stats.latency.append(now - self._unanswered.popleft())
                 self.stats.answered += 1
-                self._answers = {}
 
     def check(self) -> None:
         """Raise DriveError if a drive faulted or its heartbeat stopped."""
@@ -285,9 +286,7 @@ class Cia402Master(CanopenPeer):
                 else:
                     send(cob, _TARGET.pack(drive.counts(float(q))))
             with self._lock:
-                self._syncs += 1
-                self._answers = {}
-                self._sync_time = time.perf_counter()
+                self._unanswered.append(time.perf_counter())
             self.network.sync.transmit()
         except can.CanError as exc:
             raise CanBusError(f"CAN bus error at step {step}: {exc}") from None
