@@ -56,8 +56,12 @@ class _Handler:
 
 
 @contextlib.contextmanager
-def interrupt_signals():
-    """Install the handler for the run (main thread only; elsewhere signals are not ours)."""
+def interrupt_signals(exiting: bool = False):
+    """Install the handler for the run (main thread only; elsewhere signals are not ours).
+
+    ``exiting``: the caller exits once the run ends (see :func:`exit_guard`), so after an
+    interrupt the signals stay ignored instead of going back to their old handlers.
+    """
     handler = _Handler()
     if threading.current_thread() is not threading.main_thread():
         yield handler
@@ -65,40 +69,17 @@ def interrupt_signals():
     previous = {sig: signal.signal(sig, handler) for sig in SIGNALS}
     try:
         yield handler
+    except KeyboardInterrupt:
+        handler.hold()
+        raise
     finally:
         for sig, old in previous.items():
-            signal.signal(sig, old)
+            # restoring the default handler would let a late signal kill a process on its way out
+            signal.signal(sig, signal.SIG_IGN if exiting and not handler.armed else old)
 
 
-class _ExitGuard:
-    """Outside a run's own handler: the first signal raises as Python's default would, any
-    later one is ignored, because the process is already on its way out."""
-
-    def __init__(self):
-        self.stopping = False
-
-    def __call__(self, signum, frame):
-        if not self.stopping:
-            self.stopping = True
-            raise RunInterrupted(signum)
-
-
-@contextlib.contextmanager
 def exit_guard():
     """For a command that exits when its run ends: a second Ctrl-C that lands after the run's
     handler is gone (while the command prints its last lines, or during interpreter shutdown)
     must not turn a clean exit 130 into death by signal. Any other ending restores the handlers."""
-    guard = _ExitGuard()
-    if threading.current_thread() is not threading.main_thread():
-        yield guard
-        return
-    previous = {sig: signal.signal(sig, guard) for sig in SIGNALS}
-    try:
-        yield guard
-    except KeyboardInterrupt:  # the run's own RunInterrupted, re-raised after its folder was written
-        guard.stopping = True
-        raise
-    finally:
-        for sig, old in previous.items():
-            # once exiting, ignore: restoring the default handler would let a late signal kill us
-            signal.signal(sig, signal.SIG_IGN if guard.stopping else old)
+    return interrupt_signals(exiting=True)
