@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import CanBusError, CanConfigError
-from .eds import CSP_MODE, HEARTBEAT_MS, JointDrive
+from .eds import CSP_MODE, HEARTBEAT_MS, JointDrive, maps_velocity_offset
 
 log = logging.getLogger(__name__)
 _TARGET = struct.Struct("<i")
@@ -184,8 +184,7 @@ class Cia402Master(CanopenPeer):
                 node.sdo[0x60C2][2].raw = exponent
                 node.sdo[0x1017].raw = self.heartbeat_ms[drive.node_id]
                 node.rpdo.read(from_od=True)
-                # the EDS's own RPDO1 map says whether the drive takes a velocity offset
-                offset = any(v.index == 0x60B1 for v in node.rpdo[1].map)
+                offset = maps_velocity_offset(node.object_dictionary)  # the EDS's own RPDO1 map says
                 node.rpdo[1].clear()
                 node.rpdo[1].add_variable(0x607A)
                 if offset:

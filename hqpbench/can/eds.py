@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 from dataclasses import dataclass
 
 COUNTS_PER_REVOLUTION = 2**19  # a 19-bit single-turn encoder, common on servo drives
@@ -127,9 +128,10 @@ def eds_text(robot: str, drives: list[JointDrive], dt: float, velocity_offset: b
     return "\n".join(lines) + "\n"
 
 
-def maps_velocity_offset(eds: str) -> bool:
-    """Whether the EDS's RPDO1 mapping (0x1600) carries the velocity offset 0x60B1."""
-    od = read_eds(eds)
+def maps_velocity_offset(eds) -> bool:
+    """Whether RPDO1's mapping (0x1600) carries the velocity offset 0x60B1; ``eds`` is an EDS
+    file, or an object dictionary already read from one (a node's, for the master)."""
+    od = read_eds(eds) if isinstance(eds, (str, os.PathLike)) else eds
     if 0x1600 not in od:
         return False
     record = od[0x1600]
