@@ -72,6 +72,66 @@ def test_what_is_appended_is_what_is_read_and_what_the_csv_says(tmp_path):
     assert not (writer.path / ".ballast").exists() and set(manifest["files"]) >= {"q.csv", "series/q.bin"}
 
 
+def test_a_step_cut_short_by_a_signal_leaves_equal_streams(tmp_path, monkeypatch):
+    """A KeyboardInterrupt raised inside ``step`` after its first stream took the row (here from
+    the second stream's conversion, as a signal would between two appends): the folder keeps
+    the 10 whole steps, every stream equally long."""
+    from hqpbench.run_folder import writer as writer_module
+
+    writer = _write(tmp_path, 10, finish=False)
+    original, calls = writer_module.np.ascontiguousarray, []
+
+    def cut(values, dtype=None):
+        calls.append(1)
+        if len(calls) == 2:  # qdot appended, levels not yet
+            raise KeyboardInterrupt
+        return original(values, dtype=dtype)
+
+    monkeypatch.setattr(writer_module.np, "ascontiguousarray", cut)
+    with pytest.raises(KeyboardInterrupt):
+        writer.step(**_rows(10)["step"])
+    monkeypatch.undo()
+    writer.finish("interrupted", "SIGINT at step 10", summarize)
+    run = RunFolder.open(writer.path)  # checks every stream's length against the manifest
+    assert run.steps == run.manifest["steps_completed"] == 10 and len(run.qdot) == 10
+
+
+def test_a_signal_during_a_periodic_flush_is_delivered_after_it(tmp_path, monkeypatch):
+    """SIGINT arriving while a step's flush writes the streams: the flush completes, then the
+    signal reaches the handler in place (the run's), so every stream holds the same rows."""
+    import os
+    import signal
+
+    from hqpbench.run_folder import writer as writer_module
+
+    writer = _write(tmp_path, 3, finish=False)
+    original, seen = writer_module.RunWriter.flush, []
+
+    def flush(self):
+        os.kill(os.getpid(), signal.SIGINT)  # lands in the middle of the flush
+        seen.append("sent")
+        original(self)
+        seen.append("flushed")
+
+    def handler(signum, frame):
+        seen.append("handled")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(writer_module.RunWriter, "flush", flush)
+    monkeypatch.setattr(writer_module, "FLUSH_SECONDS", 0.0)
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            writer.step(**_rows(3)["step"])
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert seen == ["sent", "flushed", "handled"]
+    monkeypatch.undo()
+    writer.finish("interrupted", "SIGINT", summarize)
+    run = RunFolder.open(writer.path)
+    assert run.steps == 4 and len(run.qdot) == 4
+
+
 def _crash(tmp_path, steps, partial: bytes = b""):
     """A real writer process that appends `steps` steps, flushes and dies without finishing."""
     script = textwrap.dedent(f"""

@@ -195,7 +195,12 @@ class RunWriter:
         self.steps += 1
         self._pending_steps += 1
         if self._pending_steps >= FLUSH_STEPS or time.monotonic() - self._last_flush >= FLUSH_SECONDS:
-            self.flush()
+            # a signal that lands between a stream's write and the next would leave the streams
+            # unequal: held back until the flush is done, then delivered to the run's handler
+            with _DeferredSignals() as deferred:
+                self.flush()
+            if deferred.received is not None:
+                signal.raise_signal(deferred.received)
 
     def flush(self) -> None:
         """Hand every pending row to the operating system (it survives the process), touch the heartbeat.
@@ -203,8 +208,12 @@ class RunWriter:
         If the disk refuses a write, every stream is cut back to the last flush, so that the
         folder always holds whole, equally long rows, and ``DiskFullError`` is raised.
         """
+        whole = {"state": self.states - self._flushed[0], "step": self.steps - self._flushed[1]}
         try:
             for name, chunks in self._pending.items():
+                # a row beyond the count belongs to a record that a signal cut short (some of its
+                # streams appended, the count not yet raised): not written, so the rows stay equal
+                del chunks[whole[self.streams[name].rows]:]
                 if chunks:
                     data = b"".join(chunks)
                     chunks.clear()
