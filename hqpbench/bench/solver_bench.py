@@ -109,32 +109,46 @@ def _median_ms(samples):
 
 
 def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | None = None) -> dict:
-    """Time every method on the same sequence of stacks; returns medians in ms."""
+    """Time every method on the same sequence of stacks; returns medians in ms.
+
+    The backends and DAQP's hierarchical solve take turns on each stack, so that a machine
+    whose speed drifts during the run (shared machines vary 2x within a minute) slows them
+    alike and their ratios stay meaningful; the naive cascade, 30x slower, runs after them.
+    """
     stacks = [hrp2_sized_stack(seed, step) for step in range(repeats)]
-    results = {}
-    reference_x = None
-    for label, backend, solver in (("cvxpy", "cvxpy", cvxpy_solver), ("direct", "direct", None)):
-        hqp = HierarchicalSolver(backend=backend, solver=solver)
-        sol = hqp.solve(stacks[0])  # compile
-        per_level = [[] for _ in stacks[0]]
-        min_norm, total, xs = [], [], []
-        for st in stacks:
+    methods = (("cvxpy", "cvxpy", cvxpy_solver), ("direct", "direct", None))
+    solvers = {label: HierarchicalSolver(backend=backend, solver=solver) for label, backend, solver in methods}
+    for hqp in solvers.values():
+        hqp.solve(stacks[0])  # compile
+    per_level = {label: [[] for _ in stacks[0]] for label in solvers}
+    min_norm = {label: [] for label in solvers}
+    total = {label: [] for label in (*solvers, "DAQP hierarchical")}
+    xs = {label: [] for label in total}
+    last = {}
+    for st in stacks:
+        for label, hqp in solvers.items():
             t0 = time.perf_counter()
             sol = hqp.solve(st)
-            total.append(time.perf_counter() - t0)
+            total[label].append(time.perf_counter() - t0)
             for k, r in enumerate(sol.levels):
-                per_level[k].append(r.build_time + r.solve_time)
-            min_norm.append(sol.min_norm_time)
-            xs.append(sol.x)
+                per_level[label][k].append(r.build_time + r.solve_time)
+            min_norm[label].append(sol.min_norm_time)
+            xs[label].append(sol.x)
+            last[label] = sol
+        t0 = time.perf_counter()
+        x = daqp_hierarchical(st)
+        total["DAQP hierarchical"].append(time.perf_counter() - t0)
+        xs["DAQP hierarchical"].append(x)
+    results = {}
+    for label in solvers:
         results[label] = {
-            "solver": sol.solver,
-            "levels_ms": [_median_ms(s) for s in per_level],
-            "min_norm_ms": _median_ms(min_norm),
-            "total_ms": _median_ms(total),
-            "x": np.array(xs),
+            "solver": last[label].solver,
+            "levels_ms": [_median_ms(s) for s in per_level[label]],
+            "min_norm_ms": _median_ms(min_norm[label]),
+            "total_ms": _median_ms(total[label]),
+            "x": np.array(xs[label]),
         }
-        if reference_x is None:
-            reference_x = np.array(xs)
+    reference_x = results["cvxpy"]["x"]
     cv_solver = results["cvxpy"]["solver"]
     n_naive = max(10, repeats // 10)
     naive_t, naive_x = [], []
@@ -143,12 +157,8 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
         naive_x.append(naive_cascade(st, cv_solver))
         naive_t.append(time.perf_counter() - t0)
     results["naive cvxpy"] = {"solver": cv_solver, "total_ms": _median_ms(naive_t), "x": np.array(naive_x)}
-    daqp_t, daqp_x = [], []
-    for st in stacks:
-        t0 = time.perf_counter()
-        daqp_x.append(daqp_hierarchical(st))
-        daqp_t.append(time.perf_counter() - t0)
-    results["DAQP hierarchical"] = {"solver": "daqp", "total_ms": _median_ms(daqp_t), "x": np.array(daqp_x)}
+    results["DAQP hierarchical"] = {"solver": "daqp", "total_ms": _median_ms(total["DAQP hierarchical"]),
+                                    "x": np.array(xs["DAQP hierarchical"])}
     for res in results.values():
         k = res["x"].shape[0]
         res["max_dx"] = float(np.max(np.abs(res["x"] - reference_x[:k])))
