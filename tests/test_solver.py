@@ -322,3 +322,40 @@ def test_a_row_violated_by_a_regularised_level_is_frozen_as_algorithm_1_says(bac
     ref = algorithm1_literal(levels)[1]
     np.testing.assert_allclose(sol.values, ref, rtol=1e-6)
 
+
+
+def _low_rank_rows(rng, m, p, spread):
+    """m x p rows with singular values 1 and log-uniform down to 10**-spread (numpy's SVD is the judge)."""
+    U, _ = np.linalg.qr(rng.standard_normal((m, m)))
+    V, _ = np.linalg.qr(rng.standard_normal((p, m)))
+    s = np.sort(10.0 ** rng.uniform(-spread, 0.0, m))[::-1]
+    s[0] = 1.0
+    return (U * s) @ V.T
+
+
+@pytest.mark.parametrize("spread", [4, 12, 18])
+def test_split_rank_decides_the_svds_rank_and_returns_an_orthonormal_null_space(spread):
+    # singular values spread across ZERO_ROW (1e-10): the pivoted-QR path must either certify
+    # numpy's SVD rank or give way to the SVD, never decide another rank
+    from hqpbench.hqp.solver import ZERO_ROW, split_rank
+
+    rng = np.random.default_rng(spread)
+    decided = []
+    for _ in range(300):
+        m = int(rng.integers(1, 14))
+        p = int(rng.integers(m, 36))
+        A = _low_rank_rows(rng, m, p, spread)
+        scale = float(np.linalg.norm(A))
+        tol = ZERO_ROW * max(1.0, scale)
+        s = np.linalg.svd(A, compute_uv=False)
+        rank = int(np.count_nonzero(s > tol))
+        clean, null = split_rank(A, scale)
+        assert null.shape == (p, p - rank)
+        np.testing.assert_allclose(null.T @ null, np.eye(p - rank), atol=1e-12)
+        assert np.abs(clean @ null).max(initial=0.0) < 1e-12
+        # what is removed is below the threshold in every dropped direction
+        assert np.linalg.norm(clean - A) <= np.sqrt(max(1, m - rank)) * tol + 1e-13
+        if rank == m:
+            assert np.array_equal(clean, A)
+        decided.append(rank)
+    assert min(decided) < max(decided)  # the sample has rank deficient and full rank cases alike

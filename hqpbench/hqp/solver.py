@@ -8,6 +8,11 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
+from scipy.linalg.lapack import dgeqp3 as _geqp3
+from scipy.linalg.lapack import dgesdd as _gesdd
+from scipy.linalg.lapack import dgesvd as _gesvd
+from scipy.linalg.lapack import dorgqr as _orgqr
+from scipy.linalg.lapack import dtrtri as _trtri
 
 from ..exceptions import InvalidStackError, LevelSolveError
 from .backends import get_backend_class
@@ -27,20 +32,96 @@ FROZEN = 1e-7  # a row violated by more than this (relative) at x* is frozen; be
 
 
 def split_rank(AZ: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """(AZ with its round-off rank removed, orthonormal basis of its null space), by SVD.
+    """(AZ with its round-off rank removed, orthonormal basis of its null space).
 
     A singular value counts as zero below ZERO_ROW max(1, scale), scale the norm of the rows
     in x: a row that depends on the levels above leaves only round-off in AZ (measured: 4.7e-16
     for a row of norm 1.9), which must neither count as rank (it would pin z) nor be inverted
     (1e-16 then steers z by 1e16).
+
+    The rank is the SVD's. A QR with column pivoting of AZ' is tried first (a quarter of the
+    SVD's cost on a 12 x 34 level, where the SVD took 45 us) and used only when it proves that
+    the SVD would decide the same rank r: sigma_r+1 <= ||R22||_F <= tol and
+    sigma_r >= 1 / ||R11^-1||_F > tol. Otherwise (a singular value near the threshold), the SVD.
     """
     m, p = AZ.shape
-    u, s, vt = np.linalg.svd(AZ, full_matrices=True)
+    if m == 0 or p == 0:
+        return AZ, np.eye(p)
     tol = ZERO_ROW * max(1.0, scale)
-    rank = int(np.count_nonzero(s > tol))
-    clean = (u[:, :rank] * s[:rank]) @ vt[:rank]
-    return clean, vt[rank:].T.copy()
+    if m >= _QR_MIN_ROWS and p >= m:
+        split = _split_by_pivoted_qr(AZ, tol)
+        if split is not None:
+            return split
+    # LAPACK's divide and conquer, as np.linalg.svd, without numpy's wrapper (8 us a call here)
+    u, s, vt, info = _gesdd(AZ, compute_uv=1, full_matrices=1)
+    if info != 0:  # no convergence (rare in divide and conquer): the QR-iteration SVD
+        u, s, vt, info = _gesvd(AZ, compute_uv=1, full_matrices=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"SVD of a {m} x {p} level did not converge (LAPACK info {info})")
+    rank = len(s) if s[-1] > tol else int(np.count_nonzero(s > tol))  # s is sorted, largest first
+    if rank == m:  # full row rank (the usual case): AZ has no round-off rank to remove
+        return AZ, vt[rank:].T
+    return (u[:, :rank] * s[:rank]) @ vt[:rank], vt[rank:].T
 
+
+_QR_MIN_ROWS = 8  # below this the SVD costs what the QR and its certificate do (measured: 16 us each on 6 x 22)
+
+
+def _upper(k: int) -> np.ndarray:
+    """The cached mask of a k x k upper triangle (np.triu rebuilds it each call: 8 us)."""
+    mask = _UPPER.get(k)
+    if mask is None:
+        mask = _UPPER[k] = np.triu(np.ones((k, k), dtype=bool))
+        mask.setflags(write=False)
+    return mask
+
+
+_UPPER: dict[int, np.ndarray] = {}
+
+
+def _split_by_pivoted_qr(AZ: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """split_rank by AZ' P = Q R, or None when R does not certify the SVD's rank decision."""
+    m, p = AZ.shape
+    qr, jpvt, tau, _, info = _geqp3(np.asfortranarray(AZ.T))
+    if info != 0:
+        return None
+    diagonal = np.abs(np.diagonal(qr))  # R's, non-increasing under pivoting
+    rank = m if diagonal[-1] > tol else int(np.count_nonzero(diagonal > tol))
+    R = qr[:m]  # R is its upper triangle (below it, the reflectors); dtrtri reads only that
+    if rank < m:
+        R = np.where(_upper(m), R, 0.0)
+        if np.linalg.norm(R[rank:, rank:]) > tol:
+            return None
+    if rank:
+        inv, info = _trtri(R[:rank, :rank])  # leaves the part below the diagonal as it was
+        if info != 0:
+            return None
+        upper = inv[_upper(rank)]
+        if not upper @ upper * tol * tol < 1.0:  # 1 / ||R11^-1||_F > tol
+            return None
+    full = np.zeros((p, p), order="F")
+    full[:, :m] = qr
+    Q, _, info = _orgqr(full, tau)
+    if info != 0:
+        return None
+    if rank == m:
+        return AZ, Q[:, rank:]
+    clean = np.empty_like(AZ)
+    clean[jpvt - 1] = (Q[:, :rank] @ R[:rank]).T  # undo the pivoting (LAPACK counts from 1)
+    return clean, Q[:, rank:]
+
+
+def _eye(n: int) -> np.ndarray:
+    """The shared, read-only identity of size n: the first level's Z, recognised by identity
+    so that products with it are skipped."""
+    eye = _EYES.get(n)
+    if eye is None:
+        eye = _EYES[n] = np.eye(n)
+        eye.setflags(write=False)
+    return eye
+
+
+_EYES: dict[int, np.ndarray] = {}
 
 
 def implicit_equalities_eliminated(x, Z, G, g, G_norm=None):
@@ -107,17 +188,17 @@ def _implicit_rows(R: np.ndarray) -> np.ndarray:
 
 
 class _Prior(NamedTuple):
-    """The inequality rows kept from the levels above: G x <= g, G's row norms, and the norm
-    below which a row's part in z is round-off (ZERO_ROW max(1, norm))."""
+    """The inequality rows kept from the levels above: G x <= g, G's row norms, and the squared
+    norm below which a row's part in z is round-off ((ZERO_ROW max(1, norm))^2)."""
 
     G: np.ndarray
     g: np.ndarray
     norm: np.ndarray
-    floor: np.ndarray
+    floor2: np.ndarray
 
     @classmethod
     def of(cls, G: np.ndarray, g: np.ndarray, norm: np.ndarray) -> _Prior:
-        return cls(G, g, norm, ZERO_ROW * np.maximum(1.0, norm))
+        return cls(G, g, norm, np.square(ZERO_ROW * np.maximum(1.0, norm)))
 
 
 class HierarchicalSolver:
@@ -187,7 +268,7 @@ class HierarchicalSolver:
         backend = self.backend_for(stack_shape(levels))
         n = levels[0].n
         x = np.zeros(n)
-        Z = np.eye(n)  # orthonormal basis of the directions the levels above leave free
+        Z = _eye(n)  # orthonormal basis of the directions the levels above leave free
         prior = _Prior.of(np.zeros((0, n)), np.zeros(0), np.zeros(0))
         outcomes = []
         for k, level in enumerate(levels):
@@ -262,8 +343,11 @@ class HierarchicalSolver:
         t0 = time.perf_counter()
         n, p = Z.shape
         G = prior.G
+        identity = Z is _EYES.get(n)
         if level is None:
-            A, b, C, d, rho = np.zeros((0, n)), np.zeros(0), np.zeros((0, n)), np.zeros(0), 1.0
+            A = C = np.zeros((0, n))
+            b = d = np.zeros(0)
+            rho = 1.0
         else:
             A, b, C, d, rho = level.A, level.b, level.C, level.d, level.rho
         # levels: anchored at x_last, so that z = 0 is feasible (DAQP, started from an infeasible
@@ -271,52 +355,47 @@ class HierarchicalSolver:
         # min-norm step: at the point nearest the origin, so that the objective has no linear
         # term (an interior-point solver that drifted in a flat direction of a rho = 0 level
         # carried the drift into a min-norm term q of that size: 4e-5 off on Fig. 4b)
-        x0 = x_last - Z @ (Z.T @ x_last) if level is None else x_last
-        Gx = G @ x_last
-        anchored = np.maximum(prior.g, Gx)
-        room = anchored - (Gx if level is not None else G @ x0)
-        if backend.band:
-            room = room + backend.band * np.maximum(1.0, np.abs(anchored))
-        d_z = d - C @ x0
+        if level is not None:
+            x0 = x_last
+            Gx = G @ x_last
+            if backend.band:
+                anchored = np.maximum(prior.g, Gx)
+                room = anchored - Gx + backend.band * np.maximum(1.0, np.abs(anchored))
+            else:
+                room = np.maximum(prior.g - Gx, 0.0)  # = max(g, G x_last) - G x_last, bit for bit
+        else:
+            x0 = np.zeros(n) if identity else x_last - Z @ (Z.T @ x_last)
+            anchored = np.maximum(prior.g, G @ x_last)
+            room = anchored - G @ x0
+            if backend.band:
+                room = room + backend.band * np.maximum(1.0, np.abs(anchored))
+        d_z = d - C @ x0 if C.shape[0] else d
         if p == 0:
             out = LevelOutcome(z=np.zeros(0), w=np.maximum(-d_z, 0.0), status="optimal", solver="none",
                                fallback=False, build_time=time.perf_counter() - t0, solve_time=0.0)
             return out, x0, Z
-        Az, Z_next = A @ Z, Z
+        Az, Z_next = (A if identity else A @ Z), Z
         if A.shape[0]:
             Az, null = split_rank(Az, float(np.linalg.norm(A)))
-            Z_next = Z @ null
-        Gz = G @ Z
+            Z_next = null if identity else Z @ null
+        Gz = G if identity else G @ Z
         # a kept row with no component left in z (e.g. a violated row frozen by an equality
         # below it) holds by construction; dropped, since 0 z <= 0 leaves an interior-point
         # solver no interior (Clarabel stopped 4e-5 off on Fig. 4b)
-        live = row_norms(Gz) > prior.floor
-        if not live.all():
-            Gz, room = np.ascontiguousarray(Gz[live]), room[live]
-        qp = LevelQP(A=Az, b=b - A @ x0, C=C @ Z, d=d_z, G=Gz, g=room,
-                     rho=float(rho), q=(2.0 * rho * rho) * (Z.T @ x0))
+        if Gz.shape[0]:
+            live = np.einsum("ij,ij->i", Gz, Gz) > prior.floor2
+            if not live.all():
+                Gz, room = np.ascontiguousarray(Gz[live]), room[live]
+        q = np.zeros(p) if rho == 0.0 else (2.0 * rho * rho) * (x0 if identity else Z.T @ x0)
+        qp = LevelQP(A=Az, b=b - A @ x0 if A.shape[0] else b, C=C if identity else C @ Z, d=d_z, G=Gz, g=room,
+                     rho=float(rho), q=q)
         reduce_time = time.perf_counter() - t0
         out = backend.solve_qp(key, name, qp, solvers, failed)
-        return out._replace(build_time=out.build_time + reduce_time), x0 + Z @ out.z, Z_next
+        return out._replace(build_time=out.build_time + reduce_time), x0 + (out.z if identity else Z @ out.z), Z_next
 
     def _report(self, level: Level, out: LevelOutcome, x_k: np.ndarray, x: np.ndarray) -> LevelReport:
-        r_opt = level.A @ x_k - level.b
-        w_opt = np.maximum(0.0, level.C @ x_k - level.d)
-        excess = level.C @ x - level.d
-        tol = self.violation_tol * np.maximum(1.0, np.abs(level.d))
-        return LevelReport(
-            name=level.name,
-            value=float(r_opt @ r_opt + w_opt @ w_opt),
-            equality_residual=level.A @ x - level.b,
-            slack=w_opt,
-            satisfied=np.flatnonzero(excess <= tol),
-            violated=np.flatnonzero(excess > tol),
-            status=out.status,
-            solver=out.solver,
-            fallback=out.fallback,
-            build_time=out.build_time,
-            solve_time=out.solve_time,
-        )
+        return LevelReport(level, x_k, x, self.violation_tol, out.status, out.build_time, out.solve_time,
+                           out.solver, out.fallback)
 
 
 def solve(levels: Sequence[Level], **kwargs) -> Solution:

@@ -17,7 +17,6 @@ nearly dependent active inequalities is what made DAQP call feasible stacks infe
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -25,9 +24,9 @@ import numpy as np
 from ..stack import StackShape
 
 
-@dataclass(frozen=True)
-class LevelQP:
-    """One level QP in reduced coordinates z (dimension p); all arrays C-contiguous floats."""
+class LevelQP(NamedTuple):
+    """One level QP in reduced coordinates z (dimension p); all arrays C-contiguous floats
+    (a NamedTuple: built once a level, where a frozen dataclass's __init__ cost 6 us)."""
 
     A: np.ndarray  # (m_eq, p)
     b: np.ndarray  # (m_eq,)

@@ -32,6 +32,21 @@ _INF = 1e30  # DAQP's own infinity
 INTERIOR_POINT_RHO2 = 1e-12  # see cvxpy_backend.INTERIOR_POINT_RHO2
 
 
+def _scaled_eye(p: int, scale: float) -> np.ndarray:
+    """scale I_p, read-only, cached: rho^2 I is added to every level's Hessian."""
+    key = (p, scale)
+    eye = _CONSTANTS.get(key)
+    if eye is None:
+        if len(_CONSTANTS) > 256:
+            _CONSTANTS.clear()
+        eye = _CONSTANTS[key] = scale * np.eye(p)
+        eye.setflags(write=False)
+    return eye
+
+
+_CONSTANTS: dict[tuple, np.ndarray] = {}
+
+
 class _QP:
     """Dense QP data ``min 1/2 y'Hy + f'y, lo <= M y <= hi`` (first m_box entries of lo/hi bound y)."""
 
@@ -65,11 +80,13 @@ class _Daqp:
         self.models: dict[int, tuple] = {}
 
     def solve(self, key, qp: _QP, warm: bool):
-        sense = np.zeros(qp.lo.shape[0], dtype=np.int32)
-        kwargs = dict(self.settings)
-        if warm and key in self.dual and self.dual[key].shape == qp.lo.shape:
-            kwargs["dual_start"] = self.dual[key]
-        y, _, flag, info = self.daqp.solve(qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, **kwargs)
+        sense = np.zeros(qp.lo.shape[0], dtype=np.int32)  # DAQP keeps its working set here
+        dual = self.dual.get(key) if warm else None
+        if dual is not None and dual.shape == qp.lo.shape:
+            y, _, flag, info = self.daqp.solve(qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, dual_start=dual,
+                                               **self.settings)
+        else:
+            y, _, flag, info = self.daqp.solve(qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, **self.settings)
         if flag == 1:
             self.dual[key] = np.asarray(info["lam"], dtype=float)
             return np.asarray(y, dtype=float), "optimal"
@@ -220,8 +237,9 @@ class DirectBackend(CascadeBackend):
         t0 = time.perf_counter()
         p, m = qp.A.shape[1], qp.C.shape[0]
         H_z = qp.A.T @ qp.A
-        H_z.flat[:: p + 1] += qp.rho * qp.rho  # the diagonal
-        f_z = 0.5 * qp.q - qp.A.T @ qp.b
+        if qp.rho:
+            H_z += _scaled_eye(p, qp.rho * qp.rho)
+        f_z = 0.5 * qp.q - qp.A.T @ qp.b if qp.rho else -(qp.A.T @ qp.b)
         if m == 0 and qp.G.shape[0] == 0:
             # no inequality at all: a least-squares problem, solved in closed form (DAQP's
             # proximal point on a singular unconstrained Hessian is neither needed nor exact)
