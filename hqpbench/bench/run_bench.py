@@ -32,7 +32,45 @@ def run_step_benchmark(experiment: str | Path, steps: int, backends=("direct", "
             if i == 0:
                 out["daqp hierarchical"] = {"status": "completed", "steps": result.steps,
                                             "timing": {"solve": _daqp_times(run)}}
+        out["pybullet"] = {"status": "completed", "steps": steps,
+                           "timing": {"calls": _pybullet_times(experiment, steps, tmp, backends[0])}}
     return out
+
+
+#: the PyBullet functions a control step calls: forward kinematics and the closest points
+PYBULLET_STEP_CALLS = ("resetJointStatesMultiDof", "getLinkStates", "getClosestPoints")
+
+
+def _pybullet_times(experiment, steps: int, tmp: str, backend: str) -> np.ndarray:
+    """Seconds per step spent inside PyBullet's own calls, from one more run of the experiment
+    with those calls timed: the part of a step no change to hqpbench's Python can remove."""
+    import pybullet
+
+    spent, per_step = [0.0], []
+
+    def timed(fn):
+        def call(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[0] += time.perf_counter() - t0
+        return call
+
+    def on_step(_info):
+        per_step.append(spent[0])
+        spent[0] = 0.0
+
+    originals = {name: getattr(pybullet, name) for name in PYBULLET_STEP_CALLS}
+    try:
+        for name, fn in originals.items():
+            setattr(pybullet, name, timed(fn))
+        run_experiment(load_experiment(experiment, [("steps", steps)]), out_dir=tmp, backend=backend,
+                       on_step=on_step)
+    finally:
+        for name, fn in originals.items():
+            setattr(pybullet, name, fn)
+    return np.array(per_step[1:] or per_step)  # the first also holds the robot's loading pose
 
 
 def _daqp_times(run: RunFolder) -> np.ndarray:
@@ -50,7 +88,7 @@ def _daqp_times(run: RunFolder) -> np.ndarray:
 
 
 def _backends(results: dict) -> dict:
-    return {k: v for k, v in results.items() if k != "daqp hierarchical"}
+    return {k: v for k, v in results.items() if k not in ("daqp hierarchical", "pybullet")}
 
 
 def record_share(result: dict) -> float:
@@ -63,6 +101,8 @@ def record_share(result: dict) -> float:
 def as_json(experiment: str, results: dict[str, dict]) -> dict:
     daqp = results.get("daqp hierarchical")
     extra = {"daqp_hierarchical_ms": float(np.median(daqp["timing"]["solve"]) * 1e3)} if daqp else {}
+    if "pybullet" in results:
+        extra["pybullet_calls_ms"] = float(np.median(results["pybullet"]["timing"]["calls"]) * 1e3)
     return {"experiment": str(experiment), **extra, "backends": {
         backend: {"status": r["status"], "steps": r["steps"], "record_share": record_share(r),
                   "ms": {part: {"median": float(np.median(r["timing"][part]) * 1e3),
@@ -92,4 +132,8 @@ def format_report(experiment: str, results: dict[str, dict]) -> str:
         for backend, r in _backends(results).items():
             lines.append(f"  {backend} total step / DAQP hierarchical solve: "
                          f"{np.median(r['timing']['total']) * 1e3 / ms:.1f}x   (target <= 4x for direct)")
+        if "pybullet" in results:
+            calls = np.median(results["pybullet"]["timing"]["calls"]) * 1e3
+            lines.append(f"  PyBullet's own calls in a step ({', '.join(PYBULLET_STEP_CALLS)}): {calls:.3f} ms "
+                         f"median = {calls / ms:.1f}x DAQP's solve, before any of hqpbench's own work")
     return "\n".join(lines)
