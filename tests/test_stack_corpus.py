@@ -7,8 +7,10 @@ import logging
 
 import numpy as np
 import pytest
+from cvxpy.error import SolverError
 
-from hqpbench.bench.corpus import SOURCES, evaluate, random_stacks, recorded_stacks
+from hqpbench.bench.corpus import NO_INTERIOR, SOURCES, evaluate, random_stacks, recorded_stacks, second_opinion
+from hqpbench.bench.reference import algorithm1_literal
 from hqpbench.exceptions import LevelSolveError
 from hqpbench.experiment import load_experiment, run_experiment
 from hqpbench.experiment.shipped import experiments_dir
@@ -157,3 +159,24 @@ def test_the_reported_panda_stack_is_solved_by_daqp_itself(tmp_path):
     with pytest.raises(LevelSolveError):  # the failure is real without the fallbacks when forced
         HierarchicalSolver(backend="direct", fallback=None, solver_settings={"iter_limit": 1}).solve(
             random_stacks(1, seed=3)[0].levels)
+
+
+def test_where_the_reference_disagrees_on_a_set_with_interior_a_polished_reference_never_sides_with_it(sample):
+    """The second reference (every QP by OSQP to residuals of 1e-12 and polished, kept only
+    where every polish succeeded) decides the random stacks on which hqpbench and the first
+    reference disagree by more than 1e-6 although every set has an interior: it must agree
+    with hqpbench wherever it is certified, and be certified somewhere in the sample."""
+    direct = HierarchicalSolver(backend="direct")
+    verdicts = []
+    for stack in (s for s in sample if s.source == "random"):
+        try:
+            _, values, margins = algorithm1_literal(stack.levels, with_margins=True)
+        except (AssertionError, SolverError):
+            continue  # the first reference's classification failed: not compared (as in the corpus)
+        if np.min(margins[1:], initial=np.inf) < NO_INTERIOR:
+            continue
+        ours = direct.solve(stack.levels).values
+        if np.max(np.abs(ours - values) / np.maximum(1.0, np.abs(values))) > 1e-6:
+            verdicts.append(second_opinion(ours, stack))
+    assert "contradicted" not in verdicts, verdicts
+    assert "settled" in verdicts, verdicts

@@ -25,7 +25,7 @@ from ..experiment import load_experiment, run_experiment
 from ..experiment.shipped import experiments_dir
 from ..hqp import HierarchicalSolver, Level
 from ..run_folder import RunFolder
-from .reference import algorithm1_literal
+from .reference import algorithm1_literal, algorithm1_polished
 
 log = logging.getLogger(__name__)
 CONFIGS = {"cvxpy (DAQP)": {"backend": "cvxpy"}, "direct (daqp)": {"backend": "direct"}}
@@ -99,6 +99,7 @@ def random_stacks(count: int, seed: int = 0) -> list[CorpusStack]:
 def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True) -> dict:
     """Per configuration, per (source, rho): stacks, failures, fallback share, worst error."""
     solvers = {name: HierarchicalSolver(**kw) for name, kw in configs.items()}
+    second: dict = {}  # the polished reference's values per stack, computed where consulted
     rows: dict = {}
     references = []
     t_ref = time.perf_counter()
@@ -119,8 +120,10 @@ def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True)
             row = rows.setdefault((name, stack.source, stack.rho), {"stacks": 0, "levels": 0, "failures": 0,
                                                                      "fallback_levels": 0, "compared": 0,
                                                                      "above_1e-6": 0, "above_1e-6_no_interior": 0,
+                                                                     "settled": 0, "contradicted": 0, "open": 0,
                                                                      "worst_error": 0.0,
-                                                                     "worst_error_with_interior": 0.0})
+                                                                     "worst_error_with_interior": 0.0,
+                                                                     "worst_open": 0.0})
             row["stacks"] += 1
             row["levels"] += len(stack.levels)
             try:
@@ -137,25 +140,54 @@ def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True)
                 row["above_1e-6"] += int(err > 1e-6)
                 row["above_1e-6_no_interior"] += int(err > 1e-6 and no_interior)
                 row["worst_error"] = max(row["worst_error"], float(err))
+                verdict = second_opinion(sol.values, stack, second) if err > 1e-6 else None
+                row["settled"] += int(verdict == "settled")
+                row["contradicted"] += int(verdict == "contradicted")
                 if not no_interior:
                     row["worst_error_with_interior"] = max(row["worst_error_with_interior"], float(err))
+                    if verdict == "uncertified":
+                        row["open"] += 1
+                        row["worst_open"] = max(row["worst_open"], float(err))
     return {"stacks": len(stacks), "reference_failures": sum(r is None for r in references) if reference else None,
             "reference_seconds": t_ref,
             "rows": [{"config": c, "source": s, "rho": r, **v} for (c, s, r), v in sorted(rows.items())]}
+
+
+def second_opinion(values, stack: CorpusStack, cache: dict | None = None) -> str:
+    """What the second, polished reference (``reference.algorithm1_polished``) says of level
+    values the first reference disagreed with: "settled" (it agrees within 1e-6),
+    "contradicted" (it is certified and disagrees too) or "uncertified" (a level's polish did
+    not succeed). Computed once per stack in ``cache``, and only where it is consulted."""
+    cache = {} if cache is None else cache
+    key = id(stack)
+    if key not in cache:
+        polished = algorithm1_polished(stack.levels)
+        cache[key] = None if polished is None else polished[1]
+    ref = cache[key]
+    if ref is None:
+        return "uncertified"
+    err = max(abs(v - r) / max(1.0, abs(r)) for v, r in zip(values, ref))
+    return "settled" if err <= 1e-6 else "contradicted"
 
 
 def format_report(result: dict) -> str:
     lines = [f"stack corpus: {result['stacks']} stacks; the reference failed on "
              f"{result['reference_failures']} (threshold classification), not compared there",
              f"  {'configuration':<15}{'source':<14}{'rho':>7}{'stacks':>8}{'failed':>8}{'fallback %':>12}"
-             f"{'worst err':>11}{'> 1e-6':>8}{'of which no interior':>22}{'worst err, interior':>21}"]
+             f"{'worst err':>11}{'> 1e-6':>8}{'no interior':>13}{'settled':>9}{'contradicted':>14}{'open':>6}"
+             f"{'worst open':>12}"]
     for row in result["rows"]:
         share = 100.0 * row["fallback_levels"] / max(1, row["levels"])
         lines.append(f"  {row['config']:<15}{row['source']:<14}{row['rho']:>7g}{row['stacks']:>8}{row['failures']:>8}"
                      f"{share:>11.2f}%{row['worst_error']:>11.1e}{row['above_1e-6']:>8}"
-                     f"{row['above_1e-6_no_interior']:>22}{row['worst_error_with_interior']:>21.1e}")
+                     f"{row['above_1e-6_no_interior']:>13}{row['settled']:>9}{row['contradicted']:>14}{row['open']:>6}"
+                     f"{row['worst_open']:>12.1e}")
     lines.append("  no interior: a level below the first is solved, by the reference, in a set whose interior "
                  f"margin (reference.interior_margin) is below {NO_INTERIOR:g}")
+    lines.append("  settled: of the stacks above 1e-6, those where the second reference (every QP by OSQP to "
+                 "residuals of 1e-12 and polished, every polish successful) agrees within 1e-6")
+    lines.append("  contradicted: the second reference is certified and disagrees too; open: above 1e-6, with "
+                 "interior, where the second reference could not certify a level; worst open: their worst error")
     return "\n".join(lines)
 
 
@@ -164,4 +196,5 @@ def run_corpus(steps: int = 40, every: int = 1, random_count: int = 1000) -> dic
     return evaluate(stacks)
 
 
-__all__ = ["CorpusStack", "evaluate", "format_report", "random_stacks", "recorded_stacks", "run_corpus"]
+__all__ = ["CorpusStack", "evaluate", "format_report", "random_stacks", "recorded_stacks", "run_corpus",
+           "second_opinion"]

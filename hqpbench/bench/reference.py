@@ -8,6 +8,9 @@ imports nothing of ``hqpbench.hqp``):
   classified at x* into satisfied (kept as ``c x <= d``) and violated (frozen to
   ``c x = c x*``), equalities frozen to ``A x = A x*``, and every QP is a fresh
   non-parametric cvxpy problem solved by Clarabel.
+- :func:`algorithm1_polished` is the same with every QP solved by OSQP to residuals of 1e-12
+  and polished, kept only where every polish succeeded: the second reference, consulted where
+  the first one and hqpbench disagree.
 """
 
 from __future__ import annotations
@@ -18,6 +21,14 @@ import cvxpy as cp
 import numpy as np
 
 _CLARABEL = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "tol_ktratio": 1e-8}
+#: the second reference: ADMM to residuals of 1e-12, then OSQP's polish (the KKT system of the
+#: active set it found, solved directly), accepted only when the polish succeeded
+_OSQP = {"eps_abs": 1e-12, "eps_rel": 1e-12, "max_iter": 200000, "polishing": True, "delta": 1e-10,
+         "polish_refine_iter": 10}
+
+
+class Uncertified(Exception):
+    """A level of the polished reference did not converge, or its polish did not succeed."""
 
 
 def _pinv(M, tol):
@@ -57,7 +68,7 @@ def _affine_param(Abar, bbar, n, rank_tol=1e-9):
     return x0, Vt[rank:].T
 
 
-def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost):
+def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver="CLARABEL"):
     """Minimise make_cost(x) over {Abar x = bbar, Cbar x <= dbar} in null-space coordinates."""
     x0, Z = _affine_param(Abar, bbar, n)
     z = cp.Variable(Z.shape[1]) if Z.shape[1] else None
@@ -67,7 +78,11 @@ def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost):
     prob = cp.Problem(cp.Minimize(cost), cons)
     with warnings.catch_warnings():  # "may be inaccurate": the status says so, and is kept
         warnings.simplefilter("ignore", UserWarning)
-        prob.solve(solver="CLARABEL", **_CLARABEL)
+        prob.solve(solver=solver, **(_CLARABEL if solver == "CLARABEL" else _OSQP))
+    if solver == "OSQP" and z is not None:  # with no variable left, cvxpy calls no solver: exact
+        info = getattr(prob.solver_stats.extra_stats, "info", None)
+        if prob.status != cp.OPTIMAL or getattr(info, "status_polish", 0) != 1:
+            raise Uncertified(f"OSQP: {prob.status}, polish {getattr(info, 'status_polish', None)}")
     assert prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE), prob.status
     return np.asarray(x.value, dtype=float).reshape(n)
 
@@ -91,7 +106,22 @@ def interior_margin(Abar, bbar, Cbar, dbar, n) -> float:
     return float(res.x[-1]) if res.status == 0 else float("-inf")
 
 
-def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False):
+def algorithm1_polished(levels, min_norm=True, threshold=1e-7):
+    """:func:`algorithm1_literal` with every QP solved by OSQP to residuals of 1e-12 and
+    polished, or None when a level is not certified that way (``Uncertified``).
+
+    The second reference, for stacks where the first one and hqpbench disagree: Clarabel's
+    interior point stops at gaps of 1e-10, which on a level of curvature rho^2 = 1e-6 leaves x*
+    about 1e-6 off in its flat directions (measured), enough to classify a row wrongly at the
+    1e-7 threshold; a polished active-set solution has no such error.
+    """
+    try:
+        return algorithm1_literal(levels, min_norm, threshold, solver="OSQP")
+    except (Uncertified, AssertionError, cp.error.SolverError):
+        return None
+
+
+def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False, solver="CLARABEL"):
     """Algorithm 1 of the paper with eq. (49) regularisation; returns (x, values), and with
     ``with_margins`` the :func:`interior_margin` of the set each level is solved in.
 
@@ -117,7 +147,7 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False
                 cost = cost + cp.sum_squares(w)
             return cost, cons
 
-        x_star = _solve_in(Abar, bbar, Cbar, dbar, n, make_cost)
+        x_star = _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver)
         values.append(level_cost(lv, x_star))
         for row in lv.A:
             Abar.append(row)
@@ -130,7 +160,7 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False
                 Abar.append(row)
                 bbar.append(row @ x_star)
     if min_norm:
-        x_star = _solve_in(Abar, bbar, Cbar, dbar, n, lambda x: (cp.sum_squares(x), []))
+        x_star = _solve_in(Abar, bbar, Cbar, dbar, n, lambda x: (cp.sum_squares(x), []), solver)
     if with_margins:
         return np.asarray(x_star), np.array(values), np.array(margins)
     return np.asarray(x_star), np.array(values)
