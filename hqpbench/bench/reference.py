@@ -21,10 +21,12 @@ import cvxpy as cp
 import numpy as np
 
 _CLARABEL = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "tol_ktratio": 1e-8}
-#: the second reference: ADMM to residuals of 1e-12, then OSQP's polish (the KKT system of the
-#: active set it found, solved directly), accepted only when the polish succeeded
-_OSQP = {"eps_abs": 1e-12, "eps_rel": 1e-12, "max_iter": 200000, "polishing": True, "delta": 1e-10,
-         "polish_refine_iter": 10}
+#: the second reference: ADMM, then OSQP's polish (the KKT system of the active set it found,
+#: solved directly), accepted only when the polish succeeded, i.e. improved on ADMM's residuals.
+#: At 1e-12 ADMM alone is often as good as the polish can make it, and the polish then reports
+#: failure; the looser rungs certify those (on 12 open random stacks: 0 at 1e-12, 6 at 1e-10)
+_OSQP = {"max_iter": 200000, "polishing": True, "delta": 1e-10, "polish_refine_iter": 10}
+OSQP_LADDER = (1e-12, 1e-10, 1e-9)
 
 
 class Uncertified(Exception):
@@ -68,7 +70,7 @@ def _affine_param(Abar, bbar, n, rank_tol=1e-9):
     return x0, Vt[rank:].T
 
 
-def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver="CLARABEL"):
+def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver="CLARABEL", eps=1e-12):
     """Minimise make_cost(x) over {Abar x = bbar, Cbar x <= dbar} in null-space coordinates."""
     x0, Z = _affine_param(Abar, bbar, n)
     z = cp.Variable(Z.shape[1]) if Z.shape[1] else None
@@ -78,7 +80,8 @@ def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver="CLARABEL"):
     prob = cp.Problem(cp.Minimize(cost), cons)
     with warnings.catch_warnings():  # "may be inaccurate": the status says so, and is kept
         warnings.simplefilter("ignore", UserWarning)
-        prob.solve(solver=solver, **(_CLARABEL if solver == "CLARABEL" else _OSQP))
+        settings = _CLARABEL if solver == "CLARABEL" else {**_OSQP, "eps_abs": eps, "eps_rel": eps}
+        prob.solve(solver=solver, **settings)
     if solver == "OSQP" and z is not None:  # with no variable left, cvxpy calls no solver: exact
         info = getattr(prob.solver_stats.extra_stats, "info", None)
         if prob.status != cp.OPTIMAL or getattr(info, "status_polish", 0) != 1:
@@ -107,21 +110,23 @@ def interior_margin(Abar, bbar, Cbar, dbar, n) -> float:
 
 
 def algorithm1_polished(levels, min_norm=True, threshold=1e-7):
-    """:func:`algorithm1_literal` with every QP solved by OSQP to residuals of 1e-12 and
-    polished, or None when a level is not certified that way (``Uncertified``).
+    """:func:`algorithm1_literal` with every QP solved by OSQP and polished, or None when no
+    rung of ``OSQP_LADDER`` (ADMM's tolerance) certifies every level (``Uncertified``).
 
     The second reference, for stacks where the first one and hqpbench disagree: Clarabel's
     interior point stops at gaps of 1e-10, which on a level of curvature rho^2 = 1e-6 leaves x*
     about 1e-6 off in its flat directions (measured), enough to classify a row wrongly at the
     1e-7 threshold; a polished active-set solution has no such error.
     """
-    try:
-        return algorithm1_literal(levels, min_norm, threshold, solver="OSQP")
-    except (Uncertified, AssertionError, cp.error.SolverError):
-        return None
+    for eps in OSQP_LADDER:  # the first rung on which every level is certified
+        try:
+            return algorithm1_literal(levels, min_norm, threshold, solver="OSQP", eps=eps)
+        except (Uncertified, AssertionError, cp.error.SolverError):
+            continue
+    return None
 
 
-def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False, solver="CLARABEL"):
+def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False, solver="CLARABEL", eps=1e-12):
     """Algorithm 1 of the paper with eq. (49) regularisation; returns (x, values), and with
     ``with_margins`` the :func:`interior_margin` of the set each level is solved in.
 
@@ -147,7 +152,7 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False
                 cost = cost + cp.sum_squares(w)
             return cost, cons
 
-        x_star = _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver)
+        x_star = _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver, eps)
         values.append(level_cost(lv, x_star))
         for row in lv.A:
             Abar.append(row)
@@ -160,7 +165,7 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False
                 Abar.append(row)
                 bbar.append(row @ x_star)
     if min_norm:
-        x_star = _solve_in(Abar, bbar, Cbar, dbar, n, lambda x: (cp.sum_squares(x), []), solver)
+        x_star = _solve_in(Abar, bbar, Cbar, dbar, n, lambda x: (cp.sum_squares(x), []), solver, eps)
     if with_margins:
         return np.asarray(x_star), np.array(values), np.array(margins)
     return np.asarray(x_star), np.array(values)
