@@ -162,13 +162,13 @@ def test_the_reported_panda_stack_is_solved_by_daqp_itself(tmp_path):
 
 
 def test_where_the_reference_disagrees_on_a_set_with_interior_a_polished_reference_never_sides_with_it(sample):
-    """The second reference (every QP by OSQP to residuals of 1e-12 and polished, kept only
-    where every polish succeeded) decides the random stacks on which hqpbench and the first
-    reference disagree by more than 1e-6 although every set has an interior: it must agree
-    with hqpbench wherever it is certified, and be certified somewhere in the sample."""
+    """The second reference (every QP by OSQP and polished, kept only where certified) decides
+    the stacks on which hqpbench and the first reference disagree by more than 1e-6 although
+    every set has an interior: it must agree with hqpbench wherever it is certified, and be
+    certified somewhere in the sample."""
     direct = HierarchicalSolver(backend="direct")
     verdicts = []
-    for stack in (s for s in sample if s.source == "random"):
+    for stack in sample:
         try:
             _, values, margins = algorithm1_literal(stack.levels, with_margins=True)
         except (AssertionError, SolverError):

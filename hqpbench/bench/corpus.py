@@ -121,6 +121,7 @@ def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True)
                                                                      "fallback_levels": 0, "compared": 0,
                                                                      "above_1e-6": 0, "above_1e-6_no_interior": 0,
                                                                      "settled": 0, "contradicted": 0, "open": 0,
+                                                                     "no_interior_contradicted": 0,
                                                                      "worst_error": 0.0,
                                                                      "worst_error_with_interior": 0.0,
                                                                      "worst_open": 0.0})
@@ -141,10 +142,12 @@ def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True)
                 row["above_1e-6_no_interior"] += int(err > 1e-6 and no_interior)
                 row["worst_error"] = max(row["worst_error"], float(err))
                 verdict = second_opinion(sol.values, stack, second) if err > 1e-6 else None
-                row["settled"] += int(verdict == "settled")
-                row["contradicted"] += int(verdict == "contradicted")
-                if not no_interior:
+                if no_interior:
+                    row["no_interior_contradicted"] += int(verdict == "contradicted")
+                else:
                     row["worst_error_with_interior"] = max(row["worst_error_with_interior"], float(err))
+                    row["settled"] += int(verdict == "settled")
+                    row["contradicted"] += int(verdict == "contradicted")
                     if verdict == "uncertified":
                         row["open"] += 1
                         row["worst_open"] = max(row["worst_open"], float(err))
@@ -161,7 +164,7 @@ def second_opinion(values, stack: CorpusStack, cache: dict | None = None) -> str
     cache = {} if cache is None else cache
     key = id(stack)
     if key not in cache:
-        polished = algorithm1_polished(stack.levels)
+        polished = algorithm1_polished(stack.levels, min_norm=False)  # the values do not depend on it
         cache[key] = None if polished is None else polished[1]
     ref = cache[key]
     if ref is None:
@@ -174,20 +177,20 @@ def format_report(result: dict) -> str:
     lines = [f"stack corpus: {result['stacks']} stacks; the reference failed on "
              f"{result['reference_failures']} (threshold classification), not compared there",
              f"  {'configuration':<15}{'source':<14}{'rho':>7}{'stacks':>8}{'failed':>8}{'fallback %':>12}"
-             f"{'worst err':>11}{'> 1e-6':>8}{'no interior':>13}{'settled':>9}{'contradicted':>14}{'open':>6}"
-             f"{'worst open':>12}"]
+             f"{'worst err':>11}{'> 1e-6':>8}{'no interior':>13}{'(contradicted)':>16}{'settled':>9}"
+             f"{'contradicted':>14}{'open':>6}{'worst open':>12}"]
     for row in result["rows"]:
         share = 100.0 * row["fallback_levels"] / max(1, row["levels"])
         lines.append(f"  {row['config']:<15}{row['source']:<14}{row['rho']:>7g}{row['stacks']:>8}{row['failures']:>8}"
                      f"{share:>11.2f}%{row['worst_error']:>11.1e}{row['above_1e-6']:>8}"
-                     f"{row['above_1e-6_no_interior']:>13}{row['settled']:>9}{row['contradicted']:>14}{row['open']:>6}"
-                     f"{row['worst_open']:>12.1e}")
+                     f"{row['above_1e-6_no_interior']:>13}{row['no_interior_contradicted']:>16}{row['settled']:>9}"
+                     f"{row['contradicted']:>14}{row['open']:>6}{row['worst_open']:>12.1e}")
     lines.append("  no interior: a level below the first is solved, by the reference, in a set whose interior "
                  f"margin (reference.interior_margin) is below {NO_INTERIOR:g}")
-    lines.append("  settled: of the stacks above 1e-6, those where the second reference (every QP by OSQP to "
-                 "residuals of 1e-12 and polished, every polish successful) agrees within 1e-6")
-    lines.append("  contradicted: the second reference is certified and disagrees too; open: above 1e-6, with "
-                 "interior, where the second reference could not certify a level; worst open: their worst error")
+    lines.append("  (contradicted): of those, where the second reference is certified and disagrees with hqpbench")
+    lines.append("  settled, contradicted, open: of the stacks above 1e-6 whose every set has an interior, those where "
+                 "the second reference (every QP by OSQP, polished, every polish successful) agrees within 1e-6, "
+                 "disagrees too, or cannot certify a level; worst open: the worst error of the open ones")
     return "\n".join(lines)
 
 

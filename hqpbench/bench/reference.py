@@ -70,8 +70,15 @@ def _affine_param(Abar, bbar, n, rank_tol=1e-9):
     return x0, Vt[rank:].T
 
 
-def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver="CLARABEL", eps=1e-12):
-    """Minimise make_cost(x) over {Abar x = bbar, Cbar x <= dbar} in null-space coordinates."""
+def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver="CLARABEL", eps=1e-12, level=None):
+    """Minimise make_cost(x) over {Abar x = bbar, Cbar x <= dbar} in null-space coordinates.
+
+    With OSQP, raises ``Uncertified`` unless the polish succeeded, or ``level`` (None for the
+    min-norm step) is met exactly at x: a level of value 0 hands the same set to the levels
+    below whichever of its optima is returned (no row violated, A x* = b), so its x* needs no
+    polish. That is the common case of a first level of inequalities with rho = 0, whose
+    optima form a whole polytope and whose polish, on a zero Hessian, cannot improve on ADMM.
+    """
     x0, Z = _affine_param(Abar, bbar, n)
     z = cp.Variable(Z.shape[1]) if Z.shape[1] else None
     x = x0 + Z @ z if z is not None else cp.Constant(x0)
@@ -80,14 +87,22 @@ def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver="CLARABEL", eps=1e-12
     prob = cp.Problem(cp.Minimize(cost), cons)
     with warnings.catch_warnings():  # "may be inaccurate": the status says so, and is kept
         warnings.simplefilter("ignore", UserWarning)
+        # an ADMM iterate that diverged (OSQP's "infeasible") overflows in cvxpy's value of it;
+        # the status, checked below, says so
+        warnings.simplefilter("ignore", RuntimeWarning)
         settings = _CLARABEL if solver == "CLARABEL" else {**_OSQP, "eps_abs": eps, "eps_rel": eps}
         prob.solve(solver=solver, **settings)
     if solver == "OSQP" and z is not None:  # with no variable left, cvxpy calls no solver: exact
         info = getattr(prob.solver_stats.extra_stats, "info", None)
-        if prob.status != cp.OPTIMAL or getattr(info, "status_polish", 0) != 1:
+        polished = getattr(info, "status_polish", 0) == 1
+        if prob.status != cp.OPTIMAL or not (polished or (
+                level is not None and level_cost(level, np.asarray(x.value, dtype=float).reshape(n)) <= MET)):
             raise Uncertified(f"OSQP: {prob.status}, polish {getattr(info, 'status_polish', None)}")
     assert prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE), prob.status
     return np.asarray(x.value, dtype=float).reshape(n)
+
+
+MET = 1e-20  # a level value below this: every row met to 1e-10
 
 
 def interior_margin(Abar, bbar, Cbar, dbar, n) -> float:
@@ -152,7 +167,7 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False
                 cost = cost + cp.sum_squares(w)
             return cost, cons
 
-        x_star = _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver, eps)
+        x_star = _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver, eps, lv)
         values.append(level_cost(lv, x_star))
         for row in lv.A:
             Abar.append(row)
