@@ -9,12 +9,20 @@ import numpy as np
 import pytest
 from cvxpy.error import SolverError
 
-from hqpbench.bench.corpus import NO_INTERIOR, SOURCES, evaluate, random_stacks, recorded_stacks, second_opinion
+from hqpbench.bench.corpus import (
+    NO_INTERIOR,
+    SOURCES,
+    evaluate,
+    lexicographically_worse,
+    random_stacks,
+    recorded_stacks,
+    second_opinion,
+)
 from hqpbench.bench.reference import algorithm1_literal
 from hqpbench.exceptions import LevelSolveError
 from hqpbench.experiment import load_experiment, run_experiment
 from hqpbench.experiment.shipped import experiments_dir
-from hqpbench.hqp import HierarchicalSolver
+from hqpbench.hqp import HierarchicalSolver, Level
 from hqpbench.run_folder import RunFolder
 
 
@@ -180,3 +188,13 @@ def test_where_the_reference_disagrees_on_a_set_with_interior_a_polished_referen
             verdicts.append(second_opinion(ours, stack))
     assert "contradicted" not in verdicts, verdicts
     assert "settled" in verdicts, verdicts
+
+
+def test_the_lexicographic_order_is_decided_by_the_highest_level_that_differs():
+    # two levels on x in R^2: level 1 wants x0 = 0, level 2 wants x1 = 3
+    levels = [Level(A=[[1.0, 0.0]], b=[0.0], name="top"), Level(A=[[0.0, 1.0]], b=[3.0], name="below")]
+    tiny_above, far_below = np.array([1e-5, 3.0]), np.array([0.0, 0.0])  # costs (1e-10, 0) and (0, 9)
+    assert lexicographically_worse(levels, tiny_above, far_below)
+    assert not lexicographically_worse(levels, far_below, tiny_above)
+    below_tie = np.array([1e-7, 3.0])  # a top cost of 1e-14, below TIE: level 2 decides
+    assert lexicographically_worse(levels, far_below, below_tie)
