@@ -82,11 +82,8 @@ class _Daqp:
     def solve(self, key, qp: _QP, warm: bool):
         sense = np.zeros(qp.lo.shape[0], dtype=np.int32)  # DAQP keeps its working set here
         dual = self.dual.get(key) if warm else None
-        if dual is not None and dual.shape == qp.lo.shape:
-            y, _, flag, info = self.daqp.solve(qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, dual_start=dual,
-                                               **self.settings)
-        else:
-            y, _, flag, info = self.daqp.solve(qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, **self.settings)
+        start = {"dual_start": dual} if dual is not None and dual.shape == qp.lo.shape else {}
+        y, _, flag, info = self.daqp.solve(qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, **start, **self.settings)
         if flag == 1:
             self.dual[key] = np.asarray(info["lam"], dtype=float)
             return np.asarray(y, dtype=float), "optimal"
