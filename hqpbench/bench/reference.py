@@ -27,6 +27,7 @@ _CLARABEL = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "tol
 #: failure; the looser rungs certify those (on 12 open random stacks: 0 at 1e-12, 6 at 1e-10)
 _OSQP = {"max_iter": 200000, "polishing": True, "delta": 1e-10, "polish_refine_iter": 10}
 OSQP_LADDER = (1e-12, 1e-10, 1e-9)
+MET = 1e-20  # a level value below this: every row met to 1e-10
 
 
 class Uncertified(Exception):
@@ -92,17 +93,15 @@ def _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver="CLARABEL", eps=1e-12
         warnings.simplefilter("ignore", RuntimeWarning)
         settings = _CLARABEL if solver == "CLARABEL" else {**_OSQP, "eps_abs": eps, "eps_rel": eps}
         prob.solve(solver=solver, **settings)
+    assert prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE), prob.status
+    x_star = np.asarray(x.value, dtype=float).reshape(n)
     if solver == "OSQP" and z is not None:  # with no variable left, cvxpy calls no solver: exact
         info = getattr(prob.solver_stats.extra_stats, "info", None)
         polished = getattr(info, "status_polish", 0) == 1
-        if prob.status != cp.OPTIMAL or not (polished or (
-                level is not None and level_cost(level, np.asarray(x.value, dtype=float).reshape(n)) <= MET)):
+        met = level is not None and level_cost(level, x_star) <= MET
+        if prob.status != cp.OPTIMAL or not (polished or met):
             raise Uncertified(f"OSQP: {prob.status}, polish {getattr(info, 'status_polish', None)}")
-    assert prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE), prob.status
-    return np.asarray(x.value, dtype=float).reshape(n)
-
-
-MET = 1e-20  # a level value below this: every row met to 1e-10
+    return x_star
 
 
 def interior_margin(Abar, bbar, Cbar, dbar, n) -> float:

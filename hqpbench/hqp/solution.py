@@ -41,9 +41,7 @@ class LevelReport:
     @property
     def value(self) -> float:
         if self._value is None:
-            r = self._level.A @ self._x_opt - self._level.b
-            w = self.slack
-            self._value = float(r @ r + w @ w)
+            self._value = self._level.value(self._x_opt)
         return self._value
 
     @property

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import logging
 import time
 from collections.abc import Sequence
@@ -67,16 +68,12 @@ def split_rank(AZ: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
 _QR_MIN_ROWS = 8  # below this the SVD costs what the QR and its certificate do (measured: 16 us each on 6 x 22)
 
 
+@functools.lru_cache(maxsize=64)
 def _upper(k: int) -> np.ndarray:
     """The cached mask of a k x k upper triangle (np.triu rebuilds it each call: 8 us)."""
-    mask = _UPPER.get(k)
-    if mask is None:
-        mask = _UPPER[k] = np.triu(np.ones((k, k), dtype=bool))
-        mask.setflags(write=False)
+    mask = np.triu(np.ones((k, k), dtype=bool))
+    mask.setflags(write=False)
     return mask
-
-
-_UPPER: dict[int, np.ndarray] = {}
 
 
 def _split_by_pivoted_qr(AZ: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray] | None:
@@ -111,17 +108,13 @@ def _split_by_pivoted_qr(AZ: np.ndarray, tol: float) -> tuple[np.ndarray, np.nda
     return clean, Q[:, rank:]
 
 
+@functools.cache
 def _eye(n: int) -> np.ndarray:
     """The shared, read-only identity of size n: the first level's Z, recognised by identity
     so that products with it are skipped."""
-    eye = _EYES.get(n)
-    if eye is None:
-        eye = _EYES[n] = np.eye(n)
-        eye.setflags(write=False)
+    eye = np.eye(n)
+    eye.setflags(write=False)
     return eye
-
-
-_EYES: dict[int, np.ndarray] = {}
 
 
 def implicit_equalities_eliminated(x, Z, G, g, G_norm=None):
@@ -343,7 +336,7 @@ class HierarchicalSolver:
         t0 = time.perf_counter()
         n, p = Z.shape
         G = prior.G
-        identity = Z is _EYES.get(n)
+        identity = Z is _eye(n)
         if level is None:
             A = C = np.zeros((0, n))
             b = d = np.zeros(0)

@@ -25,8 +25,9 @@ from ..stack import StackShape
 
 
 class LevelQP(NamedTuple):
-    """One level QP in reduced coordinates z (dimension p); all arrays C-contiguous floats
-    (a NamedTuple: built once a level, where a frozen dataclass's __init__ cost 6 us)."""
+    """One level QP in reduced coordinates z (dimension p); all arrays C-contiguous floats,
+    some of them the level's own read-only rows: backends copy before they write (a
+    NamedTuple: built once a level, where a frozen dataclass's __init__ cost 6 us)."""
 
     A: np.ndarray  # (m_eq, p)
     b: np.ndarray  # (m_eq,)

@@ -15,6 +15,7 @@ through its own Python API, warm-started from the previous control step where it
 
 from __future__ import annotations
 
+import functools
 import importlib
 import logging
 import time
@@ -32,19 +33,12 @@ _INF = 1e30  # DAQP's own infinity
 INTERIOR_POINT_RHO2 = 1e-12  # see cvxpy_backend.INTERIOR_POINT_RHO2
 
 
+@functools.lru_cache(maxsize=256)
 def _scaled_eye(p: int, scale: float) -> np.ndarray:
     """scale I_p, read-only, cached: rho^2 I is added to every level's Hessian."""
-    key = (p, scale)
-    eye = _CONSTANTS.get(key)
-    if eye is None:
-        if len(_CONSTANTS) > 256:
-            _CONSTANTS.clear()
-        eye = _CONSTANTS[key] = scale * np.eye(p)
-        eye.setflags(write=False)
+    eye = scale * np.eye(p)
+    eye.setflags(write=False)
     return eye
-
-
-_CONSTANTS: dict[tuple, np.ndarray] = {}
 
 
 class _QP:
