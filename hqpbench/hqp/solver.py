@@ -290,7 +290,11 @@ class HierarchicalSolver:
         if self.min_norm:
             out, x, *_ = self._solve_level(backend, len(levels), "min-norm", x, Z, prior, None)
             min_norm_time = out.build_time + out.solve_time
-        reports = [self._report(level, out, x_k, x) for level, (out, x_k) in zip(levels, outcomes)]
+        # the reports read x when asked, later: their own copy, so that a caller's in-place change
+        # to Solution.x (x *= dt) cannot change what the solve reported
+        x_kept = x.copy()
+        reports = [self._report(level, out, x_kept if x_k is x else x_k, x_kept)
+                   for level, (out, x_k) in zip(levels, outcomes)]
         return Solution(x=x, levels=reports, backend=backend.name, solver=backend.solver,
                         min_norm_time=min_norm_time)
 
