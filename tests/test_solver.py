@@ -375,3 +375,20 @@ def test_reports_do_not_follow_a_callers_in_place_change_to_x(min_norm):
     np.testing.assert_allclose(report.equality_residual, expected_residual, atol=1e-12)
     np.testing.assert_array_equal(report.violated, expected_violated)
     assert report.value == pytest.approx(value, abs=1e-12)
+
+
+@pytest.mark.parametrize("backend", ["direct", "cvxpy"])
+def test_a_level_qp_without_rows_keeps_the_linear_term_of_its_regularisation(backend):
+    # the backend contract (base.LevelQP): minimise ||A z - b||^2 + rho^2 ||z||^2 + q'z, where
+    # q = 2 rho^2 Z'x0 carries the part of rho^2 ||x0 + Z z||^2 that z changes; against the
+    # normal equations (A'A + rho^2 I) z = A'b - q / 2
+    from hqpbench.hqp.backends.base import LevelQP
+
+    rng = np.random.default_rng(3)
+    p, rho = 5, 0.5
+    A, b, q = rng.standard_normal((2, p)), rng.standard_normal(2), rng.standard_normal(p)
+    qp = LevelQP(A=A, b=b, C=np.zeros((0, p)), d=np.zeros(0), G=np.zeros((0, p)), g=np.zeros(0), rho=rho, q=q)
+    solver = HierarchicalSolver(backend=backend)
+    z = solver.backend_for((p, ((2, 0),))).solve_qp(1, "free", qp).z
+    expected = np.linalg.solve(A.T @ A + rho**2 * np.eye(p), A.T @ b - q / 2)
+    np.testing.assert_allclose(z, expected, atol=1e-9)

@@ -70,45 +70,44 @@ class _Daqp:
     def __init__(self, settings):
         self.daqp = importlib.import_module("daqp")
         self.settings = settings
-        self.dual: dict[int, np.ndarray] = {}
-        self.models: dict[int, tuple] = {}
+        self.models: dict[int, tuple] = {}  # key: (daqp.Model, shape), the soft-row QPs
+        self.plain: dict[int, tuple] = {}  # the same for the QPs without soft rows
 
-    def solve(self, key, qp: _QP, warm: bool):
-        sense = np.zeros(qp.lo.shape[0], dtype=np.int32)  # DAQP keeps its working set here
-        dual = self.dual.get(key) if warm else None
-        start = {"dual_start": dual} if dual is not None and dual.shape == qp.lo.shape else {}
-        y, _, flag, info = self.daqp.solve(qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, **start, **self.settings)
-        if flag == 1:
-            self.dual[key] = np.asarray(info["lam"], dtype=float)
-            return np.asarray(y, dtype=float), "optimal"
-        self.dual.pop(key, None)
-        return None, _DAQP_STATUS.get(flag, f"exitflag {flag}")
-
-    def solve_soft(self, key, qp: _QP, m_soft: int, warm: bool):
-        """The last m_soft rows of qp soft, cost s^2 / 2 each; one daqp.Model per level, so that
-        each step only updates the numbers and DAQP starts from the last working set."""
-        H, f, M = (np.array(a, dtype=float, order="C") for a in (qp.H, qp.f, qp.M))
-        hi, lo = np.array(qp.hi, dtype=float), np.array(qp.lo, dtype=float)
-        model = self.models.get(key) if warm else None
-        if model is None or model[1] != M.shape:
-            sense = np.zeros(M.shape[0], dtype=np.intc)
-            sense[M.shape[0] - m_soft:] = 8  # DAQP_SOFT
-            model = (self.daqp.Model(), M.shape)
-            flag, _ = model[0].setup(H, f, M, hi, lo, sense)
+    def _solve_model(self, store: dict, key, qp: _QP, m_soft: int, warm: bool):
+        """One daqp.Model per level, kept while the level's shape stays: each step only updates
+        the numbers, and DAQP starts from the last working set (the Model keeps references to
+        the arrays, all built fresh for this call, so nothing is copied)."""
+        shape = (qp.M.shape, qp.lo.shape[0])
+        model = store.get(key) if warm else None
+        if model is None or model[1] != shape:
+            sense = np.zeros(qp.lo.shape[0], dtype=np.intc)  # DAQP keeps its working set here
+            if m_soft:
+                sense[sense.shape[0] - m_soft:] = 8  # DAQP_SOFT
+            model = (self.daqp.Model(), shape)
+            flag, _ = model[0].setup(qp.H, qp.f, qp.M, qp.hi, qp.lo, sense)
             if flag < 0:
+                store.pop(key, None)
                 return None, _DAQP_STATUS.get(flag, f"setup exitflag {flag}")
             model[0].settings = dict(self.settings)
-            ones = np.ones(M.shape[0])
-            model[0].soft_weights(rho_l=ones, rho_u=ones, w_l=np.zeros_like(ones), w_u=np.zeros_like(ones))
+            if m_soft:
+                ones = np.ones(sense.shape[0])
+                model[0].soft_weights(rho_l=ones, rho_u=ones, w_l=np.zeros_like(ones), w_u=np.zeros_like(ones))
             if warm:
-                self.models[key] = model
+                store[key] = model
         else:
-            model[0].update(H=H, f=f, A=M, bupper=hi, blower=lo)
+            model[0].update(H=qp.H, f=qp.f, A=qp.M, bupper=qp.hi, blower=qp.lo)
         y, _, flag, _ = model[0].solve()
-        if flag in (1, 2):  # 2: optimal with soft rows violated
-            return np.asarray(y, dtype=float), "optimal"
-        self.models.pop(key, None)
+        if flag == 1 or (m_soft and flag == 2):  # 2: optimal with soft rows violated
+            return y, "optimal"
+        store.pop(key, None)
         return None, _DAQP_STATUS.get(flag, f"exitflag {flag}")
+
+    def solve(self, key, qp: _QP, warm: bool):
+        return self._solve_model(self.plain, key, qp, 0, warm)
+
+    def solve_soft(self, key, qp: _QP, m_soft: int, warm: bool):
+        """The last m_soft rows of qp soft, cost s^2 / 2 each."""
+        return self._solve_model(self.models, key, qp, m_soft, warm)
 
 
 _DAQP_STATUS = {-1: "infeasible", -2: "cycling", -3: "unbounded", -4: "iteration_limit",
@@ -215,7 +214,7 @@ class DirectBackend(CascadeBackend):
 
     def reset(self) -> None:
         for impl in self._chain:
-            for state in ("dual", "models", "cache"):
+            for state in ("plain", "models", "cache"):
                 if hasattr(impl, state):
                     getattr(impl, state).clear()
 
@@ -236,7 +235,8 @@ class DirectBackend(CascadeBackend):
             # proximal point on a singular unconstrained Hessian is neither needed nor exact)
             t1 = time.perf_counter()
             stacked = np.vstack([qp.A, qp.rho * np.eye(p)]) if qp.rho else qp.A
-            rhs = np.concatenate([qp.b, np.zeros(p)]) if qp.rho else qp.b
+            # rho^2 ||x0 + Z z||^2 = ||rho (z + q / (2 rho^2))||^2 + const
+            rhs = np.concatenate([qp.b, -qp.q / (2.0 * qp.rho)]) if qp.rho else qp.b
             # the cascade removed AZ's round-off rank already: no cut-off beyond machine precision
             z = np.linalg.lstsq(stacked, rhs, rcond=None)[0] if stacked.shape[0] else np.zeros(p)
             return LevelOutcome(z=z, w=np.zeros(0), status="optimal", solver="lstsq", fallback=False,
