@@ -194,6 +194,15 @@ class _Prior(NamedTuple):
         return cls(G, g, norm, np.square(ZERO_ROW * np.maximum(1.0, norm)))
 
 
+@functools.lru_cache(maxsize=16)
+def _no_prior(n: int) -> _Prior:
+    """No inequality kept yet (read-only, shared: the rows kept are always new arrays)."""
+    empty = [np.zeros((0, n)), np.zeros(0), np.zeros(0)]
+    for a in empty:
+        a.setflags(write=False)
+    return _Prior.of(*empty)
+
+
 class HierarchicalSolver:
     """Solves stacks of levels by strict priority (Kanoun et al. 2011, eq. 39-41, 49-50).
 
@@ -262,7 +271,7 @@ class HierarchicalSolver:
         n = levels[0].n
         x = np.zeros(n)
         Z = _eye(n)  # orthonormal basis of the directions the levels above leave free
-        prior = _Prior.of(np.zeros((0, n)), np.zeros(0), np.zeros(0))
+        prior = _no_prior(n)
         outcomes = []
         for k, level in enumerate(levels):
             out, x, Z, prior = self._solve_level(backend, k, level.name, x, Z, prior, level)
@@ -284,8 +293,11 @@ class HierarchicalSolver:
                     # the slack x* implies, not the solver's w: an interior-point w is only
                     # accurate to the square root of its tolerance, and would loosen S_k+1
                     C, bound = level.C, np.maximum(level.d, Cx)
-                prior = _Prior.of(np.vstack([prior.G, C]), np.concatenate([prior.g, bound]),
-                                  np.concatenate([prior.norm, row_norms(C)]))
+                if prior.g.size:
+                    prior = _Prior.of(np.vstack([prior.G, C]), np.concatenate([prior.g, bound]),
+                                      np.concatenate([prior.norm, row_norms(C)]))
+                else:  # the first level with inequalities (vstack copies the level's read-only C)
+                    prior = _Prior.of(np.array(C), bound, row_norms(C))
         min_norm_time = 0.0
         if self.min_norm:
             out, x, *_ = self._solve_level(backend, len(levels), "min-norm", x, Z, prior, None)
