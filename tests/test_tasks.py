@@ -119,7 +119,11 @@ def test_gaze_error_vanishes_when_looking_at_the_target(robot):
     assert gaze.residual() == pytest.approx(0.0, abs=1e-6)
     behind = GazeTask(robot, o - 0.8 * rot @ robot.description.camera.axis, GAIN)
     assert behind.residual() == pytest.approx(0.8, abs=1e-6)  # looking away is not a solution of (51)
+    assert behind.measures()[0] == pytest.approx(0.8, abs=1e-6)  # and a run records it so
+    assert np.linalg.norm(behind.error()) == pytest.approx(0.0, abs=1e-9)  # where ov x op_t vanishes
     off = GazeTask(robot, o + [0.8, 0.4, -0.2], GAIN, max_rate=4e-4)
+    np.testing.assert_allclose(off.error(), np.cross(rot @ robot.description.camera.axis, [0.8, 0.4, -0.2]),
+                               atol=1e-12)
     assert np.linalg.norm(off.compute().b) == pytest.approx(4e-4)
 
 

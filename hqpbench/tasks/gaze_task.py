@@ -43,17 +43,22 @@ class GazeTask(Task):
 
     def error(self) -> np.ndarray:
         _, ov, op = self._geometry()
-        return np.cross(ov, op)
+        return skew(ov) @ op  # ov x op_t (np.cross costs 15 us on 3-vectors, this 2)
 
     def residual(self) -> float:
         _, ov, op = self._geometry()
         if ov @ op < 0:  # looking away: ov x op_t can vanish, the task is not met
             return float(np.linalg.norm(ov) * np.linalg.norm(op))
-        return float(np.linalg.norm(np.cross(ov, op)))
+        return float(np.linalg.norm(skew(ov) @ op))
+
+    def measures(self) -> tuple[float, float]:
+        # what a run records is the residual above, looking away included (not ||ov x op_t||)
+        return self.residual(), float("nan")
 
     def compute(self) -> TaskRows:
         o, ov, op = self._geometry()
         J = self.model.frame_jacobian(self.frame)
         J_o, J_w = J[:3], J[3:]
-        A = skew(op) @ skew(ov) @ J_w - skew(ov) @ J_o
-        return TaskRows.equality(A, bounded(-self.gain * np.cross(ov, op), self.max_rate))
+        ov_x = skew(ov)
+        A = skew(op) @ ov_x @ J_w - ov_x @ J_o
+        return TaskRows.equality(A, bounded(-self.gain * (ov_x @ op), self.max_rate))
