@@ -1,6 +1,7 @@
 """The cvxpy backend's compiled-map path: the QP cvxpy canonicalises, evaluated from its own
-compiled tensors and handed to DAQP, answers exactly as ``Problem.solve`` does, on the random
-stacks, the hand cases, the HRP-2-sized stack and real robot stacks of the corpus."""
+compiled tensors and handed to DAQP, answers as ``Problem.solve`` does (to DAQP's convergence),
+on the random stacks, the hand cases, the HRP-2-sized stack and real robot stacks of the corpus;
+and warm-started over a run, as a fresh solver would at every step."""
 
 import logging
 
@@ -20,7 +21,10 @@ def _pair(levels):
 
 
 def _assert_same(fast, slow):
-    np.testing.assert_allclose(fast.x, slow.x, rtol=0, atol=1e-12 * max(1.0, np.abs(slow.x).max()))
+    # the same QP, to DAQP's own convergence: its Model (the fast path) and daqp.solve (cvxpy's)
+    # iterate the proximal point of a singular Hessian apart by up to 5.6e-12 relative (measured
+    # over these stacks); another QP would differ by far more
+    np.testing.assert_allclose(fast.x, slow.x, rtol=0, atol=1e-10 * max(1.0, np.abs(slow.x).max()))
     for a, b in zip(fast.levels, slow.levels):
         assert (a.solver, a.fallback) == (b.solver, b.fallback)
         assert a.value == pytest.approx(b.value, rel=1e-10, abs=1e-14)

@@ -229,10 +229,14 @@ def test_a_broken_solver_interface_is_a_level_solve_error(monkeypatch):
     with pytest.raises(LevelSolveError, match=r"level 0 \('a'\).*solver_error: TypeError: update\(\): incompatible "
                                               r"function arguments'$"):
         HierarchicalSolver(backend="cvxpy", compiled_map=False).solve([Level(A=[[1.0, 0.0]], b=[1.0], name="a")])
-    # the compiled-map path calls DAQP itself: broken there, the fallbacks (through cvxpy) say so too
+    # the compiled-map path calls DAQP itself (a kept daqp.Model): broken there, the fallbacks
+    # (through cvxpy) say so too
     import daqp
 
-    monkeypatch.setattr(daqp, "solve", broken)
+    class BrokenModel:
+        setup = broken
+
+    monkeypatch.setattr(daqp, "Model", BrokenModel)
     with pytest.raises(LevelSolveError, match=r"DAQP: solver_error: TypeError: update\(\): incompatible function "
                                               r"arguments; CLARABEL: solver_error: TypeError"):
         HierarchicalSolver(backend="cvxpy").solve([Level(A=[[1.0, 0.0]], b=[1.0], name="a")])
@@ -392,3 +396,58 @@ def test_a_level_qp_without_rows_keeps_the_linear_term_of_its_regularisation(bac
     z = solver.backend_for((p, ((2, 0),))).solve_qp(1, "free", qp).z
     expected = np.linalg.solve(A.T @ A + rho**2 * np.eye(p), A.T @ b - q / 2)
     np.testing.assert_allclose(z, expected, atol=1e-9)
+
+
+@pytest.mark.parametrize("backend", ["direct", "cvxpy"])
+def test_a_warm_solver_answers_as_a_fresh_one_step_after_step(backend):
+    # both backends keep DAQP's working set of each level from one control step to the next;
+    # on well-posed stacks (the HRP-2-sized loop, recorded Panda and KUKA steps at rho = 0.1)
+    # the answers are those of a solver that starts cold at every step
+    from hqpbench.bench.corpus import SOURCES, recorded_stacks
+    from hqpbench.bench.solver_bench import hrp2_sized_stack
+
+    logging.getLogger("hqpbench").setLevel(logging.ERROR)
+    arms = {k: v for k, v in SOURCES.items() if v[0] in ("panda", "kuka_iiwa")}
+    stacks = [hrp2_sized_stack(0, step) for step in range(30)]
+    stacks += [item.levels for item in recorded_stacks(4, 1, arms, rhos=(0.1,))]
+    assert len(stacks) >= 60
+    warm = HierarchicalSolver(backend=backend)
+    for levels in stacks:
+        a, b = warm.solve(levels), HierarchicalSolver(backend=backend).solve(levels)
+        np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-9 * max(1.0, np.abs(b.x).max()))
+        np.testing.assert_allclose(a.values, b.values, rtol=1e-9, atol=1e-14)
+
+
+class _NaNModel:
+    """A warm daqp.Model gone wrong as measured on a Panda run: exit flag 1 and NaN in x."""
+
+    def update(self, **_):
+        return 0
+
+    def solve(self):
+        return np.full(1, np.nan), 0.0, 1, {}
+
+
+@pytest.mark.parametrize("backend", ["direct", "cvxpy"])
+def test_a_warm_start_that_returns_nan_is_solved_again_from_a_fresh_model(backend):
+    from hqpbench.bench.solver_bench import hrp2_sized_stack
+
+    hqp = HierarchicalSolver(backend=backend)
+    hqp.solve(hrp2_sized_stack(0, 0))
+    compiled = next(iter(hqp._compiled.values()))
+    if backend == "direct":
+        stores = [compiled._impl.models, compiled._impl.plain]
+        broken = sum(len(s) for s in stores)
+        for store in stores:
+            for key, (_, shape) in list(store.items()):
+                store[key] = (_NaNModel(), shape)
+    else:
+        maps = [m for m in compiled._maps.values() if m is not None and m.model is not None]
+        broken = len(maps)
+        for fast in maps:
+            fast.model = _NaNModel()
+    assert broken >= 3  # every level of the stack had a warm model to break
+    levels = hrp2_sized_stack(0, 1)
+    sol, fresh = hqp.solve(levels), HierarchicalSolver(backend=backend).solve(levels)
+    assert sol.fallbacks == 0
+    np.testing.assert_allclose(sol.x, fresh.x, rtol=0, atol=1e-9 * max(1.0, np.abs(fresh.x).max()))

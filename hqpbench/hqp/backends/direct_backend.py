@@ -25,6 +25,7 @@ import numpy as np
 from ..._c_output import c_output_silenced
 from ...exceptions import LevelSolveError, SolverNotAvailableError
 from .. import policy
+from . import daqp_model
 from .base import CascadeBackend, LevelOutcome, LevelQP
 
 log = logging.getLogger(__name__)
@@ -75,31 +76,33 @@ class _Daqp:
 
     def _solve_model(self, store: dict, key, qp: _QP, m_soft: int, warm: bool):
         """One daqp.Model per level, kept while the level's shape stays: each step only updates
-        the numbers, and DAQP starts from the last working set (the Model keeps references to
-        the arrays, all built fresh for this call, so nothing is copied)."""
+        the numbers, and DAQP starts from the last working set (``daqp_model``; the arrays are
+        all built fresh for this call, so nothing is copied). A warm start that fails is tried
+        once more from a fresh model: warm starts may make a solve faster, never fail it."""
         shape = (qp.M.shape, qp.lo.shape[0])
         model = store.get(key) if warm else None
-        if model is None or model[1] != shape:
-            sense = np.zeros(qp.lo.shape[0], dtype=np.intc)  # DAQP keeps its working set here
-            if m_soft:
-                sense[sense.shape[0] - m_soft:] = 8  # DAQP_SOFT
-            model = (self.daqp.Model(), shape)
-            flag, _ = model[0].setup(qp.H, qp.f, qp.M, qp.hi, qp.lo, sense)
-            if flag < 0:
-                store.pop(key, None)
-                return None, _DAQP_STATUS.get(flag, f"setup exitflag {flag}")
-            model[0].settings = dict(self.settings)
-            if m_soft:
-                ones = np.ones(sense.shape[0])
-                model[0].soft_weights(rho_l=ones, rho_u=ones, w_l=np.zeros_like(ones), w_u=np.zeros_like(ones))
-            if warm:
-                store[key] = model
-        else:
-            model[0].update(H=qp.H, f=qp.f, A=qp.M, bupper=qp.hi, blower=qp.lo)
-        y, _, flag, _ = model[0].solve()
-        if flag == 1 or (m_soft and flag == 2):  # 2: optimal with soft rows violated
-            return y, "optimal"
+        if model is not None and model[1] == shape:
+            daqp_model.update(model[0], qp.H, qp.f, qp.M, qp.hi, qp.lo)
+            y, flag = daqp_model.solve(model[0])
+            if flag == 1 or (m_soft and flag == 2):  # 2: optimal with soft rows violated
+                return y, "optimal"
+            log.debug("level %s: warm-started DAQP says %s; solving from a fresh model", key,
+                      _DAQP_STATUS.get(flag, flag))
         store.pop(key, None)
+        sense = np.zeros(qp.lo.shape[0], dtype=np.intc)  # DAQP keeps its working set here
+        if m_soft:
+            sense[sense.shape[0] - m_soft:] = 8  # DAQP_SOFT
+        created, flag = daqp_model.new_model(self.daqp, qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, self.settings)
+        if created is None:
+            return None, _DAQP_STATUS.get(flag, f"setup exitflag {flag}")
+        if m_soft:
+            ones = np.ones(sense.shape[0])
+            created.soft_weights(rho_l=ones, rho_u=ones, w_l=np.zeros_like(ones), w_u=np.zeros_like(ones))
+        y, flag = daqp_model.solve(created)
+        if flag == 1 or (m_soft and flag == 2):
+            if warm:
+                store[key] = (created, shape)
+            return y, "optimal"
         return None, _DAQP_STATUS.get(flag, f"exitflag {flag}")
 
     def solve(self, key, qp: _QP, warm: bool):
@@ -111,7 +114,7 @@ class _Daqp:
 
 
 _DAQP_STATUS = {-1: "infeasible", -2: "cycling", -3: "unbounded", -4: "iteration_limit",
-                -5: "nonconvex", -6: "initial_active_set_infeasible"}
+                -5: "nonconvex", -6: "initial_active_set_infeasible", daqp_model.NON_FINITE: "non-finite x"}
 
 
 class _Osqp:
