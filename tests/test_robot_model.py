@@ -68,6 +68,22 @@ def test_frame_jacobians_equal_finite_differences(humanoid):
             np.testing.assert_allclose(jac[3:], fd_ang, atol=FD_TOL, err_msg=name)
 
 
+def test_poses_kept_for_a_configuration_are_handed_out_as_copies(humanoid):
+    # frame poses and the CoM are computed once per configuration: what a caller does to the
+    # arrays it gets must not reach the next caller
+    humanoid.update(humanoid.half_sitting())
+    pos, rot = humanoid.frame_pose("r_hand")
+    com = humanoid.com()
+    expected = pos.copy(), rot.copy(), com.copy()
+    pos += 1.0
+    rot[:] = 0.0
+    com *= 2.0
+    again = humanoid.frame_pose("r_hand")
+    np.testing.assert_array_equal(again[0], expected[0])
+    np.testing.assert_array_equal(again[1], expected[1])
+    np.testing.assert_array_equal(humanoid.com(), expected[2])
+
+
 def test_com_jacobian_equals_finite_differences(humanoid):
     rng = np.random.default_rng(1)
     for _ in range(3):

@@ -41,7 +41,7 @@ class Scene:
         rows = []
         for task in self.collision_tasks:
             prox = task.proximities()
-            rows.append(np.c_[prox.distance, prox.point_a, prox.point_b])
+            rows.append(np.hstack([prox.distance[:, None], prox.point_a, prox.point_b]))  # np.c_: 4x the cost
         return np.concatenate(rows) if rows else np.zeros((0, 7))
 
 

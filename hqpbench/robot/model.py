@@ -96,6 +96,7 @@ class RobotModel:
             raise
         self._q = np.zeros(self.nq)
         self.revision = 0
+        self._poses, self._com = {}, None  # per configuration (reset by update)
         self.update(self.neutral(), check_limits=False)
 
     @classmethod
@@ -267,6 +268,8 @@ class RobotModel:
         pos[1:] = [s[4] + s[5] for s in states]
         self._q = q.copy()
         self.revision += 1  # lets callers cache per-configuration results
+        self._poses = {}  # frame name -> (position, rotation) at this configuration
+        self._com = None
         self._link_pos = pos[:, :3]
         self._link_quat = pos[:, 3:]
         self._link_rot = quaternions_to_matrices(pos[:, 3:])
@@ -298,8 +301,11 @@ class RobotModel:
 
     def frame_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """World position (3,) and rotation (3, 3) of a named frame or link."""
-        r, xyz, rot = self.frame_spec(name)
-        return self._link_pos[r] + self._link_rot[r] @ xyz, self._link_rot[r] @ rot
+        pose = self._poses.get(name)
+        if pose is None:  # once per frame and configuration: a step asks for each about three times
+            r, xyz, rot = self.frame_spec(name)
+            pose = self._poses[name] = (self._link_pos[r] + self._link_rot[r] @ xyz, self._link_rot[r] @ rot)
+        return pose[0].copy(), pose[1].copy()
 
     def frame_position(self, name: str) -> np.ndarray:
         return self.frame_pose(name)[0]
@@ -325,7 +331,9 @@ class RobotModel:
 
     def com(self) -> np.ndarray:
         """(3,) centre of mass [m]."""
-        return self._link_com().T @ self._mass / self.total_mass
+        if self._com is None:
+            self._com = self._link_com().T @ self._mass / self.total_mass
+        return self._com.copy()
 
     def com_jacobian(self) -> np.ndarray:
         """(3, nq) Jacobian of the centre of mass, mass-weighted over links.
