@@ -76,3 +76,24 @@ def test_bench_kinematics_prints_medians_of_every_part():
     for part in ("set q", "6 frame Jacobians", "CoM + Jacobian", "closest points", "total"):
         line = next(line for line in out.stdout.splitlines() if line.strip().startswith(part))
         assert float(line.split()[-2 if part != "total" else -7]) > 0
+
+
+@pytest.mark.parametrize("user", [None, "2"])
+def test_the_cli_runs_blas_single_threaded_unless_the_user_chose(user):
+    # the limit is an environment variable, read when numpy loads OpenBLAS: it only works if
+    # the CLI module does not import numpy itself, and it reaches the workers a study starts
+    import os
+
+    from hqpbench.cli import BLAS_THREADS
+
+    env = {k: v for k, v in os.environ.items() if k not in BLAS_THREADS}
+    if user is not None:
+        env["OPENBLAS_NUM_THREADS"] = user
+    script = ("import os, sys; import hqpbench.cli as cli; loaded = 'numpy' in sys.modules; "
+              "cli.single_threaded_blas(); import numpy; "
+              "print(loaded, [os.environ.get(k) for k in cli.BLAS_THREADS])")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, env=env,
+                         timeout=60)
+    assert out.returncode == 0, out.stderr
+    expected = ["1", "1", "1"] if user is None else [user, None, None]
+    assert out.stdout.strip() == f"False {expected}"
