@@ -296,6 +296,10 @@ def test_scaled_stacks_have_the_stated_sizes_and_are_solved_alike():
     a = HierarchicalSolver(backend="cvxpy").solve(stack).x
     b = HierarchicalSolver(backend="direct").solve(stack).x
     np.testing.assert_allclose(a, b, atol=1e-7)
+    # the largest collision study still leaves every level something to choose, so that it
+    # times the levels' QPs and not a cascade pinned by its first level
+    widest = HierarchicalSolver(backend="direct").solve(scaled_stack(collisions=300))
+    assert all(r.solver == "daqp" for r in widest.levels), [r.solver for r in widest.levels]
 
 
 def test_errors_with_their_own_arguments_survive_pickling():

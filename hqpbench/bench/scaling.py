@@ -30,7 +30,11 @@ def scaled_stack(humanoids: int = 1, collisions: int = 33, levels: int = 3, seed
     C1 = np.vstack([limits, _unit_rows(rng, collisions, n)])
     drift = 0.01 * np.sin(0.1 * step)
     stack = [Level(A=A1, b=0.01 * rng.standard_normal(A1.shape[0]) + drift, C=C1,
-                   d=np.concatenate([rng.uniform(0.02, 0.3, 2 * joints), rng.uniform(-0.02, 0.2, collisions)]),
+                   d=np.concatenate([rng.uniform(0.02, 0.3, 2 * joints), rng.uniform(-0.02, 0.2, min(collisions, 33)),
+                                     # rows beyond the first 33 hold at x = 0: violated rows are frozen
+                                     # (Algorithm 1), and 30 of them among 300 left the levels below
+                                     # no free direction at all
+                                     rng.uniform(0.01, 0.2, max(collisions - 33, 0))]),
                    name="constraints", rho=0.0)]
     for k in range(levels - 1):
         stack.append(Level(A=_unit_rows(rng, 3, n), b=(0.2 - 0.05 * k) * np.ones(3) + drift, name=f"task {k + 1}",
