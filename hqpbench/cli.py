@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import sys
 from pathlib import Path
 
 import click
 
 from . import __version__
+from ._blas import single_threaded_unless_set
 from .exceptions import (
     CanBusError,
     CanConfigError,
@@ -769,23 +769,9 @@ def bench_can(run_dir, rate, duration, reply_every, reply_joints, profile, as_js
     click.echo(json.dumps(result, indent=2, default=float) if as_json else report(result))
 
 
-#: set to 1 unless the user set one of them: hqpbench's QPs are small and dense, and BLAS threads
-#: cost more than they give (measured on 2 cores: the 136-variable cascade of ``bench scaling``
-#: took 14.5 ms a solve with OpenBLAS's threads, 4.2 ms without; no difference at 34 variables)
-BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")
-
-
-def single_threaded_blas() -> None:
-    """One BLAS thread for this process and the workers it starts. It takes effect because
-    numpy is not imported yet: this module imports it only inside the commands."""
-    if not any(name in os.environ for name in BLAS_THREADS):
-        for name in BLAS_THREADS:
-            os.environ[name] = "1"
-
-
 def main(argv: list[str] | None = None) -> None:
     """Entry point: one clear line and a non-zero exit for every expected error."""
-    single_threaded_blas()
+    single_threaded_unless_set()  # before numpy loads: this module imports it only inside commands
     try:
         cli.main(args=argv, prog_name="hqpbench", standalone_mode=False)
     except click.exceptions.Abort:

@@ -84,16 +84,16 @@ def test_the_cli_runs_blas_single_threaded_unless_the_user_chose(user):
     # the CLI module does not import numpy itself, and it reaches the workers a study starts
     import os
 
-    from hqpbench.cli import BLAS_THREADS
+    from hqpbench._blas import THREAD_VARIABLES
 
-    env = {k: v for k, v in os.environ.items() if k not in BLAS_THREADS}
+    env = {k: v for k, v in os.environ.items() if k not in THREAD_VARIABLES}
     if user is not None:
         env["OPENBLAS_NUM_THREADS"] = user
     script = ("import os, sys; import hqpbench.cli as cli; loaded = 'numpy' in sys.modules; "
-              "cli.single_threaded_blas(); import numpy; "
-              "print(loaded, [os.environ.get(k) for k in cli.BLAS_THREADS])")
+              "cli.single_threaded_unless_set(); import numpy; "
+              "from hqpbench._blas import THREAD_VARIABLES as names; print(loaded, [os.environ.get(k) for k in names])")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, env=env,
                          timeout=60)
     assert out.returncode == 0, out.stderr
-    expected = ["1", "1", "1"] if user is None else [user, None, None]
+    expected = ["1", "1", "1"] if user is None else [user, None, None]  # OPENBLAS first
     assert out.stdout.strip() == f"False {expected}"

@@ -25,6 +25,7 @@ import os
 import signal
 from collections.abc import Iterable, Iterator
 
+from .._blas import THREAD_VARIABLES
 from ..exceptions import HQPBenchError
 from .worker import VariantTask, run_variant
 
@@ -51,15 +52,14 @@ START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_met
 # Only what every variant needs: the fork server imports serially, so more (scipy.optimize,
 # measured) makes the pool start slower than the first variants gain.
 PRELOAD = ["hqpbench.study.worker", "hqpbench.experiment.runner", "hqpbench.hqp.backends.direct_backend"]
-BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 @contextlib.contextmanager
 def _single_threaded_blas():
     """Workers are the parallelism: their BLAS uses one thread each (a level QP is a few dozen
     rows; two processes each spinning two BLAS threads on two cores only contend)."""
-    saved = {k: os.environ.get(k) for k in BLAS_THREADS}
-    os.environ.update({k: "1" for k in BLAS_THREADS})
+    saved = {k: os.environ.get(k) for k in THREAD_VARIABLES}
+    os.environ.update({k: "1" for k in THREAD_VARIABLES})
     try:
         yield
     finally:
