@@ -18,7 +18,7 @@ from hqpbench.bench.corpus import (
     recorded_stacks,
     second_opinion,
 )
-from hqpbench.bench.reference import algorithm1_literal
+from hqpbench.bench.reference import algorithm1_literal, algorithm1_polished, kkt_certified, kkt_gaps
 from hqpbench.exceptions import LevelSolveError
 from hqpbench.experiment import load_experiment, run_experiment
 from hqpbench.experiment.shipped import experiments_dir
@@ -188,6 +188,45 @@ def test_where_the_reference_disagrees_on_a_set_with_interior_a_polished_referen
             verdicts.append(second_opinion(ours, stack))
     assert "contradicted" not in verdicts, verdicts
     assert "settled" in verdicts, verdicts
+
+
+def test_the_optimality_conditions_accept_the_closed_form_cascade_and_nothing_near_it():
+    # level 1: x3 <= -1, met exactly by x1* = (0, 0, -1); level 2 in {x3 <= -1}:
+    # (x1 + x2 + x3 - 1)^2 + 0.25 ||x||^2, whose optimum by hand is (8/9, 8/9, -1), with
+    # multiplier 17/18 > 0 on the active row
+    levels = [Level(C=[[0.0, 0.0, 1.0]], d=[-1.0], name="bound"),
+              Level(A=[[1.0, 1.0, 1.0]], b=[1.0], rho=0.5, name="sum")]
+    x1, x2 = np.array([0.0, 0.0, -1.0]), np.array([8 / 9, 8 / 9, -1.0])
+    assert max(max(gap) for gap in kkt_gaps(levels, [x1, x2])) <= 1e-15
+    assert kkt_certified(levels, [x1, x2])
+    # feasible but not optimal; infeasible; on the bound where the multiplier would be negative
+    assert kkt_gaps(levels, [x1, x2 + [1e-4, -1e-4, 0.0]])[1][0] > 1e-5
+    assert kkt_gaps(levels, [x1, x2 + [0.0, 0.0, 1e-4]])[1][1] > 0.99e-4
+    pulled = [levels[0], Level(A=[[1.0, 1.0, 1.0]], b=[-10.0], rho=0.5, name="sum")]
+    x_free = np.full(3, -30.0 / 9.75)  # its optimum, inside the bound: (3t + 10) 6 + 0.5 t = 0
+    assert kkt_certified(pulled, [x1, x_free])
+    assert not kkt_certified(pulled, [x1, np.array([x_free[0], x_free[1], -1.0])])
+
+
+def test_where_no_reference_is_accurate_enough_the_optimality_conditions_certify_hqpbench():
+    """KUKA at rho = 0.001, step 1 of each run: the sets have an interior, hqpbench and the first
+    reference differ by more than 1e-6, and the polished second reference certifies no level.
+    Without any solver, the optimality conditions of Algorithm 1's sets hold at hqpbench's
+    level optima, and do not hold at the first reference's (its interior point stops short of
+    the reach level's active rows, and the posture level moves with that set)."""
+    logging.getLogger("hqpbench").setLevel(logging.ERROR)
+    kuka = {k: v for k, v in SOURCES.items() if "kuka" in k}
+    stacks = recorded_stacks(2, 1, kuka, rhos=(0.001,))[1::2]
+    assert len(stacks) == 4
+    for stack in stacks:
+        _, ref, margins = algorithm1_literal(stack.levels, with_margins=True)
+        sol = HierarchicalSolver(backend="direct").solve(stack.levels)
+        assert np.max(np.abs(sol.values - ref) / np.maximum(1.0, np.abs(ref))) > 1e-6
+        assert np.min(margins[1:]) >= NO_INTERIOR
+        assert algorithm1_polished(stack.levels, min_norm=False) is None
+        assert kkt_certified(stack.levels, [r.optimum for r in sol.levels])
+        ref_optima = [algorithm1_literal(stack.levels[:k + 1], min_norm=False)[0] for k in range(len(stack.levels))]
+        assert not kkt_certified(stack.levels, ref_optima)
 
 
 def test_the_lexicographic_order_is_decided_by_the_highest_level_that_differs():

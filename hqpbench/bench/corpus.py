@@ -25,7 +25,7 @@ from ..experiment import load_experiment, run_experiment
 from ..experiment.shipped import experiments_dir
 from ..hqp import HierarchicalSolver, Level
 from ..run_folder import RunFolder
-from .reference import algorithm1_literal, algorithm1_polished, level_cost
+from .reference import KKT_TOL, KKT_TOL_LAST, algorithm1_literal, algorithm1_polished, kkt_certified, level_cost
 
 log = logging.getLogger(__name__)
 CONFIGS = {"cvxpy (DAQP)": {"backend": "cvxpy"}, "direct (daqp)": {"backend": "direct"}}
@@ -121,6 +121,7 @@ def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True)
                                                                      "fallback_levels": 0, "compared": 0,
                                                                      "above_1e-6": 0, "above_1e-6_no_interior": 0,
                                                                      "settled": 0, "contradicted": 0, "open": 0,
+                                                                     "kkt_certified": 0,
                                                                      "no_interior_contradicted": 0,
                                                                      "no_interior_traded": 0,
                                                                      "worst_error": 0.0,
@@ -142,7 +143,8 @@ def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True)
                 row["above_1e-6"] += int(err > 1e-6)
                 row["above_1e-6_no_interior"] += int(err > 1e-6 and no_interior)
                 row["worst_error"] = max(row["worst_error"], float(err))
-                verdict = second_opinion(sol.values, stack, second, sol.x) if err > 1e-6 else None
+                optima = [r.optimum for r in sol.levels]
+                verdict = second_opinion(sol.values, stack, second, sol.x, optima) if err > 1e-6 else None
                 if no_interior:
                     row["no_interior_contradicted"] += int(verdict == "contradicted")
                     row["no_interior_traded"] += int(verdict == "traded")
@@ -150,7 +152,8 @@ def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True)
                     row["worst_error_with_interior"] = max(row["worst_error_with_interior"], float(err))
                     row["settled"] += int(verdict == "settled")
                     row["contradicted"] += int(verdict in ("contradicted", "traded"))
-                    if verdict == "uncertified":
+                    row["kkt_certified"] += int(verdict == "kkt")
+                    if verdict in ("uncertified", "kkt"):
                         row["open"] += 1
                         row["worst_open"] = max(row["worst_open"], float(err))
     return {"stacks": len(stacks), "reference_failures": sum(r is None for r in references) if reference else None,
@@ -158,19 +161,22 @@ def evaluate(stacks: list[CorpusStack], configs=CONFIGS, reference: bool = True)
             "rows": [{"config": c, "source": s, "rho": r, **v} for (c, s, r), v in sorted(rows.items())]}
 
 
-def second_opinion(values, stack: CorpusStack, cache: dict | None = None, x: np.ndarray | None = None) -> str:
+def second_opinion(values, stack: CorpusStack, cache: dict | None = None, x: np.ndarray | None = None,
+                   optima=None) -> str:
     """What the second, polished reference (``reference.algorithm1_polished``) says of level
     values the first reference disagreed with: "settled" (it agrees within 1e-6),
     "contradicted" (it is certified and disagrees too), "traded" (it disagrees, but its point
     is worse than ``x``, the solver's own, on a level above the first one where they differ:
     it gains below only by giving up priority above) or "uncertified" (a level's polish did
-    not succeed). Computed once per stack in ``cache``, and only where it is consulted."""
+    not succeed). Where it is uncertified, "kkt" when the solver's own level ``optima`` pass
+    the optimality conditions of Algorithm 1's sets (``reference.kkt_certified``). Computed
+    once per stack in ``cache``, and only where it is consulted."""
     cache = {} if cache is None else cache
     key = id(stack)
     if key not in cache:
         cache[key] = algorithm1_polished(stack.levels, min_norm=False)  # the values do not depend on it
     if cache[key] is None:
-        return "uncertified"
+        return "kkt" if optima is not None and kkt_certified(stack.levels, optima) else "uncertified"
     x_ref, ref = cache[key]
     err = max(abs(v - r) / max(1.0, abs(r)) for v, r in zip(values, ref))
     if err <= 1e-6:
@@ -197,14 +203,14 @@ def format_report(result: dict) -> str:
              f"{result['reference_failures']} (threshold classification), not compared there",
              f"  {'configuration':<15}{'source':<14}{'rho':>7}{'stacks':>8}{'failed':>8}{'fallback %':>12}"
              f"{'worst err':>11}{'> 1e-6':>8}{'no interior':>13}{'(contradicted)':>16}{'(traded)':>10}{'settled':>9}"
-             f"{'contradicted':>14}{'open':>6}{'worst open':>12}"]
+             f"{'contradicted':>14}{'open':>6}{'(KKT)':>7}{'worst open':>12}"]
     for row in result["rows"]:
         share = 100.0 * row["fallback_levels"] / max(1, row["levels"])
         lines.append(f"  {row['config']:<15}{row['source']:<14}{row['rho']:>7g}{row['stacks']:>8}{row['failures']:>8}"
                      f"{share:>11.2f}%{row['worst_error']:>11.1e}{row['above_1e-6']:>8}"
                      f"{row['above_1e-6_no_interior']:>13}{row['no_interior_contradicted']:>16}"
                      f"{row['no_interior_traded']:>10}{row['settled']:>9}"
-                     f"{row['contradicted']:>14}{row['open']:>6}{row['worst_open']:>12.1e}")
+                     f"{row['contradicted']:>14}{row['open']:>6}{row['kkt_certified']:>7}{row['worst_open']:>12.1e}")
     lines.append("  no interior: a level below the first is solved, by the reference, in a set whose interior "
                  f"margin (reference.interior_margin) is below {NO_INTERIOR:g}")
     lines.append("  (contradicted): of those, where the second reference is certified and disagrees with hqpbench; "
@@ -212,7 +218,10 @@ def format_report(result: dict) -> str:
                  f"than {TIE:g} relative), so it gains below only by giving up priority")
     lines.append("  settled, contradicted, open: of the stacks above 1e-6 whose every set has an interior, those where "
                  "the second reference (every QP by OSQP, polished, every polish successful) agrees within 1e-6, "
-                 "disagrees too, or cannot certify a level; worst open: the worst error of the open ones")
+                 "disagrees too, or cannot certify a level; (KKT): of the open ones, those whose every level optimum "
+                 f"passes the optimality conditions of its set within {KKT_TOL:g} ({KKT_TOL_LAST:g} on the last level; "
+                 "reference.kkt_certified); "
+                 "worst open: the worst error of the open ones")
     return "\n".join(lines)
 
 

@@ -11,6 +11,9 @@ imports nothing of ``hqpbench.hqp``):
 - :func:`algorithm1_polished` is the same with every QP solved by OSQP to residuals of 1e-12
   and polished, kept only where every polish succeeded: the second reference, consulted where
   the first one and hqpbench disagree.
+- :func:`kkt_gaps` solves nothing: it checks given level optima against the optimality
+  conditions of Algorithm 1's sets, built from those optima (a certificate, for where neither
+  reference is accurate enough).
 """
 
 from __future__ import annotations
@@ -183,3 +186,62 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False
     if with_margins:
         return np.asarray(x_star), np.array(values), np.array(margins)
     return np.asarray(x_star), np.array(values)
+
+
+#: kkt_gaps that certify a cascade: 1e-12 on every level that hands its set down, 1e-9 on the
+#: last. A set handed down with an error e moves the values below by up to S e, and on the KUKA
+#: stacks where the references give out S reaches 1e4 (the first reference's reach optimum, 2e-10
+#: off the conditions, moves the posture value by 2e-6): 1e-12 keeps that below 1e-8
+KKT_TOL = 1e-12
+KKT_TOL_LAST = 1e-9
+
+
+def kkt_gaps(levels, optima, threshold=1e-7) -> list[tuple[float, float]]:
+    """(stationarity, feasibility) of each level's optimum in the set Algorithm 1 builds from
+    the optima above it: a certificate that needs no solver's tolerance.
+
+    The set of level k is ``A_j x = A_j x_j*`` and, for each row of C_j, ``c x <= d`` when x_j*
+    meets it within ``threshold`` (relative) and ``c x = c x_j*`` otherwise, for every j < k.
+    The level's objective ``||A x - b||^2 + ||max(0, C x - d)||^2 + rho^2 ||x||^2`` (eq. 49
+    with the slack eliminated) is convex and differentiable, so x is optimal in that set iff
+    ``grad + E' mu + G_a' lam = 0`` with lam >= 0 on the rows of G active at x. Stationarity
+    is the least residual of that system (scipy's NNLS, mu split into two signs), relative to
+    the norms of the gradient's three terms; feasibility the largest violation of the set's
+    rows, relative to max(1, |rhs|).
+    """
+    from scipy.optimize import nnls
+
+    n = levels[0].A.shape[1]
+    E, e, G, g = np.zeros((0, n)), np.zeros(0), np.zeros((0, n)), np.zeros(0)
+    gaps = []
+    for lv, x in zip(levels, optima):
+        x = np.asarray(x, dtype=float)
+        parts = (lv.A.T @ (lv.A @ x - lv.b), lv.C.T @ np.maximum(lv.C @ x - lv.d, 0.0), lv.rho**2 * x)
+        grad = 2.0 * sum(parts)
+        room = g - G @ x
+        infeasible = max(np.max(np.abs(E @ x - e) / np.maximum(1.0, np.abs(e)), initial=0.0),
+                         np.max(-room / np.maximum(1.0, np.abs(g)), initial=0.0))
+        active = room <= 1e-9 * np.maximum(1.0, np.abs(g))
+        M = np.hstack([E.T, -E.T, G[active].T])
+        # relative to the size of the gradient's terms, which cancel at an interior optimum
+        scale = 2.0 * sum(float(np.linalg.norm(part)) for part in parts)
+        if scale == 0.0:
+            stationary = 0.0
+        elif M.shape[1]:
+            stationary = float(nnls(M, -grad, maxiter=50 * M.shape[1])[1]) / scale
+        else:
+            stationary = float(np.linalg.norm(grad)) / scale
+        gaps.append((stationary, float(infeasible)))
+        met = lv.C @ x <= lv.d + threshold * np.maximum(1.0, np.abs(lv.d))
+        E = np.vstack([E, lv.A, lv.C[~met]])
+        e = np.concatenate([e, lv.A @ x, lv.C[~met] @ x])
+        G, g = np.vstack([G, lv.C[met]]), np.concatenate([g, lv.d[met]])
+    return gaps
+
+
+def kkt_certified(levels, optima, tol=KKT_TOL, tol_last=KKT_TOL_LAST) -> bool:
+    """Whether every level's optimum passes :func:`kkt_gaps`: within ``tol`` on the levels
+    that hand a set down, ``tol_last`` on the last one."""
+    gaps = kkt_gaps(levels, optima)
+    limits = [tol] * (len(gaps) - 1) + [tol_last]
+    return all(s <= t and f <= t for (s, f), t in zip(gaps, limits))

@@ -17,6 +17,7 @@ class LevelReport:
     Attributes:
         name: The level's name.
         value: Optimal task cost ``||A x* - b||^2 + ||w*||^2`` of the level QP (rho term excluded).
+        optimum: The level's optimum x* itself, shape (n,).
         equality_residual: ``A x - b`` at the final point, shape (m_eq,).
         slack: Optimal slack ``w* = max(0, C x* - d)`` at the level's optimum x*, shape (m_in,).
         satisfied: Indices of inequality rows with ``c x <= d`` (within tolerance) at the final point.
@@ -37,6 +38,14 @@ class LevelReport:
         self.build_time, self.solve_time = build_time, solve_time
         self._level, self._x_opt, self._x, self._tol = level, x_opt, x, violation_tol
         self._value = self._slack = self._excess = None
+
+    @property
+    def optimum(self) -> np.ndarray:
+        """The level's own optimum x_k* (the final x is the last level's, or the min-norm
+        point of its optimal set), read-only."""
+        x = self._x_opt.view()
+        x.flags.writeable = False
+        return x
 
     @property
     def value(self) -> float:
