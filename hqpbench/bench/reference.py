@@ -190,8 +190,8 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False
 
 #: kkt_gaps that certify a cascade: 1e-12 on every level that hands its set down, 1e-9 on the
 #: last. A set handed down with an error e moves the values below by up to S e, and on the KUKA
-#: stacks where the references give out S reaches 1e4 (the first reference's reach optimum, 2e-10
-#: off the conditions, moves the posture value by 2e-6): 1e-12 keeps that below 1e-8
+#: stacks where the references give out S reaches 1e5 (the first reference's reach optimum,
+#: 1.8e-10 off the conditions, moves the posture value by 1.7e-5): 1e-12 keeps that below 1e-7
 KKT_TOL = 1e-12
 KKT_TOL_LAST = 1e-9
 
