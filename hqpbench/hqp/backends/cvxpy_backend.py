@@ -126,20 +126,11 @@ class _CompiledMap:
 
     def _daqp(self, H, f, A, upper, lower) -> tuple[np.ndarray | None, int]:
         """DAQP on this data: a kept daqp.Model, updated in place and started from its last
-        working set. Its first solve is cold, as daqp.solve's; a warm start that fails is tried
-        once more from a fresh model (warm starts may make a solve faster, never fail it)."""
-        if self.model is not None:
-            daqp_model.update(self.model, H, f, A, upper, lower)
-            x, flag = daqp_model.solve(self.model)
-            if flag in (1, 2):
-                return x, flag
-            log.debug("warm-started DAQP exit flag %s; solving from a fresh model", flag)
-        self.model, flag = daqp_model.new_model(self.daqp, H, f, A, upper, lower, self.sense.copy(), self.settings)
-        if self.model is None:
-            return None, flag
-        x, flag = daqp_model.solve(self.model)
-        if flag not in (1, 2):
-            self.model = None
+        working set; its first solve is cold, as daqp.solve's (``daqp_model.warm_or_fresh``)."""
+        self.model, x, flag = daqp_model.warm_or_fresh(
+            self.model, H, f, A, upper, lower,
+            lambda: daqp_model.new_model(self.daqp, H, f, A, upper, lower, self.sense.copy(), self.settings),
+            lambda flag: flag in (1, 2))
         return x, flag
 
     @staticmethod

@@ -11,7 +11,12 @@ the proximal point of a singular Hessian slightly differently).
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Callable
+
 import numpy as np
+
+log = logging.getLogger(__name__)
 
 
 def new_model(daqp, H, f, A, upper, lower, sense: np.ndarray, settings: dict):
@@ -48,3 +53,20 @@ def solve(model) -> tuple[np.ndarray | None, int]:
     if flag > 0 and not np.isfinite(x).all():
         return None, NON_FINITE
     return x, flag
+
+
+def warm_or_fresh(model, H, f, A, upper, lower, fresh: Callable, solved: Callable[[int], bool]):
+    """(model to keep or None, x, exit flag): the kept ``model`` updated with this QP and solved
+    from its last working set, and if that fails, ``fresh()`` (a new model, or (None, flag))
+    solved cold. Warm starts may make a solve faster, never fail it."""
+    if model is not None:
+        update(model, H, f, A, upper, lower)
+        x, flag = solve(model)
+        if solved(flag):
+            return model, x, flag
+        log.debug("warm-started DAQP exit flag %s; solving from a fresh model", flag)
+    model, flag = fresh()
+    if model is None:
+        return None, None, flag
+    x, flag = solve(model)
+    return (model if solved(flag) else None), x, flag

@@ -77,33 +77,28 @@ class _Daqp:
     def _solve_model(self, store: dict, key, qp: _QP, m_soft: int, warm: bool):
         """One daqp.Model per level, kept while the level's shape stays: each step only updates
         the numbers, and DAQP starts from the last working set (``daqp_model``; the arrays are
-        all built fresh for this call, so nothing is copied). A warm start that fails is tried
-        once more from a fresh model: warm starts may make a solve faster, never fail it."""
+        all built fresh for this call, so nothing is copied)."""
         shape = (qp.M.shape, qp.lo.shape[0])
-        model = store.get(key) if warm else None
-        if model is not None and model[1] == shape:
-            daqp_model.update(model[0], qp.H, qp.f, qp.M, qp.hi, qp.lo)
-            y, flag = daqp_model.solve(model[0])
-            if flag == 1 or (m_soft and flag == 2):  # 2: optimal with soft rows violated
-                return y, "optimal"
-            log.debug("level %s: warm-started DAQP says %s; solving from a fresh model", key,
-                      _DAQP_STATUS.get(flag, flag))
-        store.pop(key, None)
+        kept = store.get(key) if warm else None
+        kept = kept[0] if kept is not None and kept[1] == shape else None
+        model, y, flag = daqp_model.warm_or_fresh(kept, qp.H, qp.f, qp.M, qp.hi, qp.lo,
+                                                  functools.partial(self._fresh, qp, m_soft), _SOLVED[bool(m_soft)])
+        if model is None:
+            store.pop(key, None)
+            return None, _DAQP_STATUS.get(flag, f"exitflag {flag}")
+        if warm and model is not kept:
+            store[key] = (model, shape)
+        return y, "optimal"
+
+    def _fresh(self, qp: _QP, m_soft: int):
         sense = np.zeros(qp.lo.shape[0], dtype=np.intc)  # DAQP keeps its working set here
         if m_soft:
             sense[sense.shape[0] - m_soft:] = 8  # DAQP_SOFT
-        created, flag = daqp_model.new_model(self.daqp, qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, self.settings)
-        if created is None:
-            return None, _DAQP_STATUS.get(flag, f"setup exitflag {flag}")
-        if m_soft:
+        model, flag = daqp_model.new_model(self.daqp, qp.H, qp.f, qp.M, qp.hi, qp.lo, sense, self.settings)
+        if model is not None and m_soft:
             ones = np.ones(sense.shape[0])
-            created.soft_weights(rho_l=ones, rho_u=ones, w_l=np.zeros_like(ones), w_u=np.zeros_like(ones))
-        y, flag = daqp_model.solve(created)
-        if flag == 1 or (m_soft and flag == 2):
-            if warm:
-                store[key] = (created, shape)
-            return y, "optimal"
-        return None, _DAQP_STATUS.get(flag, f"exitflag {flag}")
+            model.soft_weights(rho_l=ones, rho_u=ones, w_l=np.zeros_like(ones), w_u=np.zeros_like(ones))
+        return model, flag
 
     def solve(self, key, qp: _QP, warm: bool):
         return self._solve_model(self.plain, key, qp, 0, warm)
@@ -113,6 +108,8 @@ class _Daqp:
         return self._solve_model(self.models, key, qp, m_soft, warm)
 
 
+#: the exit flags that are an answer, without and with soft rows (2: optimal, soft rows violated)
+_SOLVED = {False: lambda flag: flag == 1, True: lambda flag: flag in (1, 2)}
 _DAQP_STATUS = {-1: "infeasible", -2: "cycling", -3: "unbounded", -4: "iteration_limit",
                 -5: "nonconvex", -6: "initial_active_set_infeasible", daqp_model.NON_FINITE: "non-finite x"}
 
