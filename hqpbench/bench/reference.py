@@ -126,6 +126,16 @@ def interior_margin(Abar, bbar, Cbar, dbar, n) -> float:
     return float(res.x[-1]) if res.status == 0 else float("-inf")
 
 
+def _handed_down(lv, x, threshold):
+    """What level ``lv``, solved at x, hands to the levels below (Algorithm 1, lines 12-21):
+    (E, e) its equalities and the rows it violates by more than ``threshold`` (relative), frozen
+    at x as ``E x = e``; (G, g) the rows it meets, kept as ``G x <= g``."""
+    cx = np.array([row @ x for row in lv.C])  # row by row, as the reference has always computed it
+    met = cx <= lv.d + threshold * np.maximum(1.0, np.abs(lv.d))
+    E = np.vstack([lv.A, lv.C[~met]])
+    return E, np.array([row @ x for row in E]), lv.C[met], lv.d[met]
+
+
 def algorithm1_polished(levels, min_norm=True, threshold=1e-7):
     """:func:`algorithm1_literal` with every QP solved by OSQP and polished, or None when no
     rung of ``OSQP_LADDER`` (ADMM's tolerance) certifies every level (``Uncertified``).
@@ -171,16 +181,11 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False
 
         x_star = _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver, eps, lv)
         values.append(level_cost(lv, x_star))
-        for row in lv.A:
-            Abar.append(row)
-            bbar.append(row @ x_star)
-        for row, rhs in zip(lv.C, lv.d):
-            if row @ x_star <= rhs + threshold * max(1.0, abs(rhs)):
-                Cbar.append(row)
-                dbar.append(rhs)
-            else:
-                Abar.append(row)
-                bbar.append(row @ x_star)
+        E, e, G, g = _handed_down(lv, x_star, threshold)
+        Abar += list(E)
+        bbar += list(e)
+        Cbar += list(G)
+        dbar += list(g)
     if min_norm:
         x_star = _solve_in(Abar, bbar, Cbar, dbar, n, lambda x: (cp.sum_squares(x), []), solver, eps)
     if with_margins:
@@ -232,10 +237,9 @@ def kkt_gaps(levels, optima, threshold=1e-7) -> list[tuple[float, float]]:
         else:
             stationary = float(np.linalg.norm(grad)) / scale
         gaps.append((stationary, float(infeasible)))
-        met = lv.C @ x <= lv.d + threshold * np.maximum(1.0, np.abs(lv.d))
-        E = np.vstack([E, lv.A, lv.C[~met]])
-        e = np.concatenate([e, lv.A @ x, lv.C[~met] @ x])
-        G, g = np.vstack([G, lv.C[met]]), np.concatenate([g, lv.d[met]])
+        E_k, e_k, G_k, g_k = _handed_down(lv, x, threshold)
+        E, e = np.vstack([E, E_k]), np.concatenate([e, e_k])
+        G, g = np.vstack([G, G_k]), np.concatenate([g, g_k])
     return gaps
 
 
