@@ -79,8 +79,8 @@ class _Daqp:
         the numbers, and DAQP starts from the last working set (``daqp_model``; the arrays are
         all built fresh for this call, so nothing is copied)."""
         shape = (qp.M.shape, qp.lo.shape[0])
-        kept = store.get(key) if warm else None
-        kept = kept[0] if kept is not None and kept[1] == shape else None
+        entry = store.get(key) if warm else None
+        kept = entry[0] if entry is not None and entry[1] == shape else None
         model, y, flag = daqp_model.warm_or_fresh(kept, qp.H, qp.f, qp.M, qp.hi, qp.lo,
                                                   functools.partial(self._fresh, qp, m_soft), _SOLVED[bool(m_soft)])
         if model is None:
