@@ -347,3 +347,15 @@ def test_the_pairs_stream_holds_each_pairs_closest_points_and_their_distance(tmp
     np.testing.assert_allclose(np.linalg.norm(a - b, axis=2), d, atol=2e-6)  # float32 points
     d_min = np.array([p["d_min"] for p in scene_pairs])
     np.testing.assert_allclose((d - d_min).min(axis=1), run.margins["collision"], atol=1e-6)
+
+
+def test_a_step_callback_sees_the_stack_that_gave_its_command(tmp_path):
+    seen = []
+    run_experiment(_short(6), out_dir=tmp_path, backend="direct", on_step=seen.append)
+    assert [info.step for info in seen] == list(range(6))
+    for info in seen:
+        assert [lv.name for lv in info.levels] == ["constraints", "reaching", "gaze"]
+        # solved again from scratch: the same qdot (warm and cold answers agree on this stack)
+        again = HierarchicalSolver(backend="direct").solve(list(info.levels)).x
+        assert np.allclose(again, info.qdot, atol=1e-9, rtol=0)
+    assert not np.allclose(seen[0].levels[1].A, seen[-1].levels[1].A)  # each step its own rows

@@ -6,7 +6,9 @@ per-step timings, so the numbers are exactly what ``hqpbench run`` measures.
 
 from __future__ import annotations
 
+import functools
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -20,21 +22,112 @@ PARTS = ("kinematics", "build", "solve", "residuals", "record", "total")
 
 def run_step_benchmark(experiment: str | Path, steps: int, backends=("direct", "cvxpy")) -> dict[str, dict]:
     """Each backend's recorded per-step timings, and DAQP's own hierarchical solve of the very
-    stacks the first backend's run solved (recorded with the run), timed in the same session."""
-    out = {}
+    stack the first backend solved at each step.
+
+    The backends' runs take strict turns, one control step each (``_Turns``), and DAQP's solve
+    is timed inside the first run's turn: a shared machine whose speed drifts (2x within a
+    minute here) then slows every figure alike, and their ratios mean something. Run one after
+    the other, the same code measured 1.24x to 1.92x cvxpy / direct in four runs.
+    """
+    from .solver_bench import daqp_hierarchical
+
+    out, daqp = {}, []
+
+    def time_daqp(info) -> None:
+        t0 = time.perf_counter()
+        daqp_hierarchical(info.levels)
+        daqp.append(time.perf_counter() - t0)
+
     with tempfile.TemporaryDirectory(prefix="hqpbench-bench-") as tmp:
-        for i, backend in enumerate(backends):
-            config = load_experiment(experiment, [("steps", steps)])
-            result = run_experiment(config, out_dir=tmp, backend=backend, record_stacks=i == 0)
-            run = RunFolder.open(result.path)
-            cols = {name: run.timing[name] for name in PARTS}
-            out[backend] = {"status": result.status, "steps": result.steps, "timing": cols}
-            if i == 0:
-                out["daqp hierarchical"] = {"status": "completed", "steps": result.steps,
-                                            "timing": {"solve": _daqp_times(run)}}
+        jobs = [functools.partial(_timed_run, experiment, steps, str(Path(tmp) / backend), backend)
+                for backend in backends]
+        for backend, result in zip(backends, _Turns(len(jobs)).run(jobs, {0: time_daqp})):
+            out[backend] = result
+        out["daqp hierarchical"] = {"status": "completed", "steps": len(daqp), "timing": {"solve": np.array(daqp)}}
         out["pybullet"] = {"status": "completed", "steps": steps,
                            "timing": {"calls": _pybullet_times(experiment, steps, tmp, backends[0])}}
     return out
+
+
+def _timed_run(experiment, steps: int, out_dir: str, backend: str, on_step) -> dict:
+    result = run_experiment(load_experiment(experiment, [("steps", steps)]), out_dir=out_dir, backend=backend,
+                            on_step=on_step)
+    run = RunFolder.open(result.path)
+    return {"status": result.status, "steps": result.steps, "timing": {name: run.timing[name] for name in PARTS}}
+
+
+class _Turns:
+    """Jobs that call their ``on_step`` once a step, run so that they take strict turns: one
+    step of job 0, one of job 1, ... (each in its own thread, only one of them ever running).
+    A job that ends leaves the turns to the others; an error in any job stops them all and is
+    raised to the caller."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.turn = 0
+        self.done = [False] * n
+        self.error: BaseException | None = None
+        self.cond = threading.Condition()
+
+    def _wait(self, i: int) -> None:
+        with self.cond:
+            self.cond.wait_for(lambda: self.turn == i or self.error is not None)
+            if self.error is not None:
+                raise _Stopped
+
+    def _pass(self, i: int, finished: bool = False) -> None:
+        with self.cond:
+            self.done[i] = self.done[i] or finished
+            for k in range(1, self.n + 1):
+                if not self.done[(i + k) % self.n]:
+                    self.turn = (i + k) % self.n
+                    break
+            self.cond.notify_all()
+
+    def run(self, jobs, extra: dict | None = None) -> list:
+        """Each job(on_step)'s result, in order; ``extra[i](info)`` is called in job i's turn."""
+        extra = extra or {}
+        results = [None] * len(jobs)
+
+        def body(i: int) -> None:
+            def on_step(info) -> None:
+                if i in extra:
+                    extra[i](info)
+                self._pass(i)
+                self._wait(i)
+
+            try:
+                self._wait(i)
+                results[i] = jobs[i](on_step)
+            except _Stopped:
+                return
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+                with self.cond:
+                    self.error = self.error or exc
+                    self.cond.notify_all()
+            finally:
+                self._pass(i, finished=True)
+
+        threads = [threading.Thread(target=body, args=(i,), daemon=True) for i in range(1, len(jobs))]
+        for thread in threads:
+            thread.start()
+        try:
+            body(0)
+        except BaseException:  # Ctrl-C in the caller's thread: stop the others at their next step
+            with self.cond:
+                self.error = self.error or _Stopped()
+                self.cond.notify_all()
+            raise
+        finally:
+            for thread in threads:
+                thread.join()
+        if self.error is not None and not isinstance(self.error, _Stopped):
+            raise self.error
+        return results
+
+
+class _Stopped(Exception):
+    """Raised in a job's step when another job failed: its run ends (recorded as failed)."""
 
 
 #: the PyBullet functions a control step calls: forward kinematics and the closest points
@@ -71,20 +164,6 @@ def _pybullet_times(experiment, steps: int, tmp: str, backend: str) -> np.ndarra
         for name, fn in originals.items():
             setattr(pybullet, name, fn)
     return np.array(per_step[1:] or per_step)  # the first also holds the robot's loading pose
-
-
-def _daqp_times(run: RunFolder) -> np.ndarray:
-    from ..hqp import Level
-    from .solver_bench import daqp_hierarchical
-
-    _, steps = run.stacks()
-    times = []
-    for entries in steps:
-        levels = [Level(A=e["A"], b=e["b"], C=e["C"], d=e["d"], name=e["name"], rho=e["rho"]) for e in entries]
-        t0 = time.perf_counter()
-        daqp_hierarchical(levels)
-        times.append(time.perf_counter() - t0)
-    return np.array(times)
 
 
 def _backends(results: dict) -> dict:

@@ -52,6 +52,7 @@ class StepInfo:
     residuals: dict[str, float]
     qdot: np.ndarray  # (nq,) qdot_k
     q_next: np.ndarray  # (nq,) q_k+1 = q_k + qdot_k dt
+    levels: tuple = ()  # the stack of Levels solved for qdot_k (read-only arrays)
 
 
 class _Recorder:
@@ -201,7 +202,7 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
         model.update(model.q + dt * sol.x, check_limits=False)
         t_kin = time.perf_counter() - t3
         if on_step is not None:
-            on_step(StepInfo(k, config.steps, residuals, sol.x, model.q))
+            on_step(StepInfo(k, config.steps, residuals, sol.x, model.q, tuple(levels)))
         check_signals()
     rec.state()
 
