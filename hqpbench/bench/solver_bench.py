@@ -9,6 +9,7 @@ in the problem it solves.
 
 from __future__ import annotations
 
+import contextlib
 import statistics
 import time
 
@@ -104,6 +105,34 @@ def daqp_hierarchical(levels) -> np.ndarray:
     return np.asarray(x)
 
 
+@contextlib.contextmanager
+def _daqp_calls_timed():
+    """Seconds spent inside DAQP's own update and solve calls while the block runs (a
+    one-element list, filled in as the calls return): the part of a direct-backend solve that
+    belongs to the QP solver, the rest being the cascade's own algebra in Python."""
+    from ..hqp.backends import daqp_model
+
+    spent = [0.0]
+    originals = {name: getattr(daqp_model, name) for name in ("update", "solve")}
+
+    def timed(fn):
+        def call(*args):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                spent[0] += time.perf_counter() - t0
+        return call
+
+    try:
+        for name, fn in originals.items():
+            setattr(daqp_model, name, timed(fn))
+        yield spent
+    finally:
+        for name, fn in originals.items():
+            setattr(daqp_model, name, fn)
+
+
 def _median_ms(samples):
     return 1e3 * statistics.median(samples)
 
@@ -118,13 +147,16 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
     stacks = [hrp2_sized_stack(seed, step) for step in range(repeats)]
     methods = (("cvxpy", "cvxpy", cvxpy_solver), ("direct", "direct", None))
     solvers = {label: HierarchicalSolver(backend=backend, solver=solver) for label, backend, solver in methods}
-    for hqp in solvers.values():
+    # a second direct solver with DAQP's calls timed, apart, so that the timers' own cost stays
+    # out of the direct backend's figures
+    probe = HierarchicalSolver(backend="direct")
+    for hqp in (*solvers.values(), probe):
         hqp.solve(stacks[0])  # compile
     per_level = {label: [[] for _ in stacks[0]] for label in solvers}
     min_norm = {label: [] for label in solvers}
     total = {label: [] for label in (*solvers, "DAQP hierarchical")}
     xs = {label: [] for label in total}
-    last = {}
+    last, daqp_calls = {}, []
     for st in stacks:
         for label, hqp in solvers.items():
             t0 = time.perf_counter()
@@ -135,6 +167,9 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
             min_norm[label].append(sol.min_norm_time)
             xs[label].append(sol.x)
             last[label] = sol
+        with _daqp_calls_timed() as spent:
+            probe.solve(st)
+        daqp_calls.append(spent[0])
         t0 = time.perf_counter()
         x = daqp_hierarchical(st)
         total["DAQP hierarchical"].append(time.perf_counter() - t0)
@@ -148,6 +183,7 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
             "total_ms": _median_ms(total[label]),
             "x": np.array(xs[label]),
         }
+    results["direct"]["daqp_calls_ms"] = _median_ms(daqp_calls)
     reference_x = results["cvxpy"]["x"]
     cv_solver = results["cvxpy"]["solver"]
     n_naive = max(10, repeats // 10)
@@ -196,5 +232,11 @@ def format_report(results: dict) -> str:
         f"direct backend / DAQP hierarchical:          {di['total_ms'] / hier['total_ms']:.2f}x",
         "(DAQP hierarchical normalises rows and is not regularised like eq. 49: its max|dx| is a "
         "difference of problem, not of accuracy)",
+        "",
+        f"of a direct solve, DAQP's own calls (update and solve of its {len(di['levels_ms']) + 1} level QPs): "
+        f"{di['daqp_calls_ms']:.3f} ms = {di['daqp_calls_ms'] / hier['total_ms']:.2f}x DAQP hierarchical",
+        f"  the rest (null spaces, projections, QP assembly, in Python): "
+        f"{di['total_ms'] - di['daqp_calls_ms']:.3f} ms; at 2x it would have "
+        f"{max(2 * hier['total_ms'] - di['daqp_calls_ms'], 0.0):.3f} ms",
     ]
     return "\n".join(lines)
