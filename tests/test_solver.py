@@ -253,6 +253,7 @@ def test_a_failed_daqp_level_is_solved_by_the_fallbacks_in_order(caplog):
     sol = HierarchicalSolver(backend="cvxpy", solver="DAQP", solver_settings=settings).solve(levels)
     np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=1e-6)
     assert "DAQP failed (DAQP: " in caplog.text and "fallback CLARABEL succeeded" in caplog.text
+    assert "DAQP: DAQP:" not in caplog.text  # what the primary said, with its name once
 
 
 def test_when_every_fallback_fails_the_error_names_each_solver_and_its_status():

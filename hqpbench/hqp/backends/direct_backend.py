@@ -241,7 +241,7 @@ class DirectBackend(CascadeBackend):
             z = np.linalg.lstsq(stacked, rhs, rcond=None)[0] if stacked.shape[0] else np.zeros(p)
             return LevelOutcome(z=z, w=np.zeros(0), status="optimal", solver="lstsq", fallback=False,
                                 build_time=t1 - t0, solve_time=time.perf_counter() - t1)
-        tried = [f"{self.solver}: {failed}"] if failed else []
+        tried = [failed] if failed else []  # failed names the solver already
         chain = self._chain[:1] if solvers == "primary" else self._chain[1:] if solvers == "fallbacks" else self._chain
         if m and self.soft_rows and solvers != "fallbacks":
             soft = _QP(H_z, f_z, np.vstack([qp.G, qp.C]), np.full(qp.G.shape[0] + m, -_INF),
