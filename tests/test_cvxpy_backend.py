@@ -61,3 +61,19 @@ def test_the_compiled_map_is_used_and_falls_back_when_daqp_fails():
     sol = limited.solve(levels)
     assert any(r.fallback for r in sol.levels)  # DAQP stopped after one iteration: Clarabel answered
     np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=1e-6)
+
+
+def test_daqp_answers_the_kuka_posture_levels_the_lifted_form_lost():
+    """KUKA rho = 0.001 stacks (step 1 of each corpus run) whose posture level, written as
+    sum_squares(A z - b), cvxpy lifted into auxiliary variables with the curvature off z: DAQP
+    called that level infeasible and Clarabel answered. Written as a quadratic form in z, DAQP
+    answers every level itself, with the direct formulation's values."""
+    logging.getLogger("hqpbench").setLevel(logging.ERROR)
+    kuka = {k: v for k, v in SOURCES.items() if "kuka" in k}
+    stacks = [s for i, s in enumerate(recorded_stacks(2, 1, kuka, rhos=(1e-3,))) if i % 2 == 1]
+    assert len(stacks) == 4
+    for item in stacks:
+        sol = HierarchicalSolver(backend="cvxpy").solve(item.levels)
+        assert [(r.solver, r.fallback) for r in sol.levels] == [("DAQP", False)] * len(item.levels)
+        direct = HierarchicalSolver(backend="direct").solve(item.levels).values
+        np.testing.assert_allclose(sol.values, direct, rtol=1e-8, atol=1e-12)  # measured: 7.1e-10 at worst

@@ -45,7 +45,19 @@ def _qp_solvers() -> list[str]:
 
 
 class _LevelProblem:
-    """One compiled level QP in z: parameters for the prior rows and for the level's rows."""
+    """One compiled level QP in z: parameters for the prior rows and for the level's rows.
+
+    A level without inequality rows writes its cost ``rho^2 ||z||^2 + q'z + ||A z - b||^2`` as
+    the quadratic form ``z' P z + f'z``, ``P = A'A + rho^2 I`` and ``f = q - 2 A'b`` (b'b
+    dropped), P a PSD parameter (DPP for QP solvers since cvxpy 1.9). Written as
+    ``sum_squares(A z - b)`` with a parametric A, cvxpy's canonical form gets auxiliary
+    variables t = A z - b that carry all the curvature, and the Hessian on z is rho^2 I alone.
+    On that form DAQP called 5 of 8,311 feasible corpus levels infeasible (KUKA posture levels,
+    at every eps_prox from 1e-5 to 1e-3); with the Hessian on z, the same levels solve at every
+    eps_prox. A level with inequality rows keeps ``sum_squares``. Its slack w is in the QP too,
+    and the lifted Hessian diag(rho^2 I, I, I) is diagonal, which DAQP factorises for free. With
+    a dense P beside w, DAQP's update of the HRP-2-sized level 1 (123 variables) took 1.5 ms.
+    """
 
     def __init__(self, p: int, m_eq: int, m_in: int, m_prior: int):
         self.z = cp.Variable(p, name="z")
@@ -53,29 +65,41 @@ class _LevelProblem:
         cons = []
         if m_prior:
             cons.append(self._param("G", (m_prior, p)) @ self.z <= self._param("g", m_prior))
-        # rho^2 ||z||^2 rather than ||rho z||^2: the Hessian then sits on z itself instead of
-        # on p auxiliary variables tied to z by p more rows
-        terms = [self._param("rho2", (), nonneg=True) * cp.sum_squares(self.z), self._param("q", p) @ self.z]
-        if m_eq:
-            terms.append(cp.sum_squares(self._param("A", (m_eq, p)) @ self.z - self._param("b", m_eq)))
         self.w = None
         if m_in:
+            # rho^2 ||z||^2 rather than ||rho z||^2: the Hessian then sits on z itself instead
+            # of on p auxiliary variables tied to z by p more rows
+            terms = [self._param("rho2", (), nonneg=True) * cp.sum_squares(self.z), self._param("q", p) @ self.z]
+            if m_eq:
+                terms.append(cp.sum_squares(self._param("A", (m_eq, p)) @ self.z - self._param("b", m_eq)))
             self.w = cp.Variable(m_in, name="w", nonneg=True)
             cons.append(self._param("C", (m_in, p)) @ self.z - self.w <= self._param("d", m_in))
             terms.append(cp.sum_squares(self.w))
+        else:
+            terms = [cp.quad_form(self.z, self._param("P", (p, p), PSD=True)), self._param("f", p) @ self.z]
+        self.quadratic_form = self.w is None
         self.problem = cp.Problem(cp.Minimize(cp.sum(terms)), cons)
-        if not self.problem.is_dcp(dpp=True):  # pragma: no cover - a formulation bug
-            raise AssertionError("level problem is not DPP")
 
     def _param(self, name, shape, **kw) -> cp.Parameter:
         p = cp.Parameter(shape, name=name, **kw)
         self.params[name] = p
         return p
 
-    def assign(self, qp: LevelQP) -> None:
+    def values(self, qp: LevelQP, rho2: float | None = None) -> dict[str, np.ndarray]:
+        """The parameters' values for a level QP (``rho2`` in place of rho^2 if given)."""
+        rho2 = qp.rho**2 if rho2 is None else rho2
+        if "P" not in self.params:
+            return {"A": qp.A, "b": qp.b, "C": qp.C, "d": qp.d, "G": qp.G, "g": qp.g, "q": qp.q, "rho2": rho2}
+        P = qp.A.T @ qp.A
+        P.flat[:: P.shape[0] + 1] += rho2  # the diagonal (np.diag_indices_from: 40 us)
+        f = qp.q - 2.0 * (qp.A.T @ qp.b) if qp.A.shape[0] else qp.q
+        return {"P": P, "f": f, "G": qp.G, "g": qp.g}
+
+    def assign(self, qp: LevelQP, rho2: float | None = None) -> None:
         # project_and_assign skips cvxpy's per-value checks (about 50 us a parameter): shapes
-        # and finiteness were checked once, when the stack was validated
-        values = {"A": qp.A, "b": qp.b, "C": qp.C, "d": qp.d, "G": qp.G, "g": qp.g, "q": qp.q, "rho2": qp.rho**2}
+        # and finiteness were checked once, when the stack was validated; P's projection onto
+        # the PSD cone only removes round-off (A'A + rho^2 I is PSD by construction)
+        values = self.values(qp, rho2)
         for name, p in self.params.items():
             p.project_and_assign(np.asarray(values[name], dtype=float).reshape(p.shape))
 
@@ -99,7 +123,7 @@ class _CompiledMap:
         import daqp
 
         self.daqp, self.settings = daqp, dict(settings)
-        data, _, _ = prob.problem.get_problem_data(cp.DAQP)
+        data, chain, _ = prob.problem.get_problem_data(cp.DAQP)
         pp = data[cs.PARAM_PROB]
         pp.reduced_A.cache(False)
         pp.reduced_P.cache(False)
@@ -107,17 +131,22 @@ class _CompiledMap:
         self.m_eq, self.m_in = pp.cone_dims.zero, pp.cone_dims.nonneg
         self.vec = np.zeros(pp.total_param_size + 1)
         self.vec[pp.param_id_to_col[-1]] = 1.0  # the constant column (cvxpy's CONSTANT_ID)
-        self.slots = [(name, slice(pp.param_id_to_col[p.id], pp.param_id_to_col[p.id] + pp.param_id_to_size[p.id]))
-                      for name, p in prob.params.items()]
+        self.slots = [(name, *self._slot(pp, chain, p)) for name, p in prob.params.items()]
         self.RP, self.RA, self.Q = (pp.reduced_P.reduced_mat.tocsr(), pp.reduced_A.reduced_mat.tocsr(),
                                     pp.q.tocsr())
-        self.P_at = self._pattern(pp.reduced_P.problem_data_index, (self.n, self.n))
-        self.A_at = self._pattern(pp.reduced_A.problem_data_index, (self.m_eq + self.m_in, self.n + 1))
+        rows, cols = self._pattern(pp.reduced_P.problem_data_index, (self.n, self.n))
+        self.P_at = rows * self.n + cols  # flat positions: a 1-D scatter is 3x cheaper than a 2-D one
+        rows, cols = self._pattern(pp.reduced_A.problem_data_index, (self.m_eq + self.m_in, self.n + 1))
+        self.A_at = rows * (self.n + 1) + cols
+        # cvxpy's QpSolver.apply negates the inequality block (F x <= g from -F x + g >= 0): done
+        # once here, in the map's rows, instead of a stack and a negation every call
+        self.RA = self.RA.multiply(np.where(rows >= self.m_eq, -1.0, 1.0)[:, None]).tocsr()
         lower, upper = data[cs.LOWER_BOUNDS], data[cs.UPPER_BOUNDS]
         if getattr(pp, "lb_tensor", None) is not None or getattr(pp, "ub_tensor", None) is not None:
             raise NotImplementedError("parametric variable bounds")  # not in this formulation
         self.lower = np.full(self.n, -np.inf) if lower is None else np.asarray(lower, dtype=float)
         self.upper = np.full(self.n, np.inf) if upper is None else np.asarray(upper, dtype=float)
+        self.no_lower = np.full(self.m_in, -np.inf)
         self.sense = np.concatenate([np.zeros(self.n), np.full(self.m_eq, 5), np.zeros(self.m_in)]).astype(np.int32)
         self.z_at = pp.var_id_to_col[prob.z.id]
         self.w_at = pp.var_id_to_col[prob.w.id] if prob.w is not None else None
@@ -132,6 +161,28 @@ class _CompiledMap:
             lambda: daqp_model.new_model(self.daqp, H, f, A, upper, lower, self.sense.copy(), self.settings),
             lambda flag: flag in (1, 2))
         return x, flag
+
+    @staticmethod
+    def _slot(pp, chain, param) -> tuple[slice, tuple | None]:
+        """(columns of the parameter vector, entries of the value they take or None for all).
+
+        A symmetric (PSD) parameter reaches the compiled program as a reduced parameter of its
+        upper triangle (cvxpy's ``CvxAttr2Constr``); the entries are checked against cvxpy's
+        own lowering once, here."""
+        entries, pid = None, param.id
+        if pid not in pp.param_id_to_col:
+            from cvxpy.reductions.cvx_attr2constr import lower_value
+
+            reduced = [r.param_id_map[pid][0] for r in chain.reductions if pid in getattr(r, "param_id_map", {})]
+            if not reduced:
+                raise NotImplementedError(f"parameter {param.name()} is not in the compiled program")
+            pid, n = reduced[0], param.shape[-1]
+            entries = np.triu_indices(n)
+            probe = np.arange(n * n, dtype=float).reshape(n, n)
+            if not np.array_equal(lower_value(param, probe + probe.T), (probe + probe.T)[entries]):
+                raise NotImplementedError("a lowering of symmetric parameters other than the upper triangle")
+        start = pp.param_id_to_col[pid]
+        return slice(start, start + pp.param_id_to_size[pid]), entries
 
     @staticmethod
     def _pattern(index, shape) -> tuple[np.ndarray, np.ndarray]:
@@ -150,18 +201,18 @@ class _CompiledMap:
 
     def solve(self, values: dict) -> tuple[np.ndarray | None, np.ndarray | None, str]:
         vec = self.vec
-        for name, at in self.slots:
-            vec[at] = np.ravel(values[name], order="F")
+        for name, at, entries in self.slots:
+            vec[at] = values[name][entries] if entries is not None else np.ravel(values[name], order="F")
         H = np.zeros((self.n, self.n))
-        H[self.P_at] = self.RP @ vec
+        H.ravel()[self.P_at] = self.RP @ vec
         M = np.zeros((self.m_eq + self.m_in, self.n + 1))
-        M[self.A_at] = self.RA @ vec
+        M.ravel()[self.A_at] = self.RA @ vec
         f = (self.Q @ vec)[: self.n]
         e = self.m_eq
-        A = np.vstack([M[:e, :-1], -M[e:, :-1]])  # A x = b rows, then F x <= g (cvxpy's QpSolver.apply)
-        b, g = -M[:e, -1], M[e:, -1]
-        upper = np.concatenate([self.upper, b, g])
-        lower = np.concatenate([self.lower, b, np.full(self.m_in, -np.inf)])
+        A = np.ascontiguousarray(M[:, :-1])  # A x = b rows, then F x <= g (cvxpy's QpSolver.apply)
+        rhs = -M[:, -1]
+        upper = np.concatenate([self.upper, rhs])
+        lower = np.concatenate([self.lower, rhs[:e], self.no_lower])
         x, flag = self._daqp(H, f, A, upper, lower)
         status = _DAQP_STATUS.get(flag, cp.SOLVER_ERROR)
         if status != cp.OPTIMAL:
@@ -199,6 +250,7 @@ class CvxpyBackend(CascadeBackend):
         self.fallbacks = tuple(name.upper() for name in chain)
         self.accept_inaccurate = bool(options.get("accept_inaccurate", True))
         user = options.get("solver_settings", {})
+        self._user_settings = dict(user)
         self._settings = {name: policy.settings_for(name.lower(), primary, user, OTHER_SETTINGS.get(name),
                                                     FORMULATION_SETTINGS.get(name.lower()))
                           for name in (self._solver, *self.fallbacks)}
@@ -207,15 +259,27 @@ class CvxpyBackend(CascadeBackend):
         self._maps: dict[tuple, _CompiledMap | None] = {}
 
     def _map(self, key: int, qp: LevelQP, prob: _LevelProblem) -> _CompiledMap | None:
-        index = (key, *qp.dims)
+        index = (key, *qp.dims, qp.rho > 0)  # the settings depend on rho > 0 (_settings_for)
         if index not in self._maps:
             prob.assign(qp)  # get_problem_data needs values to compile with
             try:
-                self._maps[index] = _CompiledMap(prob, self._settings[self._solver])
-            except (NotImplementedError, KeyError, AttributeError) as exc:  # another cvxpy's internals
+                self._maps[index] = _CompiledMap(prob, self._settings_for(self._solver, prob, qp.rho))
+            except (NotImplementedError, KeyError, AttributeError, ImportError) as exc:  # another cvxpy's internals
                 log.info("cvxpy compiled map unavailable (%s); using Problem.solve", exc)
                 self._maps[index] = None
         return self._maps[index]
+
+    def _settings_for(self, solver: str, prob: _LevelProblem, rho: float) -> dict:
+        """A solver's settings for a level problem. A quadratic-form level with rho > 0 has a
+        positive definite Hessian A'A + rho^2 I on z, and DAQP needs no proximal term there:
+        with FORMULATION_SETTINGS' eps_prox 1e-4 (for the lifted form, whose Hessian on z is
+        rho^2 I), the reach optima of 8 KUKA rho = 0.001 corpus stacks were 1e-11 to 2e-10 off
+        their optimality conditions; without it, 5e-14 at most (``reference.kkt_gaps``). At
+        rho = 0 the proximal term stays: without it Problem.solve's DAQP failed a random stack."""
+        settings = self._settings[solver]
+        if prob.quadratic_form and rho > 0 and solver == "DAQP" and "eps_prox" not in self._user_settings:
+            settings = {k: v for k, v in settings.items() if k != "eps_prox"}
+        return settings
 
     def reset(self) -> None:
         # cvxpy keeps a solver's previous answer (OSQP warm start) next to the compiled map,
@@ -242,13 +306,13 @@ class CvxpyBackend(CascadeBackend):
                  failed: str | None = None) -> LevelOutcome:
         t0 = time.perf_counter()
         prob = self.problem(key, qp)
-        tried: list[str] = [f"{self._solver}: {failed}"] if failed else []
+        tried: list[str] = [failed] if failed else []  # failed names the solver already
         chain = ((self._solver,) if solvers == "primary" else self.fallbacks if solvers == "fallbacks"
                  else (self._solver, *self.fallbacks))
         status = failed
         fast = self._map(key, qp, prob) if self.compiled_map and chain and chain[0] == self._solver else None
         if fast is not None:
-            values = {"A": qp.A, "b": qp.b, "C": qp.C, "d": qp.d, "G": qp.G, "g": qp.g, "q": qp.q, "rho2": qp.rho**2}
+            values = prob.values(qp)
             t1 = time.perf_counter()
             try:
                 z, w, status = fast.solve(values)
@@ -263,18 +327,15 @@ class CvxpyBackend(CascadeBackend):
                 prob.assign(qp)
                 raise LevelSolveError(key, name, "; ".join(tried), self._solver,
                                       {key_: np.array(p.value) for key_, p in prob.params.items()})
-        prob.assign(qp)
         t1 = time.perf_counter()
         for solver in chain:
-            if "rho2" in prob.params:
-                # an interior-point solver drifts along the flat directions of a rho = 0 level
-                # (its optimal face may be unbounded): a regulariser far below every tolerance
-                # keeps it at the face's least-norm point (the exact value moves by <= 1e-12 |z|^2)
-                prob.params["rho2"].project_and_assign(max(qp.rho**2, INTERIOR_POINT_RHO2)
-                                                        if solver in INTERIOR_POINT else qp.rho**2)
+            # an interior-point solver drifts along the flat directions of a rho = 0 level (its
+            # optimal face may be unbounded): a regulariser far below every tolerance keeps it
+            # at the face's least-norm point (the exact value moves by <= 1e-12 |z|^2)
+            prob.assign(qp, max(qp.rho**2, INTERIOR_POINT_RHO2) if solver in INTERIOR_POINT else None)
             try:
                 with c_output_silenced():  # HiGHS prints its banner from C, onto machine output
-                    prob.problem.solve(solver=solver, **self._settings[solver])
+                    prob.problem.solve(solver=solver, **self._settings_for(solver, prob, qp.rho))
                 status = prob.problem.status
             except cp.error.SolverError as exc:
                 status = f"solver_error: {exc}"
