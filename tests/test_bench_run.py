@@ -28,6 +28,15 @@ def test_jobs_alternate_one_step_each_and_return_in_order():
     steps = [(name, k) for name, k, _ in log]
     # a's first step, then b's, ...: the order a scheduler left alone would not guarantee
     assert steps[:10] == [(n, k) for k in range(5) for n in ("a", "b")]
+
+
+@pytest.mark.parametrize("every", [2, 3])
+def test_turns_of_several_steps(every):
+    log = []
+    _Turns(2, every).run([_job("a", 6, log), _job("b", 6, log)])
+    steps = [(name, k) for name, k, _ in log if k != "end"]
+    turns = [(n, k) for start in range(0, 6, every) for n in ("a", "b") for k in range(start, start + every)]
+    assert steps == turns
     assert {name for name, k, _ in log if k == "end"} == {"a", "b"}
     assert len({tid for name, _, tid in log if name == "a"}) == 1  # each job keeps its thread
 

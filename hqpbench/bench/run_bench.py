@@ -24,10 +24,13 @@ def run_step_benchmark(experiment: str | Path, steps: int, backends=("direct", "
     """Each backend's recorded per-step timings, and DAQP's own hierarchical solve of the very
     stack the first backend solved at each step.
 
-    The backends' runs take strict turns, one control step each (``_Turns``), and DAQP's solve
-    is timed inside the first run's turn: a shared machine whose speed drifts (2x within a
-    minute here) then slows every figure alike, and their ratios mean something. Run one after
-    the other, the same code measured 1.24x to 1.92x cvxpy / direct in four runs.
+    The backends' runs take turns, ``TURN_STEPS`` control steps each (``_Turns``), and DAQP's
+    solve is timed inside the first run's turns: a shared machine whose speed drifts (2x within
+    a minute here) then slows every figure alike. Run one after the other, the same code
+    measured 1.24x to 1.92x cvxpy / direct in four runs. Turns of one step each made every
+    step run with the other run's data in the caches: the direct step measured 2.8-3.2 ms
+    where it measured 2.1-2.8 ms alone, and the backends' solves came out within 10 % of each
+    other (1.6x apart in ``bench solver``).
     """
     from .solver_bench import daqp_hierarchical
 
@@ -41,7 +44,7 @@ def run_step_benchmark(experiment: str | Path, steps: int, backends=("direct", "
     with tempfile.TemporaryDirectory(prefix="hqpbench-bench-") as tmp:
         jobs = [functools.partial(_timed_run, experiment, steps, str(Path(tmp) / backend), backend)
                 for backend in backends]
-        for backend, result in zip(backends, _Turns(len(jobs)).run(jobs, {0: time_daqp})):
+        for backend, result in zip(backends, _Turns(len(jobs), TURN_STEPS).run(jobs, {0: time_daqp})):
             out[backend] = result
         out["daqp hierarchical"] = {"status": "completed", "steps": len(daqp), "timing": {"solve": np.array(daqp)}}
         out["pybullet"] = {"status": "completed", "steps": steps,
@@ -56,14 +59,17 @@ def _timed_run(experiment, steps: int, out_dir: str, backend: str, on_step) -> d
     return {"status": result.status, "steps": result.steps, "timing": {name: run.timing[name] for name in PARTS}}
 
 
-class _Turns:
-    """Jobs that call their ``on_step`` once a step, run so that they take strict turns: one
-    step of job 0, one of job 1, ... (each in its own thread, only one of them ever running).
-    A job that ends leaves the turns to the others; an error in any job stops them all and is
-    raised to the caller."""
+TURN_STEPS = 25  # steps a run keeps the machine before the other's turn: 30-60 ms here
 
-    def __init__(self, n: int):
-        self.n = n
+
+class _Turns:
+    """Jobs that call their ``on_step`` once a step, run so that they take turns of ``every``
+    steps: that many of job 0, then of job 1, ... (each in its own thread, only one of them
+    ever running). A job that ends leaves the turns to the others; an error in any job stops
+    them all and is raised to the caller."""
+
+    def __init__(self, n: int, every: int = 1):
+        self.n, self.every = n, every
         self.turn = 0
         self.done = [False] * n
         self.error: BaseException | None = None
@@ -90,11 +96,15 @@ class _Turns:
         results = [None] * len(jobs)
 
         def body(i: int) -> None:
+            steps = [0]
+
             def on_step(info) -> None:
                 if i in extra:
                     extra[i](info)
-                self._pass(i)
-                self._wait(i)
+                steps[0] += 1
+                if steps[0] % self.every == 0:
+                    self._pass(i)
+                    self._wait(i)
 
             try:
                 self._wait(i)
