@@ -30,7 +30,8 @@ OTHER_SETTINGS: dict[str, dict] = {
 }
 #: cvxpy hands DAQP the canonical form, where sum_squares(A z - b) becomes auxiliary variables
 #: and the Hessian on z is zero for rho = 0: eps_prox > 0 regularises that (1e-5, cvxpy's own,
-#: failed on 2 test stacks; 1e-4 on none)
+#: failed on 2 test stacks; 1e-4 on none). A quadratic-form level with rho > 0 goes without it
+#: (CvxpyBackend._settings_for)
 FORMULATION_SETTINGS = {"daqp": {"eps_prox": 1e-4}, "osqp": {"warm_start": True}}
 _ACCEPTED = {cp.OPTIMAL: "optimal", cp.OPTIMAL_INACCURATE: "optimal_inaccurate"}
 INTERIOR_POINT = ("CLARABEL", "SCS")
