@@ -136,8 +136,8 @@ def test_the_com_held_as_the_paper_says_is_what_the_scenario_was_placed_for(tmp_
 def test_the_potential_field_foil_fails_to_reach_where_the_inequality_succeeds(prioritized, tmp_path):
     """The paper's Section I: collision avoidance as a repulsive field (an equality task at the
     top level) instead of an inequality. It prescribes the separation speed of every pair inside
-    d_act, so a pair that meets it is held there; the reach stalls (measured: 16 cm short,
-    against 6 mm for the hierarchy with inequalities)."""
+    d_act, so a pair that meets it is held there; the reach stalls (measured: 14 to 17 cm short
+    depending on round-off, against 6 mm for the hierarchy with inequalities)."""
     foil = RunFolder.open(_path(tmp_path, "variants/scenario1_potential_field"))
     hqp = prioritized[1]
     assert foil.tasks["reaching"][-1] > 10 * hqp["reaching"][-1] and foil.tasks["reaching"][-1] > 5 * REACHED
