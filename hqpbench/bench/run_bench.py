@@ -16,6 +16,7 @@ import numpy as np
 
 from ..experiment import load_experiment, run_experiment
 from ..run_folder import RunFolder
+from .timed_calls import calls_timed
 
 PARTS = ("kinematics", "build", "solve", "residuals", "record", "total")
 
@@ -149,30 +150,14 @@ def _pybullet_times(experiment, steps: int, tmp: str, backend: str) -> np.ndarra
     with those calls timed: the part of a step no change to hqpbench's Python can remove."""
     import pybullet
 
-    spent, per_step = [0.0], []
+    per_step = []
+    with calls_timed(pybullet, PYBULLET_STEP_CALLS) as spent:
+        def on_step(_info):
+            per_step.append(spent[0])
+            spent[0] = 0.0
 
-    def timed(fn):
-        def call(*args, **kwargs):
-            t0 = time.perf_counter()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                spent[0] += time.perf_counter() - t0
-        return call
-
-    def on_step(_info):
-        per_step.append(spent[0])
-        spent[0] = 0.0
-
-    originals = {name: getattr(pybullet, name) for name in PYBULLET_STEP_CALLS}
-    try:
-        for name, fn in originals.items():
-            setattr(pybullet, name, timed(fn))
         run_experiment(load_experiment(experiment, [("steps", steps)]), out_dir=tmp, backend=backend,
                        on_step=on_step)
-    finally:
-        for name, fn in originals.items():
-            setattr(pybullet, name, fn)
     return np.array(per_step[1:] or per_step)  # the first also holds the robot's loading pose
 
 

@@ -9,13 +9,14 @@ in the problem it solves.
 
 from __future__ import annotations
 
-import contextlib
 import statistics
 import time
 
 import numpy as np
 
 from ..hqp import HierarchicalSolver, Level
+from ..hqp.backends import daqp_model
+from .timed_calls import calls_timed
 
 
 def _unit_rows(rng, m, n):
@@ -105,34 +106,6 @@ def daqp_hierarchical(levels) -> np.ndarray:
     return np.asarray(x)
 
 
-@contextlib.contextmanager
-def _daqp_calls_timed():
-    """Seconds spent inside DAQP's own update and solve calls while the block runs (a
-    one-element list, filled in as the calls return): the part of a direct-backend solve that
-    belongs to the QP solver, the rest being the cascade's own algebra in Python."""
-    from ..hqp.backends import daqp_model
-
-    spent = [0.0]
-    originals = {name: getattr(daqp_model, name) for name in ("update", "solve")}
-
-    def timed(fn):
-        def call(*args):
-            t0 = time.perf_counter()
-            try:
-                return fn(*args)
-            finally:
-                spent[0] += time.perf_counter() - t0
-        return call
-
-    try:
-        for name, fn in originals.items():
-            setattr(daqp_model, name, timed(fn))
-        yield spent
-    finally:
-        for name, fn in originals.items():
-            setattr(daqp_model, name, fn)
-
-
 def _median_ms(samples):
     return 1e3 * statistics.median(samples)
 
@@ -167,7 +140,7 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
             min_norm[label].append(sol.min_norm_time)
             xs[label].append(sol.x)
             last[label] = sol
-        with _daqp_calls_timed() as spent:
+        with calls_timed(daqp_model, ("update", "solve")) as spent:  # DAQP's own calls, the rest is hqpbench's
             probe.solve(st)
         daqp_calls.append(spent[0])
         t0 = time.perf_counter()
