@@ -89,7 +89,7 @@ class _LevelProblem:
     def values(self, qp: LevelQP, rho2: float | None = None) -> dict[str, np.ndarray]:
         """The parameters' values for a level QP (``rho2`` in place of rho^2 if given)."""
         rho2 = qp.rho**2 if rho2 is None else rho2
-        if "P" not in self.params:
+        if not self.quadratic_form:
             return {"A": qp.A, "b": qp.b, "C": qp.C, "d": qp.d, "G": qp.G, "g": qp.g, "q": qp.q, "rho2": rho2}
         P = qp.A.T @ qp.A
         P.flat[:: P.shape[0] + 1] += rho2  # the diagonal (np.diag_indices_from: 40 us)
@@ -251,7 +251,7 @@ class CvxpyBackend(CascadeBackend):
         self.fallbacks = tuple(name.upper() for name in chain)
         self.accept_inaccurate = bool(options.get("accept_inaccurate", True))
         user = options.get("solver_settings", {})
-        self._user_settings = dict(user)
+        self._user_eps_prox = "eps_prox" in user  # then kept on every level (_settings_for)
         self._settings = {name: policy.settings_for(name.lower(), primary, user, OTHER_SETTINGS.get(name),
                                                     FORMULATION_SETTINGS.get(name.lower()))
                           for name in (self._solver, *self.fallbacks)}
@@ -278,7 +278,7 @@ class CvxpyBackend(CascadeBackend):
         their optimality conditions; without it, 5e-14 at most (``reference.kkt_gaps``). At
         rho = 0 the proximal term stays: without it Problem.solve's DAQP failed a random stack."""
         settings = self._settings[solver]
-        if prob.quadratic_form and rho > 0 and solver == "DAQP" and "eps_prox" not in self._user_settings:
+        if prob.quadratic_form and rho > 0 and solver == "DAQP" and not self._user_eps_prox:
             settings = {k: v for k, v in settings.items() if k != "eps_prox"}
         return settings
 
