@@ -123,16 +123,11 @@ class _Turns:
         for thread in threads:
             thread.start()
         try:
-            body(0)
-        except BaseException:  # Ctrl-C in the caller's thread: stop the others at their next step
-            with self.cond:
-                self.error = self.error or _Stopped()
-                self.cond.notify_all()
-            raise
+            body(0)  # catches everything, Ctrl-C included: the others stop at their next step
         finally:
             for thread in threads:
                 thread.join()
-        if self.error is not None and not isinstance(self.error, _Stopped):
+        if self.error is not None:
             raise self.error
         return results
 
