@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .description import rpy_matrix
+from .urdf import links, mesh_path
 
 
 def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -93,29 +94,10 @@ def _group(link: str) -> str:
     return head.lower()
 
 
-def mesh_path(filename: str, urdf_dir: Path) -> str | None:
-    """The mesh file a URDF names, as PyBullet finds it: relative to the URDF, and a
-    ``package://PKG/rest`` address tried as ``rest`` and as ``PKG/rest`` there; None if absent."""
-    if filename.startswith("file://"):
-        filename = filename[len("file://"):]
-    if filename.startswith("package://"):
-        rest = filename[len("package://"):]
-        candidates = [rest.split("/", 1)[1] if "/" in rest else rest, rest]
-    elif "://" in filename:
-        return None
-    else:
-        candidates = [filename]
-    for candidate in candidates:
-        path = (urdf_dir / candidate).resolve()
-        if path.is_file():
-            return str(path)
-    return None
-
-
 def collision_shapes(robot: ET.Element, urdf_dir: Path) -> list[CollisionShape]:
     """Every collision element of the URDF, in document order; unknown geometry kinds are skipped."""
     shapes = []
-    for link in robot.iter("link"):
+    for link in links(robot):
         for i, collision in enumerate(link.findall("collision")):
             geometry = collision.find("geometry")
             if geometry is None or not len(geometry):
