@@ -70,8 +70,10 @@ class RobotModel:
     def __init__(self, description: RobotDescription):
         self.description = description
         source = Path(description.urdf)
-        tree = urdf_io.parse(source)
-        loaded = urdf_io.with_free_flyer(source) if description.floating else source
+        structure = urdf_io.load(source, floating=description.floating)
+        tree, loaded = structure.tree, structure.load_path
+        self.expanded_joints = structure.expanded  # URDF joint -> its one-degree columns of q
+        self.mimic_joints = structure.mimic  # joint -> (master, multiplier, offset), not enforced
         with c_output_silenced((1, 2)):  # PyBullet's build banner and URDF warnings
             import pybullet
 
@@ -85,9 +87,8 @@ class RobotModel:
             except pybullet.error as exc:
                 pybullet.disconnect(self.client)
                 raise InputFileError(str(source), "urdf", f"PyBullet cannot load it: {exc}") from None
-        if loaded != source:
-            Path(loaded).unlink(missing_ok=True)
-            Path(loaded).parent.rmdir()
+            finally:
+                structure.discard()
         try:
             self._read_structure(tree)
             self._check_description()
@@ -112,19 +113,18 @@ class RobotModel:
         pb, body, cid = self._pb, self.body, self.client
         n_links = pb.getNumJoints(body, physicsClientId=cid)
         infos = [pb.getJointInfo(body, j, physicsClientId=cid) for j in range(n_links)]
-        root = urdf_io.WORLD_LINK if self.description.floating else urdf_io.root_link(tree)
+        root = urdf_io.root_link(tree)
         # row 0 is the base link (PyBullet index -1), row j+1 is PyBullet link j
         self.link_names = (root,) + tuple(info[12].decode() for info in infos)
         self._link_row = {name: i for i, name in enumerate(self.link_names)}
         parent_row = [-1] + [info[16] + 1 for info in infos]
+        self.parent_row = tuple(parent_row)  # link row -> its parent's row (-1 for the root)
 
-        joint_types = {j.get("name"): j.get("type") for j in tree.iter("joint")}
-        order = [name for name, _, _ in urdf_io.FREE_FLYER_JOINTS] if self.description.floating else []
-        order += [j.get("name") for j in tree.iter("joint") if j.get("type") in _MOVABLE]
+        kinds = {j.get("name"): j.get("type") for j in urdf_io.joints(tree)}
+        # document order; a free-flyer's joints are the tree's first
+        order = [name for name, kind in kinds.items() if kind in _MOVABLE]
         by_name = {info[1].decode(): info for info in infos}
         axes = urdf_io.joint_axes(tree)
-        axes.update({name: np.array([float(v) for v in axis.split()]) for name, _, axis in urdf_io.FREE_FLYER_JOINTS})
-        kinds = dict(joint_types, **{name: kind for name, kind, _ in urdf_io.FREE_FLYER_JOINTS})
 
         self.joint_names = tuple(order)
         self.nq = len(order)
