@@ -158,12 +158,46 @@ def validate(experiment: str, sets: tuple[str, ...]) -> None:
     exp = build_experiment(config)
     try:
         rows = [(lv.name, t.name, t.kind) for lv in exp.levels for t in lv.tasks]
+        world = exp.world
+        carriers = [n for n in world.geometry_names() if n not in world.aliases]
+        aliases = ", ".join(f"{a} = {b}" for a, b in world.aliases.items())
+        obstacles = world.obstacle_names
     finally:
         exp.close()
     click.echo(f"{experiment}: valid; {config.steps} steps of {config.dt} s, {len(exp.levels)} levels, "
                f"{len(rows)} tasks, robot {config.robot}")
     for level, task, kind in rows:
         click.echo(f"  {level:<20} {task:<24} {kind}")
+    # the names a collision pair may use (docs/robots.md, "Collision pairs")
+    click.echo(f"collision names: links with geometry: {', '.join(carriers) or 'none'}")
+    if aliases:
+        click.echo(f"  and links standing for the one shape fixed to them: {aliases}")
+    if obstacles:
+        click.echo(f"  obstacles: {', '.join(obstacles)}")
+
+
+@cli.command()
+@click.argument("urdf")
+@click.option("--floating", is_flag=True, help="A free-flyer base (six virtual joints) instead of a fixed one.")
+@click.option("-o", "--output", default=None, type=click.Path(dir_okay=False),
+              help="Write the description here (default: print it).")
+@click.option("--samples", default=1000, show_default=True, type=click.IntRange(1, 10**6),
+              help="Configurations sampled within the limits to find pairs that can come near.")
+@click.option("--d-min", default=0.01, show_default=True, type=click.FloatRange(0, min_open=True),
+              help="[m] A pair is kept if it comes this close in some sample.")
+@click.option("--seed", default=0, show_default=True, type=int)
+def describe(urdf: str, floating: bool, output: str | None, samples: int, d_min: float, seed: int) -> None:
+    """Write a starter robot description (frames, self-collision pairs) for URDF (a path, or
+    pybullet_data:REL for a file inside pybullet_data)."""
+    from .robot.describe import describe as describe_urdf
+
+    text, reports = describe_urdf(urdf, floating=floating, out=output, samples=samples, d_min=d_min, seed=seed)
+    if output is None:
+        click.echo(text, nl=False)
+        return
+    Path(output).write_text(text)
+    kept = sum(r.reason == "kept" for r in reports)
+    click.echo(f"{output}: {kept} of {len(reports)} self-collision pairs kept; check them, then add soles and camera")
 
 
 @cli.command()

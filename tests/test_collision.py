@@ -162,8 +162,8 @@ def test_bad_pairs_name_the_valid_links(humanoid):
     world = CollisionWorld(humanoid)
     with pytest.raises(RobotModelError, match="unknown link or obstacle 'bars'; valid names: .*BODY_capsule"):
         world.compile_pairs([("RARM_LINK5_capsule", "bars")])
-    with pytest.raises(RobotModelError, match="'RARM_LINK5' has no collision geometry; .*RARM_LINK5_capsule"):
-        world.compile_pairs([("RARM_LINK5", "BODY_capsule")])
+    with pytest.raises(RobotModelError, match="'RARM_LINK4' has no collision geometry; .*RARM_LINK5_capsule"):
+        world.compile_pairs([("RARM_LINK4", "BODY_capsule")])
     with pytest.raises(RobotModelError, match="radius must be > 0"):
         Obstacle("ball", "sphere", radius=-1.0)
     with pytest.raises(RobotModelError, match="unknown shape 'cube'; valid shapes: sphere"):

@@ -55,7 +55,7 @@ MISTAKES = [
      "expected one of attractor, collision"),
     ("unknown task key", lambda d: d["levels"][0]["tasks"][0].update(speed=1), "levels[0].tasks[0].speed",
      "unknown key; valid keys"),
-    ("missing target", lambda d: d["levels"][0]["tasks"][0].pop("target"), "levels[0].tasks[0].target",
+    ("missing frame", lambda d: d["levels"][0]["tasks"][0].pop("frame"), "levels[0].tasks[0].frame",
      "missing required key"),
     ("target of 2 numbers", lambda d: _assign(d, "levels[0].tasks[0].target", [1, 2]), "levels[0].tasks[0].target",
      "expected a list of 3 numbers"),

@@ -74,7 +74,9 @@ def test_shipped_experiments_are_listed_and_run_by_name(installed):
     listing = _hqpbench(installed, "experiments")
     assert listing.returncode == 0, listing.stderr
     names = [line.split()[0] for line in listing.stdout.splitlines()]
-    assert names == sorted(p.stem for p in (ROOT / "experiments").glob("scenario*.yaml"))
+    # every experiment file of experiments/, not the stacks, sweeps and tuning studies
+    assert names == sorted(p.stem for p in (ROOT / "experiments").glob("*.yaml")
+                           if not p.stem.startswith(("stack_", "sweep_", "tune_")))
     run = _hqpbench(installed, "run", "scenario1_prioritized", "--set", "steps=5", "--backend", "direct", "--quiet")
     assert run.returncode == 0, run.stderr
     assert "status: completed after 5 of 5 steps" in run.stdout

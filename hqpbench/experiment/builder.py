@@ -90,7 +90,7 @@ def make_task(spec: TaskSpec, model: RobotModel, world: CollisionWorld) -> Task:
         return JointLimitTask(model, p["gain"], p["margin"], name=name)
     if spec.type == "com":
         if p["mode"] == "polygon":
-            return ComPolygonTask(model, p["gain"], p["margin"], name=name)
+            return ComPolygonTask(model, p["gain"], p["margin"], soles=p["soles"], name=name)
         return ComPointTask(model, p["gain"], p["target"], name=name)
     if spec.type == "posture":
         return PostureTask(model, posture(model, p["reference"]), p["gain"], p["joints"], name=name)

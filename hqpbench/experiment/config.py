@@ -26,7 +26,7 @@ REQUIRED = object()
 
 # per task type: key -> (kind, default); REQUIRED marks a required key
 TASK_SCHEMAS: dict[str, dict[str, tuple[str, Any]]] = {
-    "position": {"frame": ("string", REQUIRED), "target": ("vec3", REQUIRED), "gain": ("gain", REQUIRED),
+    "position": {"frame": ("string", REQUIRED), "target": ("vec3", None), "gain": ("gain", REQUIRED),
                  "max_speed": ("positive", None)},
     "orientation": {"frame": ("string", REQUIRED), "target": ("vec3", None), "gain": ("gain", REQUIRED),
                     "max_rate": ("positive", None)},
@@ -45,7 +45,7 @@ TASK_SCHEMAS: dict[str, dict[str, tuple[str, Any]]] = {
                   "pairs": ("pairs", []), "obstacle_links": ("strings", [])},
     "joint_limits": {"gain": ("gain", REQUIRED), "margin": ("nonnegative", 0.0)},
     "com": {"gain": ("gain", REQUIRED), "mode": ("com_mode", "polygon"), "margin": ("nonnegative", 0.0),
-            "target": ("vec2", None)},
+            "target": ("vec2", None), "soles": ("strings", None)},
     "posture": {"gain": ("gain", REQUIRED), "reference": ("posture", "half_sitting"), "joints": ("strings", None)},
 }
 SHAPE_KEYS = ("name", "shape", "position", "rpy", "radius", "length", "half_extents")
@@ -281,7 +281,8 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
                              f"{MAX_STEPS * dt:g} s at dt = {dt:g} s)", "duration")
         steps = max(1, int(math.ceil(planned - 1e-9)))
     robot = root["robot"].string()
-    if robot.endswith((".yaml", ".yml", ".urdf")) and not Path(robot).is_absolute():
+    if robot.endswith((".yaml", ".yml", ".urdf")) and not Path(robot).is_absolute() \
+            and not robot.startswith("pybullet_data:"):
         robot = str((path.parent / robot).resolve())
     posture = _posture(root.get("initial_posture", DEFAULTS["initial_posture"]))
     obstacles = tuple(_obstacle(n) for n in root.get("obstacles", []).items())

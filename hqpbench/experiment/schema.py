@@ -47,6 +47,12 @@ def _default(value) -> str:
     return f"`{value}`" if not isinstance(value, str) or " " not in value else value
 
 
+# what an omitted optional key means, where "none" would not say it
+_ABSENT = {("position", "target"): "held at the start", ("orientation", "target"): "held at the start",
+           ("pose", "position"): "held at the start", ("pose", "orientation"): "held at the start",
+           ("com", "target"): "held at the start (point mode)", ("com", "soles"): "every sole of the robot"}
+
+
 def schema_table() -> str:
     """Markdown: every key of an experiment file, its valid forms and its default."""
     lines = ["| key | valid forms | default | meaning |", "|---|---|---|---|"]
@@ -61,5 +67,6 @@ def schema_table() -> str:
     for kind, schema in TASK_SCHEMAS.items():
         lines.append(f"| `{kind}` | `name` | text | `<type> <frame>` |")
         for key, (value_kind, default) in schema.items():
-            lines.append(f"| | `{key}` | {KIND_FORMS[value_kind]} | {_default(default)} |")
+            shown = _ABSENT.get((kind, key), _default(default))
+            lines.append(f"| | `{key}` | {KIND_FORMS[value_kind]} | {shown} |")
     return "\n".join(lines) + "\n"

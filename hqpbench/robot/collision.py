@@ -96,6 +96,7 @@ class CollisionWorld:
                                                              physicsClientId=model.client)
                         for name in model.link_names}
         self._compound = {name: _is_compound(shapes) for name, shapes in self._shapes.items()}
+        self.aliases = self._aliases()
         for obstacle in obstacles:
             self.add_obstacle(obstacle)
 
@@ -106,6 +107,37 @@ class CollisionWorld:
     def has_geometry(self, link: str) -> bool:
         self.model.link_row(link)  # unknown names fail here, listing the valid ones
         return bool(self._shapes[link])
+
+    def _aliases(self) -> dict[str, str]:
+        """Link without geometry -> the one link with geometry fixed to it (a URDF that hangs
+        each shape on a fixed child link, as the shipped humanoid's ``<link>_capsule``)."""
+        model = self.model
+        moved = {int(r) for r in model._child_row}
+        fixed_children: dict[int, list[int]] = {}
+        for row, parent in enumerate(model.parent_row):
+            if parent >= 0 and row not in moved:
+                fixed_children.setdefault(parent, []).append(row)
+        out = {}
+        for row, name in enumerate(model.link_names):
+            if self._shapes[name]:
+                continue
+            carriers, todo = [], list(fixed_children.get(row, ()))
+            while todo:  # every link rigidly attached below this one
+                child = todo.pop()
+                if self._shapes[model.link_names[child]]:
+                    carriers.append(model.link_names[child])
+                todo += fixed_children.get(child, ())
+            if len(carriers) == 1:
+                out[name] = carriers[0]
+        return out
+
+    def geometry_names(self) -> tuple[str, ...]:
+        """The names a collision pair may use: links with geometry, then the aliases."""
+        return tuple(n for n in self.model.link_names if self._shapes[n]) + tuple(self.aliases)
+
+    def resolve(self, name: str) -> str:
+        """The link whose geometry a pair's name means (itself, or the one it carries)."""
+        return self.aliases.get(name, name)
 
     def add_obstacle(self, obstacle: Obstacle) -> None:
         if obstacle.name in self._obstacle_body or obstacle.name in self.model._link_row:
@@ -125,10 +157,11 @@ class CollisionWorld:
         if name in self._obstacle_body:
             return self._obstacle_body[name], -1, None
         if name in self.model._link_row:
+            name = self.resolve(name)
             row = self.model.link_row(name)
             if not self.has_geometry(name):
-                raise RobotModelError(f"link {name!r} has no collision geometry; links with geometry: "
-                                      f"{', '.join(n for n in self.model.link_names if self.has_geometry(n))}")
+                raise RobotModelError(f"link {name!r} has no collision geometry; names with geometry: "
+                                      f"{', '.join(self.geometry_names())}")
             return self.model.body, row - 1, row
         raise RobotModelError(f"unknown link or obstacle {name!r}; valid names: "
                               f"{', '.join(self.model.link_names + self.obstacle_names)}")
@@ -137,7 +170,7 @@ class CollisionWorld:
         """Check names once and resolve them to PyBullet ids: (body, link, row, body, link, row, swap)."""
         compiled = []
         for pair in pairs:
-            a, b = pair
+            a, b = (self.resolve(name) for name in pair)
             body_a, link_a, row_a = self._side(a)
             if row_a is None:
                 raise RobotModelError(f"pair ({a}, {b}): the first name must be a robot link")
@@ -145,6 +178,16 @@ class CollisionWorld:
             swap = row_b is not None and self._compound[b] and not self._compound[a]
             compiled.append((body_a, link_a, row_a, body_b, link_b, -1 if row_b is None else row_b, swap))
         return tuple(compiled)
+
+    def distances(self, pairs) -> np.ndarray:
+        """Signed distances (k,) of compiled pairs at the current configuration, without the
+        gradient rows (for sampling many configurations)."""
+        query, cid = self._pb.getClosestPoints, self.model.client
+        out = np.empty(len(pairs))
+        for k, (body_a, link_a, _, body_b, link_b, _, _) in enumerate(pairs):
+            hits = query(body_a, body_b, QUERY_DISTANCE, linkIndexA=link_a, linkIndexB=link_b, physicsClientId=cid)
+            out[k] = min(h[8] for h in hits) if hits else np.inf
+        return out
 
     def closest_points(self, pairs) -> Proximities:
         """Closest points and gradient rows of (robot link, robot link or obstacle) pairs, at the

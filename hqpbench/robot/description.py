@@ -3,7 +3,7 @@
 Format (YAML, beside the URDF; paths relative to the file)::
 
     name: hrp2_standin
-    urdf: hrp2_standin.urdf
+    urdf: hrp2_standin.urdf      # relative to this file, or pybullet_data:REL
     base: floating               # floating (free-flyer added at load) or fixed
     frames:                      # named frames and points on links, in the URDF link frame
       r_sole: {link: RLEG_LINK5, xyz: [0, 0, -0.105], rpy: [0, 0, 0]}
@@ -22,6 +22,18 @@ from pathlib import Path
 import numpy as np
 
 from ..yamlio import Node, read_yaml
+
+PYBULLET_DATA = "pybullet_data:"  # prefix of a path inside the installed pybullet_data
+
+
+def data_path(text: str) -> Path:
+    """``pybullet_data:REL`` as a path inside pybullet_data; any other text as a plain path."""
+    if not text.startswith(PYBULLET_DATA):
+        return Path(text)
+    import pybullet_data
+
+    return Path(pybullet_data.getDataPath()) / text[len(PYBULLET_DATA):]
+
 
 _KEYS = ("name", "urdf", "base", "frames", "soles", "camera", "collision_pairs", "half_sitting", "notes")
 
@@ -73,7 +85,8 @@ def load_description(path: str | Path) -> RobotDescription:
     """Read and check a description file's own structure (names are checked by the model)."""
     path = Path(path)
     root = Node(read_yaml(path), str(path)).mapping(_KEYS, required=("urdf",))
-    urdf = path.parent / root["urdf"].string()
+    text = root["urdf"].string()
+    urdf = data_path(text) if text.startswith(PYBULLET_DATA) else path.parent / text
     if not urdf.is_file():
         raise root["urdf"].error(f"no such file: {urdf}")
     frames = {}

@@ -8,11 +8,13 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import RobotModelError
+from .description import PYBULLET_DATA, data_path
 from .model import RobotModel
 
 # name -> (where, relative path): "robots" is this repository's robots/ folder
 SHIPPED_ROBOTS = {
     "hrp2_standin": ("robots", "hrp2_standin/hrp2_standin.yaml"),
+    "xarm6": ("robots", "xarm6/xarm6.yaml"),
     "panda": ("pybullet_data", "franka_panda/panda.urdf"),
     "kuka_iiwa": ("pybullet_data", "kuka_iiwa/model.urdf"),
 }
@@ -37,7 +39,8 @@ def robots_dir() -> Path:
 def robot_path(name: str) -> Path:
     if name not in SHIPPED_ROBOTS:
         raise RobotModelError(f"unknown robot {name!r}; shipped robots: {', '.join(SHIPPED_ROBOTS)} "
-                              f"(or give the path of a description .yaml or an .urdf)")
+                              f"(or give the path of a description .yaml or an .urdf, "
+                              f"or {PYBULLET_DATA}REL for a file inside pybullet_data)")
     where, rel = SHIPPED_ROBOTS[name]
     if where == "pybullet_data":
         import pybullet_data
@@ -51,7 +54,7 @@ def load_robot(name_or_path: str | os.PathLike, floating: bool | None = None) ->
     text = str(name_or_path)
     if text not in SHIPPED_ROBOTS and Path(text).suffix.lower() not in (".yaml", ".yml", ".urdf"):
         robot_path(text)  # raises: unknown robot, listing the shipped ones
-    path = robot_path(text) if text in SHIPPED_ROBOTS else Path(text)
+    path = robot_path(text) if text in SHIPPED_ROBOTS else data_path(text)
     if not path.is_file():
         raise RobotModelError(f"no robot file {path}; shipped robots: {', '.join(SHIPPED_ROBOTS)}")
     return RobotModel.from_file(path, floating=floating)

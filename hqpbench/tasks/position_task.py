@@ -17,14 +17,15 @@ def as_point(name: str, value, size: int = 3) -> np.ndarray:
 
 
 class PositionTask(Task):
-    """``J_p qdot = -lambda (p - p_t)``, the feedback bounded in norm by ``max_speed`` [m/s]."""
+    """``J_p qdot = -lambda (p - p_t)``, the feedback bounded in norm by ``max_speed`` [m/s];
+    with no target, p_t is where the frame is when the task is built (it holds the start)."""
 
     def __init__(self, model: RobotModel, frame: str, target, gain: float, max_speed: float | None = None,
                  name: str | None = None):
         super().__init__(name or f"position {frame}", gain)
         model.frame_spec(frame)  # unknown frames fail here, listing the valid ones
         self.model, self.frame = model, frame
-        self.target = as_point(self.name, target)
+        self.target = model.frame_position(frame) if target is None else as_point(self.name, target)
         self.max_speed = max_speed
 
     def error(self) -> np.ndarray:
