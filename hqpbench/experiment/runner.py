@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import run_folder as rf
 from ..exceptions import HQPBenchError, InputFileError, LevelSolveError, RunFolderError, SolverNotAvailableError
-from ..hqp import HierarchicalSolver
+from ..hqp import HierarchicalSolver, active_rows
 from ..hqp.stack import stack_shape
 from ..tasks import build_levels
 from .builder import Experiment, build_experiment
@@ -31,7 +31,6 @@ from .scene import Scene, build_scene
 from .signals import RunInterrupted, interrupt_signals, signal_name
 
 log = logging.getLogger(__name__)
-SATURATION_TOL = 1e-6  # an inequality row counts as saturated when C qdot >= d - tol
 
 
 @dataclass(frozen=True)
@@ -80,8 +79,10 @@ class _Recorder:
 
     def step(self, qdot, levels, values, fallbacks, timing) -> None:
         t0 = time.perf_counter()
-        room = [lv.d - lv.C @ qdot for lv in levels]  # d - C qdot: >= 0 where a row holds
-        saturated = [int(np.count_nonzero(r <= SATURATION_TOL)) for r in room]
+        Cq = [lv.C @ qdot for lv in levels]
+        room = [lv.d - c for lv, c in zip(levels, Cq)]  # d - C qdot: >= 0 where a row holds
+        # saturated = active, by the solver reports' threshold (hqp.VIOLATION_TOL)
+        saturated = [int(np.count_nonzero(active_rows(c, lv.d))) for lv, c in zip(levels, Cq)]
         worst = [float(r.min()) if r.size else float("nan") for r in room]
         record = self.record_time + (time.perf_counter() - t0)
         parts = (*timing, self.residual_time, record)  # kinematics, build, solve, residuals, record

@@ -42,7 +42,8 @@ rows once the run completed), step streams one row per solved step 0 .. N-1:
 |         |       |         | (absent when no collision task; scene.json lists the pairs)        |
 | qdot    | step  | float64 | qdot per joint [m/s or rad/s]                                      |
 | levels  | step  | float64 | value:<level> (optimal value), saturated:<level> (inequality rows  |
-|         |       |         | with C qdot >= d - 1e-6), saturated:total, worst_margin:<level>    |
+|         |       |         | active: C qdot - d >= -1e-7 max(1, |d|), hqp.VIOLATION_TOL, as the |
+|         |       |         | solver's reports), saturated:total, worst_margin:<level>           |
 |         |       |         | (min of d - C qdot over the level's inequality rows; nan if none), |
 |         |       |         | fallback:<level> (1 when a fallback solver answered the level)     |
 | timing  | step  | float64 | kinematics, build, solve, residuals (every task's residual, with   |

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..exceptions import RunFolderError
 from ..run_folder import RunFolder
+from ..thresholds import VIOLATION_TOL
 
 MAX_FRAMES = 4000  # states kept for the page; longer runs are thinned evenly (plots included)
 INT16 = 32767
@@ -134,7 +135,8 @@ def run_payload(run: RunFolder, label: str | None = None, max_frames: int = MAX_
               "series": _series(t[keep], {c: run.tasks[c][keep] for c in run.tasks.header[1:]})}]
     margins = run.margins
     if len(margins.header) > 1:
-        plots.append({"title": "inequality margins (room left, < 0 violated)", "unit": "task units",
+        title = f"inequality margins (room left; violated below -{VIOLATION_TOL:g})"
+        plots.append({"title": title, "unit": "task units",
                       "series": _series(t[keep], {c: margins[c][keep] for c in margins.header[1:]})})
     if pair_names:
         closest = np.nanmin(pairs[keep, :, 0], axis=1)
