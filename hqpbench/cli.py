@@ -87,7 +87,7 @@ def solve(stack: str, as_json: bool, backend: str, solver: str | None, no_min_no
 
     spec = load_stack(stack)
     min_norm = spec.min_norm and not no_min_norm
-    sol = HierarchicalSolver(backend=backend, solver=solver, min_norm=min_norm).solve(spec.levels)
+    sol = HierarchicalSolver(backend=backend, solver=solver, min_norm=min_norm).solve(spec.levels, spec.n)
     if as_json:
         click.echo(json.dumps({"stack": spec.path, "min_norm": min_norm, **sol.as_dict()}, indent=2))
     else:

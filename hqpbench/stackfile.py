@@ -33,6 +33,7 @@ class StackFile:
     levels: list[Level]
     min_norm: bool
     description: str = ""
+    n: int | None = None  # the file's "n", needed when no level has a row
 
 
 def _parse_text(path: Path, text: str):
@@ -124,4 +125,5 @@ def load_stack(path: str | Path) -> StackFile:
         levels = validate_stack(levels, n)
     except InvalidStackError as exc:
         raise InputFileError(p, "levels", str(exc)) from None
-    return StackFile(path=p, levels=levels, min_norm=min_norm, description=str(data.get("description", "")))
+    return StackFile(path=p, levels=levels, min_norm=min_norm, description=str(data.get("description", "")),
+                     n=levels[0].n)

@@ -371,7 +371,7 @@ def test_split_rank_decides_the_svds_rank_and_returns_an_orthonormal_null_space(
 
 
 @pytest.mark.parametrize("min_norm", [True, False])
-def test_reports_do_not_follow_a_callers_in_place_change_to_x(min_norm):
+def test_solution_x_is_read_only_and_reports_describe_the_solves_x(min_norm):
     # the reports compute their residuals when read: they must still describe the solve's x
     A, b = np.array([[1.0, 0.0]]), np.array([1.0])
     C, d = np.array([[0.0, 1.0]]), np.array([-2.0])  # x1 <= -2
@@ -379,7 +379,12 @@ def test_reports_do_not_follow_a_callers_in_place_change_to_x(min_norm):
     expected_residual = A @ sol.x - b
     expected_violated = np.flatnonzero(C @ sol.x - d > 1e-7)
     value = float(np.sum((A @ sol.x - b) ** 2) + np.sum(np.maximum(C @ sol.x - d, 0.0) ** 2))
-    sol.x[:] *= 10.0
+    with pytest.raises(ValueError, match="read-only"):
+        sol.x[:] *= 10.0
+    scaled = sol.x * 10.0  # what a control loop does instead (qdot * dt): a new array
+    assert scaled is not sol.x
+    with pytest.raises(AttributeError):  # dataclasses.FrozenInstanceError
+        sol.x = scaled
     report = sol.levels[0]
     np.testing.assert_allclose(report.equality_residual, expected_residual, atol=1e-12)
     np.testing.assert_array_equal(report.violated, expected_violated)

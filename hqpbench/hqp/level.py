@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -23,12 +23,11 @@ def _as_matrix(value, n: int | None, what: str, level: str) -> np.ndarray:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError, OverflowError) as exc:
         raise InvalidStackError(f"level {level!r}: {what} is not numeric ({exc})") from None
-    if arr.size == 0:
+    if arr.size == 0 and arr.ndim <= 2:
         return np.zeros((0, n if n is not None else (arr.shape[-1] if arr.ndim == 2 else 0)))
-    if arr.ndim == 1:
-        arr = arr[None, :]
     if arr.ndim != 2:
-        raise InvalidStackError(f"level {level!r}: {what} must be a 2-D matrix, got shape {arr.shape}")
+        hint = f": write one row as [[...]], shape (1, {arr.shape[0]})" if arr.ndim == 1 else ""
+        raise InvalidStackError(f"level {level!r}: {what} must be a 2-D matrix (rows, n), got shape {arr.shape}{hint}")
     return arr
 
 
@@ -36,10 +35,12 @@ def _as_vector(value, what: str, level: str) -> np.ndarray:
     if value is None:
         return np.zeros(0)
     try:
-        arr = np.array(value, dtype=float).reshape(-1)
+        arr = np.array(value, dtype=float)
     except (TypeError, ValueError, OverflowError) as exc:
         raise InvalidStackError(f"level {level!r}: {what} is not numeric ({exc})") from None
-    return arr
+    if arr.ndim != 1 and arr.size:
+        raise InvalidStackError(f"level {level!r}: {what} must be a vector of shape (rows,), got shape {arr.shape}")
+    return arr.reshape(-1)
 
 
 def _frozen(arr: np.ndarray) -> np.ndarray:
@@ -65,10 +66,11 @@ class Level:
     Arrays are copied on the way in and stored read-only.
     """
 
-    A: np.ndarray = field(default=None)
-    b: np.ndarray = field(default=None)
-    C: np.ndarray = field(default=None)
-    d: np.ndarray = field(default=None)
+    # given as anything array-like (or None: no rows); stored as read-only float arrays
+    A: np.ndarray = None  # type: ignore[assignment]
+    b: np.ndarray = None  # type: ignore[assignment]
+    C: np.ndarray = None  # type: ignore[assignment]
+    d: np.ndarray = None  # type: ignore[assignment]
     name: str = "level"
     rho: float = 0.0
 

@@ -12,8 +12,9 @@ from __future__ import annotations
 from ..exceptions import SolverNotAvailableError
 
 DEFAULT_SOLVER = "daqp"
-#: tried in order when a solver fails, unless the user names the fallbacks (None: none)
-DEFAULT_FALLBACKS = {"daqp": ("clarabel", "osqp"), "clarabel": ("osqp",)}
+#: tried in order when the primary solver fails, whichever it is (the primary itself and solvers
+#: not installed skipped), unless the user names the fallbacks (None: none)
+DEFAULT_CHAIN = ("daqp", "clarabel", "osqp")
 #: settings by solver (lower-case names); a user's settings go to the primary solver only
 SETTINGS: dict[str, dict] = {
     # primal_tol 1e-7: no failure on the test stacks (1e-9: 4, 1e-10: 11 "infeasible");
@@ -27,8 +28,11 @@ SETTINGS: dict[str, dict] = {
 
 def fallbacks(primary: str, option, valid) -> tuple[str, ...]:
     """The fallback chain for ``primary``: the user's option (a name, a list, or None for none)
-    or the default; every name must be one of ``valid`` (lower-case)."""
-    chain = DEFAULT_FALLBACKS.get(primary, ()) if option == "default" else option
+    or DEFAULT_CHAIN without the primary; every name the user gives must be one of ``valid``
+    (lower-case), the default's are kept when installed."""
+    if option == "default":
+        return tuple(name for name in DEFAULT_CHAIN if name != primary and name in valid)
+    chain = option
     if chain is None:
         chain = ()
     elif isinstance(chain, str):

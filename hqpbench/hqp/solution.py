@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+
+from ..thresholds import active_rows, violated_rows
+
+
+def _read_only(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr
 
 
 class LevelReport:
@@ -21,7 +28,17 @@ class LevelReport:
         equality_residual: ``A x - b`` at the final point, shape (m_eq,).
         slack: Optimal slack ``w* = max(0, C x* - d)`` at the level's optimum x*, shape (m_in,).
         satisfied: Indices of inequality rows with ``c x <= d`` (within tolerance) at the final point.
-        violated: Indices of inequality rows with ``c x > d`` beyond tolerance at the final point.
+        violated: Indices of inequality rows with ``c x - d > tol max(1, |d|)`` at the final
+            point, tol the solver's ``violation_tol`` (1e-7 by default): the one threshold for
+            "violated" in reports, run folders and the viewer.
+        active: Indices of the level's inequality rows active at its optimum x*: met with
+            equality or violated, ``c x* - d >= -tol max(1, |d|)``.
+        multipliers: Lagrange multipliers of the level's own inequality rows in its QP,
+            shape (m_in,): ``lambda = 2 w*`` (from stationarity in w of the slack form;
+            zero for rows met strictly, >= 0 always). Their meaning: the level's optimal
+            cost ``||A x - b||^2 + ||w||^2 + rho^2 ||x||^2`` falls by ``lambda_i`` per unit
+            of ``d_i`` (its derivative in d_i is ``-lambda_i``, rows of the levels above
+            held). The multipliers of the rows kept from the levels above are not reported.
         status: Normalised solver status (``"optimal"`` or ``"optimal_inaccurate"``).
         solver: The solver whose answer this is (``"none"`` when no free direction was left).
         fallback: True when the primary solver failed and ``solver`` is a fallback.
@@ -37,7 +54,9 @@ class LevelReport:
         self.name, self.status, self.solver, self.fallback = level.name, status, solver, fallback
         self.build_time, self.solve_time = build_time, solve_time
         self._level, self._x_opt, self._x, self._tol = level, x_opt, x, violation_tol
-        self._value = self._slack = self._excess = None
+        self._value: float | None = None
+        self._slack: np.ndarray | None = None
+        self._excess: np.ndarray | None = None
 
     @property
     def optimum(self) -> np.ndarray:
@@ -51,23 +70,32 @@ class LevelReport:
     def value(self) -> float:
         if self._value is None:
             self._value = self._level.value(self._x_opt)
-        return self._value
+        return float(self._value)
 
     @property
     def slack(self) -> np.ndarray:
-        if self._slack is None:
-            self._slack = np.maximum(0.0, self._level.C @ self._x_opt - self._level.d)
-        return self._slack
+        slack = self._slack
+        if slack is None:
+            slack = self._slack = _read_only(np.maximum(0.0, self._level.C @ self._x_opt - self._level.d))
+        return slack
+
+    @property
+    def active(self) -> np.ndarray:
+        return np.flatnonzero(active_rows(self._level.C @ self._x_opt, self._level.d, self._tol))
+
+    @property
+    def multipliers(self) -> np.ndarray:
+        return _read_only(2.0 * self.slack)
 
     @property
     def equality_residual(self) -> np.ndarray:
         return self._level.A @ self._x - self._level.b
 
     def _beyond(self) -> np.ndarray:
-        if self._excess is None:
-            d = self._level.d
-            self._excess = self._level.C @ self._x - d > self._tol * np.maximum(1.0, np.abs(d))
-        return self._excess
+        excess = self._excess
+        if excess is None:
+            excess = self._excess = violated_rows(self._level.C @ self._x, self._level.d, self._tol)
+        return excess
 
     @property
     def satisfied(self) -> np.ndarray:
@@ -89,6 +117,8 @@ class LevelReport:
             "slack": self.slack.tolist(),
             "satisfied": self.satisfied.tolist(),
             "violated": self.violated.tolist(),
+            "active": self.active.tolist(),
+            "multipliers": self.multipliers.tolist(),
             "status": self.status,
             "solver": self.solver,
             "fallback": self.fallback,
@@ -99,7 +129,8 @@ class LevelReport:
 
 @dataclass(frozen=True)
 class Solution:
-    """The point chosen by the cascade and every level's report.
+    """The point chosen by the cascade and every level's report (read-only: ``x`` cannot be
+    changed in place, ``levels`` is a tuple; copy ``x`` to scale it).
 
     Attributes:
         x: The solution, shape (n,): the minimal-norm point of the last optimal set when
@@ -111,11 +142,18 @@ class Solution:
     """
 
     x: np.ndarray
-    levels: list[LevelReport]
+    levels: tuple[LevelReport, ...]
     backend: str
     solver: str
     min_norm_time: float = 0.0
-    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        x = self.x
+        if not (isinstance(x, np.ndarray) and x.dtype == float and not x.flags.writeable):
+            x = np.array(x, dtype=float)  # a copy: the caller's array stays theirs
+            x.setflags(write=False)
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "levels", tuple(self.levels))
 
     @property
     def total_time(self) -> float:

@@ -16,6 +16,7 @@ from scipy.linalg.lapack import dorgqr as _orgqr
 from scipy.linalg.lapack import dtrtri as _trtri
 
 from ..exceptions import InvalidStackError, LevelSolveError
+from ..thresholds import VIOLATION_TOL
 from .backends import get_backend_class
 from .backends.base import CascadeBackend, LevelOutcome, LevelQP
 from .level import Level
@@ -209,29 +210,48 @@ class HierarchicalSolver:
     The optimal set of level k is propagated exactly as Propositions 4.1/4.2 state: its
     equalities ``A_k x = A_k x*`` by restricting every level below to ``x = x* + Z z``, Z an
     orthonormal basis of their null space (as Algorithm 1 does), so that no solver ever sees
-    an equality constraint; its inequalities in the fixed-structure form ``C_k x <= d_k + w*``
-    (violated rows thus keep ``c x <= c x*``, which with the level's optimality is
-    ``c x = c x*``). Before each level the right-hand sides are re-anchored at the last
-    optimum x*, so that z = 0 lies in the prior set exactly and round-off cannot empty it.
+    an equality constraint; its inequality rows met at x* stay ``c x <= d``, and its rows
+    violated at x* (by more than ``FROZEN`` relative) are frozen, ``c x = c x*``, and
+    eliminated like equalities (Algorithm 1, lines 12-21). Before each level the right-hand
+    sides are re-anchored at the last optimum x*, so that z = 0 lies in the prior set exactly
+    and round-off cannot empty it.
 
     One backend instance is compiled per stack shape and reused, so calling
     :meth:`solve` every control step with new numbers only re-solves.
 
     Args:
         backend: ``"cvxpy"`` (DPP problems) or ``"direct"`` (QP data to the solver's API).
-        solver: QP solver name for that backend; the backend's default when omitted.
+        solver: QP solver name for that backend (default DAQP). Whichever it is, when it fails
+            on a level the fallbacks DAQP, Clarabel, OSQP (without it) try in turn, unless the
+            ``fallback`` option names others or None; every fallback is reported.
         min_norm: Finish with the minimal-norm point of the last optimal set.
-        violation_tol: Rows with ``c x - d`` above this at the final x are reported violated.
+        violation_tol: A row is violated when ``c x - d > violation_tol max(1, |d|)``: at the
+            final x in ``LevelReport.violated``, at the level's optimum in ``LevelReport.active``.
         band: Relative widening of the propagated inequality bounds (default 0: exact);
             the propagated equalities are always exact.
-        options: Backend options (see each backend).
+        options: Backend options, checked: ``cvxpy``: fallback, accept_inaccurate,
+            compiled_map, solver_settings; ``direct``: warm_start, fallback, soft_rows,
+            solver_settings (see each backend class). Any other name is a TypeError.
+
+    Raises:
+        TypeError: for an option the backend does not read.
+        SolverNotAvailableError: for an unknown backend or a solver that is not installed.
     """
 
     def __init__(self, backend: str = DEFAULT_BACKEND, solver: str | None = None,
-                 min_norm: bool = True, violation_tol: float = 1e-7, band: float | None = None,
+                 min_norm: bool = True, violation_tol: float = VIOLATION_TOL, band: float | None = None,
                  **options):
         self.backend_name = backend
         self._backend_class = get_backend_class(backend)
+        unknown = sorted(set(options) - set(self._backend_class.OPTIONS))
+        if unknown:
+            valid = ["backend", "solver", "min_norm", "violation_tol", "band",
+                     *(o for o in self._backend_class.OPTIONS if o != "band")]
+            raise TypeError(f"HierarchicalSolver() got an unexpected keyword argument {unknown[0]!r} for backend "
+                            f"{backend!r}; valid: {', '.join(valid)}")
+        if not (isinstance(violation_tol, (int, float)) and not isinstance(violation_tol, bool)
+                and 0 < violation_tol < 1):
+            raise InvalidStackError(f"violation_tol={violation_tol!r} must be a number in (0, 1)")
         self.solver_name = solver
         self.min_norm = bool(min_norm)
         self.violation_tol = float(violation_tol)
@@ -302,12 +322,12 @@ class HierarchicalSolver:
         if self.min_norm:
             out, x, *_ = self._solve_level(backend, len(levels), "min-norm", x, Z, prior, None)
             min_norm_time = out.build_time + out.solve_time
-        # the reports read x when asked, later: their own copy, so that a caller's in-place change
-        # to Solution.x (x *= dt) cannot change what the solve reported
+        # the reports read x when asked, later: a read-only copy, shared with Solution.x
         x_kept = x.copy()
+        x_kept.setflags(write=False)
         reports = [self._report(level, out, x_kept if x_k is x else x_k, x_kept)
                    for level, (out, x_k) in zip(levels, outcomes)]
-        return Solution(x=x, levels=reports, backend=backend.name, solver=backend.solver,
+        return Solution(x=x_kept, levels=tuple(reports), backend=backend.name, solver=backend.solver,
                         min_norm_time=min_norm_time)
 
     def _solve_level(self, backend, key: int, name: str, x_last, Z, prior: _Prior, level: Level | None):
@@ -407,6 +427,6 @@ class HierarchicalSolver:
                            out.solver, out.fallback)
 
 
-def solve(levels: Sequence[Level], **kwargs) -> Solution:
-    """One-shot convenience: build a :class:`HierarchicalSolver` and solve once."""
-    return HierarchicalSolver(**kwargs).solve(levels)
+def solve(levels: Sequence[Level], n: int | None = None, **kwargs) -> Solution:
+    """One-shot convenience: build a :class:`HierarchicalSolver` (``kwargs``) and solve once."""
+    return HierarchicalSolver(**kwargs).solve(levels, n)

@@ -66,6 +66,8 @@ class CascadeBackend(ABC):
     """
 
     name: str = "abstract"
+    #: the keyword options this backend reads (HierarchicalSolver refuses any other)
+    OPTIONS: tuple[str, ...] = ("band",)
 
     def __init__(self, shape: StackShape, min_norm: bool, solver: str | None, options: dict):
         self.shape = shape

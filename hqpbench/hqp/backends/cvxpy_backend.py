@@ -32,7 +32,7 @@ OTHER_SETTINGS: dict[str, dict] = {
 #: and the Hessian on z is zero for rho = 0: eps_prox > 0 regularises that (1e-5, cvxpy's own,
 #: failed on 2 test stacks; 1e-4 on none). A quadratic-form level with rho > 0 goes without it
 #: (CvxpyBackend._settings_for)
-FORMULATION_SETTINGS = {"daqp": {"eps_prox": 1e-4}, "osqp": {"warm_start": True}}
+FORMULATION_SETTINGS: dict[str, dict] = {"daqp": {"eps_prox": 1e-4}, "osqp": {"warm_start": True}}
 _ACCEPTED = {cp.OPTIMAL: "optimal", cp.OPTIMAL_INACCURATE: "optimal_inaccurate"}
 INTERIOR_POINT = ("CLARABEL", "SCS")
 INTERIOR_POINT_RHO2 = 1e-12  # on the 200 test stacks, Clarabel: 2e-5 worst without it, 7.5e-9 with it
@@ -86,7 +86,7 @@ class _LevelProblem:
         self.params[name] = p
         return p
 
-    def values(self, qp: LevelQP, rho2: float | None = None) -> dict[str, np.ndarray]:
+    def values(self, qp: LevelQP, rho2: float | None = None) -> dict[str, np.ndarray | float]:
         """The parameters' values for a level QP (``rho2`` in place of rho^2 if given)."""
         rho2 = qp.rho**2 if rho2 is None else rho2
         if not self.quadratic_form:
@@ -216,7 +216,7 @@ class _CompiledMap:
         lower = np.concatenate([self.lower, rhs[:e], self.no_lower])
         x, flag = self._daqp(H, f, A, upper, lower)
         status = _DAQP_STATUS.get(flag, cp.SOLVER_ERROR)
-        if status != cp.OPTIMAL:
+        if status != cp.OPTIMAL or x is None:
             return None, None, status
         z = x[self.z_at:self.z_at + self.p].copy()
         w = x[self.w_at:self.w_at + self.m_w].copy() if self.w_at is not None else np.zeros(0)
@@ -228,7 +228,7 @@ class CvxpyBackend(CascadeBackend):
 
     Options:
         fallback: Solver name, or list of names, tried in order when the solver fails
-            (default: the shared policy's, ``hqp.policy.DEFAULT_FALLBACKS``); None: none.
+            (default: DAQP, Clarabel, OSQP without the primary: ``hqp.policy.DEFAULT_CHAIN``); None: none.
         accept_inaccurate: Accept cvxpy's ``optimal_inaccurate`` (logged) instead of raising.
         compiled_map: Evaluate cvxpy's compiled parameter map here and call DAQP directly
             (default True when DAQP is the primary solver; False: ``Problem.solve`` every time).
@@ -237,6 +237,7 @@ class CvxpyBackend(CascadeBackend):
     """
 
     name = "cvxpy"
+    OPTIONS = ("fallback", "accept_inaccurate", "compiled_map", "solver_settings", "band")
 
     def __init__(self, shape, min_norm, solver, options):
         super().__init__(shape, min_norm, solver, options)
@@ -319,7 +320,7 @@ class CvxpyBackend(CascadeBackend):
                 z, w, status = fast.solve(values)
             except (TypeError, ValueError, ArithmeticError) as exc:  # as for Problem.solve below
                 z, status = None, f"solver_error: {type(exc).__name__}: {str(exc).splitlines()[0]}"
-            if z is not None:
+            if z is not None and w is not None:
                 return LevelOutcome(z=z, w=np.maximum(w, 0.0), status="optimal", solver=self._solver, fallback=False,
                                     build_time=t1 - t0, solve_time=time.perf_counter() - t1)
             tried.append(f"{self._solver}: {status}")

@@ -19,6 +19,7 @@ import functools
 import importlib
 import logging
 import time
+from typing import Any
 
 import numpy as np
 
@@ -122,7 +123,7 @@ class _Osqp:
         self.osqp = importlib.import_module("osqp")
         self.sparse = importlib.import_module("scipy.sparse")
         self.settings = {"verbose": False, **settings}
-        self.cache: dict[int, object] = {}
+        self.cache: dict[int, tuple] = {}  # level key -> (OSQP solver, constraint shape)
 
     def _csc(self, dense, upper=False):
         # A full pattern, so that updates with new numbers keep OSQP's factorisation structure.
@@ -178,7 +179,7 @@ class _Clarabel:
         return None, status
 
 
-_SOLVERS = {"daqp": _Daqp, "clarabel": _Clarabel, "osqp": _Osqp}
+_SOLVERS: dict[str, Any] = {"daqp": _Daqp, "clarabel": _Clarabel, "osqp": _Osqp}  # same methods, no common base
 
 
 class DirectBackend(CascadeBackend):
@@ -187,12 +188,13 @@ class DirectBackend(CascadeBackend):
     Options:
         warm_start: Reuse the previous step's active set or iterate (default True).
         fallback: Solver name, or list of names, tried in order when the solver fails
-            (default: the shared policy's, ``hqp.policy.DEFAULT_FALLBACKS``); None: none.
+            (default: DAQP, Clarabel, OSQP without the primary: ``hqp.policy.DEFAULT_CHAIN``); None: none.
         soft_rows: Give DAQP the level's inequality rows as soft constraints (default True).
         solver_settings: Settings passed to the primary solver, over the policy's.
     """
 
     name = "direct"
+    OPTIONS = ("warm_start", "fallback", "soft_rows", "solver_settings", "band")
 
     def __init__(self, shape, min_norm, solver, options):
         super().__init__(shape, min_norm, solver, options)
