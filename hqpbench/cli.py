@@ -735,6 +735,24 @@ def bench_corpus(steps: int, every: int, random_count: int, as_json: bool) -> No
     click.echo(json.dumps(result, indent=2) if as_json else format_report(result))
 
 
+@bench.command("warm")
+@click.option("--steps", default=40, show_default=True, help="Steps recorded per run of the corpus grid.")
+@click.option("--every", default=1, show_default=True, help="Keep every N-th recorded stack.")
+@click.option("--random", "random_count", default=200, show_default=True, help="Random hard stacks.")
+@click.option("-o", "--output", default=None, type=click.Path(dir_okay=False),
+              help="Also write the JSON result here (with date and machine).")
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+def bench_warm(steps: int, every: int, random_count: int, output: str | None, as_json: bool) -> None:
+    """Warm-started solves against reset ones on the stack corpus: worst difference in x and
+    in level values, and rows reported violated by one and not the other."""
+    from .bench.warm_start import format_report, run
+
+    result = run(steps, every, random_count)
+    if output:
+        Path(output).write_text(json.dumps(result, indent=2) + "\n")
+    click.echo(json.dumps(result, indent=2) if as_json else format_report(result))
+
+
 @bench.command("scaling")
 @click.option("--repeats", default=30, show_default=True, help="Timed control steps per size.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, help="Also draw the figure here.")

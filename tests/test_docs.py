@@ -11,6 +11,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 BLOCK = re.compile(r"```console\n(.*?)```", re.S)
+PYTHON = re.compile(r"```python\n(.*?)```", re.S)
 
 
 def console_blocks():
@@ -32,3 +33,27 @@ def test_every_console_block_of_the_docs_runs(tmp_path, commands):
 
 def test_the_docs_have_commands():
     assert len(list(console_blocks())) >= 1
+
+
+def python_blocks():
+    for page in sorted((ROOT / "docs").glob("*.md")):
+        for i, match in enumerate(PYTHON.finditer(page.read_text())):
+            yield pytest.param(match.group(1), id=f"{page.name}[{i}]")
+
+
+@pytest.mark.parametrize("code", list(python_blocks()))
+def test_every_python_example_of_the_docs_runs(code):
+    exec(compile(code, "<docs>", "exec"), {})  # the page's own code: its asserts are the check
+
+
+def test_the_warm_start_table_is_the_benchmark_file():
+    """docs/solver.md shows what `hqpbench bench warm -o docs/data/warm_start.json` wrote."""
+    import json
+
+    from hqpbench.bench.warm_start import docs_table
+
+    result = json.loads((ROOT / "docs" / "data" / "warm_start.json").read_text())
+    text = (ROOT / "docs" / "solver.md").read_text()
+    block = text.split("<!-- warm-start:start -->")[1].split("<!-- warm-start:end -->")[0].strip()
+    assert block == docs_table(result)
+    assert result["machine"]["date"] and result["machine"]["cpu"]
