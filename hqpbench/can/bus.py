@@ -6,14 +6,22 @@ from dataclasses import dataclass
 
 from ..exceptions import CanBusError
 
+#: the channel of an interface when none is given: a virtual bus's name, python-can's multicast
+#: group (a name such as "hqpbench" is no address: "Name or service not known"), the first vcan
+DEFAULT_CHANNELS = {"virtual": "hqpbench", "udp_multicast": "239.74.163.2", "socketcan": "vcan0"}
+
 
 @dataclass(frozen=True)
 class BusConfig:
     interface: str = "virtual"
-    channel: str = "hqpbench"
+    channel: str | None = None  # None: DEFAULT_CHANNELS of the interface (python-can's own default beyond)
     bitrate: int | None = None
     fd: bool = False
     data_bitrate: int | None = None  # [bit/s] CAN FD data phase, for the bus budget (the link sets it)
+
+    def __post_init__(self) -> None:
+        if self.channel is None and self.interface in DEFAULT_CHANNELS:
+            object.__setattr__(self, "channel", DEFAULT_CHANNELS[self.interface])
 
     def describe(self) -> str:
         return f"interface {self.interface!r}, channel {self.channel!r}"

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import CanBusError
-from .bus import BusConfig, open_bus
+from .bus import DEFAULT_CHANNELS, BusConfig, open_bus
 from .protocol import CommandProtocol
 from .streamer import Streamer
 
@@ -44,6 +44,9 @@ class CanSettings:
         bus = {k: values.pop(k) for k in ("interface", "channel", "bitrate", "fd", "data_bitrate")
                if values.get(k) is not None}
         values = {k: v for k, v in values.items() if v is not None}
+        if "interface" in bus and "channel" not in bus and bus["interface"] != self.bus.interface \
+                and self.bus.channel == DEFAULT_CHANNELS.get(self.bus.interface):
+            bus["channel"] = None  # the old interface's default channel means nothing on the new one
         return replace(self, bus=replace(self.bus, **bus), **values)
 
 
