@@ -138,3 +138,44 @@ def test_overrides_set_nested_keys_and_reject_unknown_paths():
         parse_override("dt")
     config = load_experiment(ROOT / "experiments" / "scenario1_prioritized.yaml", [("steps", 5)])
     assert config.steps == 5 and config.overrides == (("steps", 5),)
+
+
+# an experiment with no solver:, output: or can: section
+_BARE = "robot: hrp2_standin\ndt: 0.01\nsteps: 3\nlevels:\n  - tasks:\n      - {type: posture, gain: 1.0}\n"
+_SET_VALUES = {"solver.backend": "direct", "solver.solver": "DAQP", "solver.min_norm": "false",
+               "output.dir": "elsewhere", "can.interface": "virtual", "can.channel": "x", "can.fd": "true"}
+
+
+@pytest.mark.parametrize("key", list(_SET_VALUES))
+def test_set_reaches_a_documented_key_whose_section_the_file_omits(tmp_path, key):
+    from hqpbench.experiment.overrides import parse_override
+    from hqpbench.experiment.schema import SUBKEYS
+
+    assert key.split(".")[0] in ("solver", "output", "can")
+    if not key.startswith("can."):
+        assert key in SUBKEYS[key.split(".")[0]]  # a documented key
+    path = tmp_path / "bare.yaml"
+    path.write_text(_BARE)
+    config = load_experiment(path, [parse_override(f"{key}={_SET_VALUES[key]}")])
+    section, sub = key.split(".")
+    expected = yaml.safe_load(_SET_VALUES[key])
+    assert config.data[section][sub] == expected
+
+
+def test_a_sweeps_set_on_an_omitted_section_works_and_errors_do_not_nest(tmp_path):
+    from hqpbench.study.spec import load_sweep
+
+    base = tmp_path / "bare.yaml"
+    base.write_text(_BARE)
+    sweep = {"experiment": "bare.yaml", "set": {"solver.backend": "direct"},
+             "parameters": {"levels[0].tasks[0].gain": {"values": [0.5, 1.0]}},
+             "metrics": {"final": {"series": "tasks", "column": "posture", "reduce": "final"}}}
+    (tmp_path / "sweep.yaml").write_text(yaml.safe_dump(sweep))
+    load_sweep(tmp_path / "sweep.yaml")
+    sweep["set"] = {"solver.backendd": "direct"}
+    (tmp_path / "sweep.yaml").write_text(yaml.safe_dump(sweep))
+    with pytest.raises(InputFileError) as info:
+        load_sweep(tmp_path / "sweep.yaml")
+    text = str(info.value)
+    assert text.count("set:") == 1 and "solver.backendd: unknown key; valid keys: backend, min_norm, solver" in text
+    assert text.startswith(f"{base} (with set: of {tmp_path / 'sweep.yaml'})")

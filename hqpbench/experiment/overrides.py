@@ -43,24 +43,33 @@ def _tokens(path: str) -> list[str | int]:
     return tokens
 
 
-def apply_overrides(data: dict, overrides: list[tuple[str, object]], file: str) -> dict:
-    """A copy of ``data`` with each (path, value) set; intermediate keys must exist."""
+#: top-level sections that are mappings of optional keys: ``--set solver.backend=direct``
+#: creates ``solver:`` when the file omits it (the validator then checks the key itself)
+SECTIONS = ("solver", "output", "can")
+
+
+def apply_overrides(data: dict, overrides: list[tuple[str, object]], file: str, label: str = "--set") -> dict:
+    """A copy of ``data`` with each (path, value) set; intermediate keys must exist, except a
+    section of SECTIONS the file omits. ``label`` names the overrides in messages."""
     data = copy.deepcopy(data)
     for path, value in overrides:
         tokens = _tokens(path)
         node = data
         for depth, token in enumerate(tokens[:-1]):
             where = _join(tokens[: depth + 1])
+            if depth == 0 and token in SECTIONS and isinstance(node, dict) and node.get(token) is None:
+                node[token] = {}
             try:
                 node = node[token]
             except (KeyError, IndexError, TypeError):
-                raise InputFileError(file, where, f"--set {path}: no such key in the experiment") from None
+                valid = f"; keys there: {', '.join(map(str, node))}" if isinstance(node, dict) and node else ""
+                raise InputFileError(file, where, f"{label} {path}: no such key in the experiment{valid}") from None
         last = tokens[-1]
         if isinstance(last, int):
             if not isinstance(node, list) or last >= len(node):
-                raise InputFileError(file, _join(tokens), f"--set {path}: index out of range")
+                raise InputFileError(file, _join(tokens), f"{label} {path}: index out of range")
         elif not isinstance(node, dict):
-            raise InputFileError(file, _join(tokens[:-1]), f"--set {path}: not a mapping")
+            raise InputFileError(file, _join(tokens[:-1]), f"{label} {path}: not a mapping")
         node[last] = value
     return data
 

@@ -151,8 +151,9 @@ def _check_experiment(root: Node, common: dict) -> None:
     base, fixed = common["experiment"], list(common["fixed"])
     try:
         config = load_experiment(base, fixed)
-    except InputFileError as exc:
-        raise root.error(f"the experiment with set: {exc}", "set" if fixed else "experiment") from None
+    except InputFileError as exc:  # one line, not nested: the experiment's key, and where the set: came from
+        origin = f" (with set: of {root.file})" if fixed else f" (experiment of {root.file})"
+        raise InputFileError(exc.path + origin, exc.key, exc.message) from None
     for p in common["parameters"]:
         probe = p.values if not p.is_range else ([int(p.low), int(p.high)] if p.integer else [p.low, p.high])
         for value in probe:
