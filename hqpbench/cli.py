@@ -59,17 +59,18 @@ def cli(verbose: int) -> None:
 def _solution_table(sol) -> str:
     lines = [f"backend {sol.backend}, solver {sol.solver}", "x = [" + ", ".join(f"{v:.6g}" for v in sol.x) + "]", ""]
     header = (f"{'level':<16}{'value':>14}{'|A x - b|':>12}{'viol/ineq':>11}{'status':>20}{'solver':>10}"
-              f"{'solve ms':>10}")
+              f"{'build ms':>10}{'solve ms':>10}")
     lines += [header, "-" * len(header)]
     for r in sol.levels:
         res = float((r.equality_residual @ r.equality_residual) ** 0.5)
         n_in = len(r.satisfied) + len(r.violated)
         solver = r.solver + ("*" if r.fallback else "")
         lines.append(f"{r.name[:15]:<16}{r.value:>14.6g}{res:>12.3g}{f'{len(r.violated)}/{n_in}':>11}"
-                     f"{r.status:>20}{solver:>10}{1e3 * (r.build_time + r.solve_time):>10.3f}")
+                     f"{r.status:>20}{solver:>10}{1e3 * r.build_time:>10.3f}{1e3 * r.solve_time:>10.3f}")
         if len(r.violated):
             lines.append(f"{'':<16}violated rows: {r.violated.tolist()}")
-    lines.append(f"total {1e3 * sol.total_time:.3f} ms (min-norm step {1e3 * sol.min_norm_time:.3f} ms)"
+    lines.append(f"total {1e3 * sol.total_time:.3f} ms: build (the level's numbers into its QP) + solve (the QP "
+                 f"solver), every level and the min-norm step ({1e3 * sol.min_norm_time:.3f} ms)"
                  + (f"; * {sol.fallbacks} level(s) answered by a fallback solver" if sol.fallbacks else ""))
     return "\n".join(lines)
 
@@ -121,6 +122,15 @@ def _budget_text(load: dict) -> str:
             f"{load['nominal_bitrate'] / 1e6:g} Mbit/s + {load['bits_data']} at {load['data_bitrate'] / 1e6:g} Mbit/s "
             f"(worst-case stuffing) = {load['cycle_us']:.0f} us; load {100 * load['load']:.0f} % at "
             f"{load['rate']:g} Hz (bound {100 * load['max_load']:.0f} %)")
+
+
+def _refuse_given(where: str, *names: str) -> None:
+    """A usage error (exit 2) for options the user gave that ``where`` does not read."""
+    ctx = click.get_current_context()
+    given = [name for name in names if ctx.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE]
+    if given:
+        flags = ", ".join("--" + name.replace("_", "-") for name in given)
+        raise CanConfigError(f"{flags}: not read by {where}; drop it")
 
 
 def _can_settings(section: dict, **cli):
@@ -235,7 +245,9 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
                                             backend=backend, record_stacks=record_stacks)
             except KeyboardInterrupt as exc:
                 what = getattr(exc, "signal_name", "SIGINT")
-                click.echo(f"\ninterrupted ({what}); the run folder keeps every step computed so far", err=True)
+                folder = getattr(exc, "folder", None)
+                where = f" {folder}" if folder else ""
+                click.echo(f"\ninterrupted ({what}); the run folder{where} keeps every step computed so far", err=True)
                 sys.exit(_interrupted_code(exc))
     finally:
         if live is not None:
@@ -394,6 +406,10 @@ def stream(run_dir, profile, eds, interface, channel, bitrate, fd, dbc, log_file
     from .can import JointTrajectory, emulator_beside, open_streamer, protocol_for
     from .can.session import bus_budget
 
+    if not with_joint_sim:
+        _refuse_given("a stream without --with-joint-sim (nothing answers)", "reply_every")
+    if fast:
+        _refuse_given("--fast (no pacing)", "speed")
     traj = JointTrajectory.from_run(run_dir, report=lambda text: click.echo(text, err=True))
     settings = _can_settings(_run_can_section(run_dir), profile=profile, eds=eds, interface=interface,
                              channel=channel, bitrate=bitrate, fd=fd, dbc=dbc, log=log_file,
@@ -476,7 +492,8 @@ def dbc(robot: str, output: str | None, fd: bool) -> None:
 def joint_sim(run_dir, robot, profile, eds, interface, channel, bitrate, fd, dbc, log_file, duration, cycles,
               idle_timeout, reply_every, dt, fault):
     """Emulate the joints: receive commands, apply them on SYNC, answer with joint states."""
-    from .can import JointSimulator, JointTrajectory, open_bus, protocol_for
+    from .can import JointSimulator, JointTrajectory, protocol_for
+    from .can.session import open_recorded
     from .robot import actuated_joints
 
     if run_dir is not None:
@@ -485,12 +502,19 @@ def joint_sim(run_dir, robot, profile, eds, interface, channel, bitrate, fd, dbc
     else:
         joints, lower, upper, velocity, _ = actuated_joints(robot)
     settings = _can_settings({}, profile=profile, eds=eds, interface=interface, channel=channel, bitrate=bitrate,
-                             fd=fd, dbc=dbc)
+                             fd=fd, dbc=dbc, log=log_file)
     if settings.profile == "cia402":
+        _refuse_given("the cia402 profile (its drives answer every SYNC)", "reply_every")
         _emulate_drives(joints, settings, dt, fault, duration, cycles, idle_timeout)
         return
+    _refuse_given("the dbc profile (--profile cia402 reads it)", "dt", "fault")
     protocol = protocol_for(joints, lower, upper, velocity, settings)
-    bus = open_bus(settings.bus)
+    if settings.bus.interface == "virtual":
+        # python-can's virtual bus joins only the buses of this process: nothing else can reach it
+        click.echo("note: python-can's virtual bus reaches only its own process, so no other command can talk to "
+                   "this emulator; use 'hqpbench stream RUN --with-joint-sim' (both in one process), "
+                   "--interface udp_multicast (between processes) or socketcan on vcan0", err=True)
+    bus = open_recorded(settings)
     sim = JointSimulator(bus, protocol, reply_every=reply_every or None)
     click.echo(f"joint emulator for {len(joints)} joints on {settings.bus.describe()}", err=True)
     try:
@@ -523,7 +547,7 @@ def _emulate_drives(joints, settings, dt, fault, duration, cycles, idle_timeout)
     from .can import drives_beside
 
     injected = _fault(fault)
-    with drives_beside(joints, settings, dt, injected) as drives:
+    with drives_beside(joints, settings, dt, injected, log=True) as drives:
         click.echo(f"CiA 402 drive emulator for {len(joints)} joints (nodes 1 to {len(joints)}) on "
                    f"{settings.bus.describe()}", err=True)
         start = last_change = time.monotonic()
@@ -643,8 +667,10 @@ def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: 
                 return spec, run(spec, parent=parent, resume=resume, workers=workers, scheduler=scheduler,
                                  command=sys.argv, on_progress=on_progress)
         except KeyboardInterrupt as exc:
-            click.echo(f"\ninterrupted ({getattr(exc, 'signal_name', 'SIGINT')}); the {kind} folder keeps every "
-                       "finished variant; continue it with --resume", err=True)
+            folder = getattr(exc, "folder", None)
+            how = f"hqpbench {kind} {file} --resume {folder}" if folder else "--resume FOLDER"
+            click.echo(f"\ninterrupted ({getattr(exc, 'signal_name', 'SIGINT')}); the {kind} folder "
+                       f"{folder or ''} keeps every finished variant; continue it with: {how}", err=True)
             sys.exit(_interrupted_code(exc))
 
 

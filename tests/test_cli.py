@@ -1,4 +1,5 @@
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -97,3 +98,19 @@ def test_the_cli_runs_blas_single_threaded_unless_the_user_chose(user):
     assert out.returncode == 0, out.stderr
     expected = ["1", "1", "1"] if user is None else [user, None, None]  # OPENBLAS first
     assert out.stdout.strip() == f"False {expected}"
+
+
+def test_solve_table_labels_build_and_solve_apart():
+    """The table's columns are the report's build_time and solve_time (ms); their sum over the
+    levels plus the min-norm step is the printed total."""
+    out = run("solve", "experiments/stack_analytic.json")
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    header = next(line for line in lines if line.startswith("level"))
+    assert header.split()[-4:] == ["build", "ms", "solve", "ms"]
+    rows = [line.split() for line in lines[lines.index(header) + 2:] if line and not line.startswith(("total", " "))]
+    build = sum(float(r[-2]) for r in rows)
+    solve = sum(float(r[-1]) for r in rows)
+    total = re.search(r"total ([\d.]+) ms: build .* min-norm step \(([\d.]+) ms\)", out.stdout)
+    assert total, out.stdout
+    assert float(total.group(1)) == pytest.approx(build + solve + float(total.group(2)), abs=0.01)

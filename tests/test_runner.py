@@ -124,6 +124,7 @@ def test_real_sigint_exits_130_and_marks_the_folder_interrupted(tmp_path):
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "interrupted" in err
     (run,) = tmp_path.iterdir()
+    assert f"the run folder {run}" in err or f"the run folder {run.resolve()}" in err
     manifest = json.loads((run / "manifest.json").read_text())
     assert manifest["status"] == "interrupted" and manifest["steps_completed"] > 10
     _, qdot = read_csv(run / "qdot.csv")

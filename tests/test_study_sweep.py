@@ -137,6 +137,7 @@ def test_a_signal_leaves_a_consistent_folder_that_resume_completes(tmp_path, sig
     assert proc.returncode == 128 + sig, err
     assert "Traceback" not in err and "--resume" in err
     (folder,) = out_dir.iterdir()
+    assert f"--resume {folder.resolve()}" in err or f"--resume {folder}" in err  # the folder is named
     manifest = json.loads((folder / "manifest.json").read_text())
     assert manifest["status"] == "interrupted"
     rows = {json.loads(line)["id"]: json.loads(line) for line in (folder / "results.jsonl").read_text().splitlines()}

@@ -172,6 +172,7 @@ def test_a_signal_stops_a_tuning_whose_resume_completes_the_budget(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 143 and "Traceback" not in err, err
     (folder,) = (tmp_path / "out").iterdir()
+    assert f"--resume {folder}" in err or f"--resume {folder.resolve()}" in err  # the folder is named
     assert json.loads((folder / "manifest.json").read_text())["status"] == "interrupted"
     study = optuna.load_study(study_name="stopped", storage=f"sqlite:///{folder / 'study.db'}")
     assert study.trials and all(t.state.name in ("COMPLETE", "FAIL") for t in study.trials)  # none left running

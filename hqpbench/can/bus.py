@@ -27,6 +27,55 @@ class BusConfig:
         return f"interface {self.interface!r}, channel {self.channel!r}"
 
 
+class RecordingBus:
+    """A python-can bus whose sent frames also reach ``recorders`` (listeners such as
+    ``can.Logger``): the ``--log`` of the sides that do not stream through a Streamer (the
+    CiA 402 master and drives, the joint emulator). Everything else is the bus's own."""
+
+    def __init__(self, bus, recorders):
+        self._bus, self._recorders = bus, list(recorders)
+        self._tasks: list = []
+
+    def send(self, msg, timeout=None) -> None:
+        import time
+
+        self._bus.send(msg, timeout)
+        if not msg.timestamp:  # canopen's frames carry none
+            msg.timestamp = time.time()
+        for recorder in self._recorders:
+            recorder.on_message_received(msg)
+
+    def send_periodic(self, msgs, period: float, duration: float | None = None, store_task: bool = True, **kwargs):
+        """Periodic frames (canopen's heartbeats) sent through :meth:`send`, so they are recorded."""
+        import threading
+
+        from can.broadcastmanager import ThreadBasedCyclicSendTask
+
+        task = ThreadBasedCyclicSendTask(self, threading.Lock(), msgs, period, duration)
+        self._tasks.append(task)
+        return task
+
+    def stop_all_periodic_tasks(self, remove_tasks: bool = True) -> None:
+        for task in self._tasks:
+            task.stop()
+        self._tasks = []
+        self._bus.stop_all_periodic_tasks(remove_tasks)
+
+    def shutdown(self) -> None:
+        for task in self._tasks:
+            task.stop()
+        self._tasks = []
+        try:
+            self._bus.shutdown()
+        finally:
+            for recorder in self._recorders:
+                recorder.stop()
+            self._recorders = []
+
+    def __getattr__(self, name):
+        return getattr(self._bus, name)
+
+
 def open_bus(config: BusConfig):
     """A ``can.BusABC`` for the configuration; any failure is a CanBusError naming it."""
     import can

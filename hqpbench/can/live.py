@@ -14,7 +14,7 @@ import threading
 from .bus import BusConfig, open_bus
 from .joint_sim import JointSimulator
 from .protocol import CommandProtocol
-from .session import CanSettings, bus_budget, open_streamer, protocol_for
+from .session import CanSettings, bus_budget, open_recorded, open_streamer, protocol_for
 from .streamer import Pacer, Streamer
 
 
@@ -84,7 +84,7 @@ def open_cia402(joints, settings: CanSettings, dt: float, rate: float | None = N
     drives, eds = drives_and_eds(joints, settings, dt)
     if rate is not None:
         bus_budget(len(joints), rate, settings.bus, rpdo_bytes=RPDO_BYTES + 4 * maps_velocity_offset(eds))
-    master = Cia402Master(open_bus(settings.bus), drives, eds, dt)
+    master = Cia402Master(open_recorded(settings), drives, eds, dt)
     try:
         master.start()
     except BaseException:
@@ -94,12 +94,14 @@ def open_cia402(joints, settings: CanSettings, dt: float, rate: float | None = N
 
 
 @contextlib.contextmanager
-def drives_beside(joints, settings: CanSettings, dt: float, fault: tuple | None = None):
-    """Emulated CiA 402 drives on their own bus until the block ends."""
+def drives_beside(joints, settings: CanSettings, dt: float, fault: tuple | None = None, log: bool = False):
+    """Emulated CiA 402 drives on their own bus until the block ends (``log``: its sent frames
+    to ``settings.log``, when the drives are the command's own side, as in joint-sim)."""
     from .drive_sim import DriveEmulator
 
     drives, eds = drives_and_eds(joints, settings, dt)
-    emulator = DriveEmulator(open_bus(settings.bus), drives, eds, dt, fault=fault)
+    bus = open_recorded(settings) if log else open_bus(settings.bus)
+    emulator = DriveEmulator(bus, drives, eds, dt, fault=fault)
     try:
         yield emulator
     finally:

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import CanBusError
-from .bus import DEFAULT_CHANNELS, BusConfig, open_bus
+from ..exceptions import CanBusError, CanConfigError
+from .bus import DEFAULT_CHANNELS, BusConfig, RecordingBus, open_bus
 from .protocol import CommandProtocol
 from .streamer import Streamer
 
@@ -38,7 +38,25 @@ class CanSettings:
                    speed=section.get("speed", 1.0), reply_every=section.get("reply_every"),
                    allow_coarse=section.get("allow_coarse", False), profile=section.get("profile", "dbc"),
                    eds=section.get("eds"), drives=section.get("drives", {}))
-        return base.overridden(**overrides)
+        return base.overridden(**overrides).check_profile()
+
+    def check_profile(self) -> CanSettings:
+        """Refuse the options the profile does not read (one CanConfigError, exit 2) rather
+        than ignore them: a user's DBC, FD and --reply-every belong to the dbc profile, an EDS and
+        drives to cia402 (whose drives answer on every SYNC, over classic CAN)."""
+        if self.profile == "cia402":
+            given = [name for name, value in (("--dbc / can.dbc", self.dbc), ("--fd / can.fd", self.bus.fd),
+                                              ("can.mapping", self.mapping),
+                                              ("--reply-every / can.reply_every", self.reply_every not in (None, 1)))
+                     if value]
+            if given:
+                raise CanConfigError(f"{', '.join(given)}: not read by the cia402 profile (its drives answer every "
+                                     "SYNC over classic CAN, mapped by the EDS); drop it or use --profile dbc")
+        else:
+            given = [name for name, value in (("--eds / can.eds", self.eds), ("can.drives", self.drives)) if value]
+            if given:
+                raise CanConfigError(f"{', '.join(given)}: read by the cia402 profile only; add --profile cia402")
+        return self
 
     def overridden(self, **values) -> CanSettings:
         bus = {k: values.pop(k) for k in ("interface", "channel", "bitrate", "fd", "data_bitrate")
@@ -114,6 +132,13 @@ class _NumberedChannel:
 
     def stop(self) -> None:
         self.writer.stop()
+
+
+def open_recorded(settings: CanSettings):
+    """The settings' bus, its sent frames recorded to ``settings.log`` when one is given."""
+    recorders = recorder(settings.log)  # a bad file name is refused before the bus opens
+    bus = open_bus(settings.bus)
+    return RecordingBus(bus, recorders) if recorders else bus
 
 
 def open_streamer(protocol: CommandProtocol, settings: CanSettings) -> Streamer:

@@ -176,6 +176,8 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
         if late is not None and interrupt is None:  # the run was whole: nothing left to stop
             log.info("%s received while the run folder was written; the run is %s", signal_name(late), status)
         if interrupt is not None:
+            if isinstance(interrupt, KeyboardInterrupt):
+                interrupt.folder = writer.path  # the CLI names it: where the computed steps are
             raise interrupt
         return RunResult(writer.path, writer.manifest["status"], writer.steps, writer.summary,
                          writer.manifest["error"])

@@ -88,6 +88,7 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
                 made = sweep_figures(folder, spec)
             folder.finish(status, {"skipped": skipped})
         if interrupt is not None:
+            interrupt.folder = folder.path  # the CLI names it, for --resume
             raise interrupt
         return SweepResult(folder.path, status, folder.counts(), skipped, made)
     finally:

@@ -171,6 +171,7 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
             made = _figures(optuna, study, spec, folder) if figures else []
             folder.finish(status, {"best": best, "trials_finished": finished()})
         if interrupt is not None:
+            interrupt.folder = folder.path  # the CLI names it, for --resume
             raise interrupt
         return TuneResult(folder.path, status, finished(), best, made)
     finally:
