@@ -200,3 +200,75 @@ def test_can_section_mistakes_name_the_key(tmp_path):
     path.write_text(yaml.safe_dump(data))
     with pytest.raises(InputFileError, match=r"bad.yaml: can.bitrat: unknown key; valid keys: allow_coarse, bitrate"):
         load_experiment(path)
+
+
+class _LaggingJoints:
+    """A joint side that answers each SYNC only ``lag`` SYNCs later (then the rest at the end),
+    with the real JointSimulator's frames: answers lag by more than the 8-bit counter's 256."""
+
+    def __init__(self, bus, protocol, lag: int):
+        self.sim = JointSimulator(bus, protocol, reply_every=None)  # decodes; we answer ourselves
+        self.bus, self.protocol, self.lag = bus, protocol, lag
+        self.queue: list[tuple[int, int]] = []  # (step, counter) received, not answered yet
+        self.answered: list[int] = []
+
+    def _answer(self, step, counter):
+        for i in range(len(self.protocol.joints)):
+            frame_id, payload = self.protocol.encode_state(i, 0.0, 0.0, counter)
+            self.bus.send(can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False))
+        self.answered.append(step)
+
+    def serve(self, cycles: int):
+        while len(self.queue) + len(self.answered) < cycles:
+            msg = self.bus.recv(timeout=5.0)
+            assert msg is not None, "the streamer stopped sending"
+            if self.protocol.kind(msg.arbitration_id) == "sync":
+                self.queue.append(self.protocol.decode_sync(bytes(msg.data)))
+                if len(self.queue) > self.lag:
+                    self._answer(*self.queue.pop(0))
+        for step, counter in self.queue:
+            self._answer(step, counter)
+
+
+def test_answers_lagging_more_than_256_cycles_are_matched_to_their_cycle(trajectory, channel):
+    """The counter wraps every 256 cycles; the answers are 300 cycles late. Every cycle is still
+    answered exactly once, none is missing or repeated, and the late ones are counted apart:
+    each answered after its counter was sent again."""
+    protocol = _protocol(trajectory)
+    cycles, lag = 700, 300
+    joints = _LaggingJoints(open_bus(BusConfig("virtual", channel)), protocol, lag)
+    server = threading.Thread(target=joints.serve, args=(cycles,), daemon=True)
+    server.start()
+    with Streamer(open_bus(BusConfig("virtual", channel)), protocol, reply_every=1, owns_bus=True) as streamer:
+        for k in range(cycles):
+            row = k % trajectory.steps
+            streamer.send_step(k, trajectory.positions[row], trajectory.velocities[row])
+            time.sleep(0.0002)  # let the joint side keep its lag of whole cycles
+        server.join(timeout=60)
+        streamer.wait_for_replies(timeout=5.0)
+        joints.bus.shutdown()
+    summary = streamer.stats.summary()
+    assert joints.answered == list(range(cycles))  # the joint side's own count
+    assert summary["answered_cycles"] == cycles == len(streamer.stats.latency)
+    assert summary["missing_replies"] == summary["incomplete_replies"] == summary["repeated_replies"] == 0
+    # cycle s was answered when the streamer had sent s + lag + 1 cycles (or at the end): late when
+    # that is 256 or more newer than s, counted here from the lag, not from the streamer's code
+    newest_at_answer = [min(s + lag, cycles - 1) for s in range(cycles)]
+    expected_late = sum(n - s >= 256 for s, n in enumerate(newest_at_answer))
+    assert abs(summary["late_replies"] - expected_late) <= 2  # the thread may answer a cycle or two early
+    assert summary["late_replies"] > 0
+
+
+def test_both_sides_count_the_same_answered_cycles(run_dir):
+    """stream --fast --with-joint-sim, classic and FD: the streamer's answered cycles are the
+    emulator's, nothing missing on either side."""
+    for fd in ([], ["--fd"]):
+        out = subprocess.run([sys.executable, "-m", "hqpbench.cli", "stream", str(run_dir), "--interface", "virtual",
+                              "--fast", "--with-joint-sim", *fd], capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr
+        streamer, emulator = out.stdout.split("joint emulator")
+        answered = [int(line.split()[1]) for part in (streamer, emulator) for line in part.splitlines()
+                    if line.strip().startswith("answered_cycles")]
+        assert answered == [30, 30], out.stdout
+        assert "missing_replies      0" in streamer and "repeated_replies     0" in streamer
+        assert "missing_steps        0" in emulator

@@ -20,12 +20,13 @@ class JointSimStats:
     repeated: int = 0  # SYNCs of a step already seen
     incomplete: int = 0  # SYNCs without a command of that counter for every joint
     unknown: int = 0  # frames the DBC does not describe
+    answered: int = 0  # SYNCs answered with joint states (the streamer's answered_cycles, when none is lost)
 
     def summary(self) -> dict:
         return {"frames": self.frames, "cycles": self.cycles, "first_step": self.steps[0] if self.steps else None,
                 "last_step": self.steps[-1] if self.steps else None, "missing_steps": self.missing,
                 "repeated_steps": self.repeated, "incomplete_cycles": self.incomplete,
-                "unknown_frames": self.unknown}
+                "unknown_frames": self.unknown, "answered_cycles": self.answered}
 
 
 class JointSimulator:
@@ -58,6 +59,7 @@ class JointSimulator:
             step, counter = self.protocol.decode_sync(bytes(msg.data))
             self._apply(step, counter)
             if self.reply_every and step % self.reply_every == 0:
+                self.stats.answered += 1
                 for i in self._answered():
                     frame_id, payload = self.protocol.encode_state(i, self.position[i], self.velocity[i], counter)
                     self.bus.send(can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections import defaultdict, deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -55,15 +56,16 @@ class StreamStats:
     replies: dict[int, int] = field(default_factory=dict)  # step -> state frames received
     expected_replies: int = 0  # per answered cycle, 0 when nobody answers
     reply_every: int = 1  # the joint side answers the steps that are multiples of this
+    late: int = 0  # cycles answered only after their 8-bit counter was sent again (lag >= 256 cycles)
+    unmatched: int = 0  # state frames no outstanding cycle expects (a repeated or stray answer)
 
     def summary(self) -> dict:
         jitter = np.abs(np.array(self.jitter)) * 1e3
         latency = np.array(self.latency) * 1e3
-        answered = sorted(self.replies)
         expected = range(0, self.cycles, self.reply_every) if self.expected_replies else []
+        complete = [s for s, n in self.replies.items() if n >= self.expected_replies]
         missing = [s for s in expected if s not in self.replies]
         incomplete = [s for s, n in self.replies.items() if n < self.expected_replies]
-        repeated = [s for s, n in self.replies.items() if n > self.expected_replies]
 
         def stats(values):
             if not len(values):
@@ -73,9 +75,9 @@ class StreamStats:
 
         return {"cycles": self.cycles, "frames": self.frames, "jitter_ms": stats(jitter),
                 "busy_ms": stats(np.array(self.busy) * 1e3),
-                "latency_ms": stats(latency), "answered_cycles": len(answered), "reply_every": self.reply_every,
+                "latency_ms": stats(latency), "answered_cycles": len(complete), "reply_every": self.reply_every,
                 "missing_replies": len(missing), "incomplete_replies": len(incomplete),
-                "repeated_replies": len(repeated)}
+                "late_replies": self.late, "repeated_replies": self.unmatched}
 
 
 class Streamer:
@@ -94,7 +96,12 @@ class Streamer:
         self.recorders = list(recorders)
         per_cycle = min(reply_joints or len(protocol.joints), len(protocol.joints))
         self.stats = StreamStats(expected_replies=per_cycle if reply_every else 0, reply_every=reply_every or 1)
-        self._sync_sent: dict[int, tuple[int, float]] = {}  # counter -> (newest step, send time)
+        # counter -> the cycles sent with it and not yet fully answered, oldest first: (step, send
+        # time, joints answered). A state frame carries only the 8-bit counter; the joint side
+        # answers in order, so it belongs to the oldest such cycle still lacking that joint,
+        # however many times the counter has wrapped since (answers lagging by > 256 cycles)
+        self._outstanding: dict[int, deque] = defaultdict(deque)
+        self._newest = -1  # the newest step sent
         self._lock = threading.Lock()
         self._notifier = can.Notifier(bus, [self._on_reply], timeout=0.1) if reply_every else None
 
@@ -102,16 +109,22 @@ class Streamer:
     def _on_reply(self, msg) -> None:
         if self.protocol.kind(msg.arbitration_id) != "state":
             return
-        _, _, _, counter = self.protocol.decode_joint(msg.arbitration_id, bytes(msg.data))
+        joint, _, _, counter = self.protocol.decode_joint(msg.arbitration_id, bytes(msg.data))
         now = time.perf_counter()
         with self._lock:
-            if counter not in self._sync_sent:
+            queue = self._outstanding.get(counter)
+            entry = next((e for e in queue if joint not in e[2]), None) if queue else None
+            if entry is None:
+                self.stats.unmatched += 1
                 return
-            step, sent = self._sync_sent[counter]  # counters wrap every 256 steps
-            count = self.stats.replies.get(step, 0) + 1
-            self.stats.replies[step] = count
-            if count == self.stats.expected_replies:
+            step, sent, joints = entry
+            joints.add(joint)
+            self.stats.replies[step] = len(joints)
+            if len(joints) == self.stats.expected_replies:
                 self.stats.latency.append(now - sent)
+                if self._newest - step >= 256:
+                    self.stats.late += 1
+                queue.remove(entry)
 
     # -- sending ----------------------------------------------------------------------------
     def _send(self, frames, step: int) -> None:
@@ -122,9 +135,11 @@ class Streamer:
             msg = can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False, is_rx=False,
                               timestamp=time.time(), channel=self.channel, is_fd=fd,
                               bitrate_switch=fd)  # is_rx=False: logged as sent (T)
+            if i == len(frames) - 1 and self.stats.expected_replies and step % self.stats.reply_every == 0:
+                with self._lock:  # the SYNC: from now on the joint side may answer this step
+                    self._outstanding[step % 256].append((step, time.perf_counter(), set()))
             if i == len(frames) - 1:
-                with self._lock:
-                    self._sync_sent[step % 256] = (step, time.perf_counter())
+                self._newest = step
             try:
                 self.bus.send(msg, timeout=0.1)
             except can.CanError as exc:
@@ -162,15 +177,19 @@ class Streamer:
         return self.stats
 
     def wait_for_replies(self, timeout: float = 2.0) -> None:
+        """Wait until every answered cycle is complete, or ``timeout`` [s] passes with no answer
+        arriving (a joint side still catching up keeps the wait going)."""
         if not self.stats.expected_replies:
             return
-        deadline = time.perf_counter() + timeout
-        while time.perf_counter() < deadline:
+        last, seen = time.perf_counter(), -1
+        while time.perf_counter() - last < timeout:
             with self._lock:
-                expected = range(0, self.stats.cycles, self.stats.reply_every)
-                done = all(self.stats.replies.get(s, 0) >= self.stats.expected_replies for s in expected)
-            if done:
+                outstanding = sum(len(q) for q in self._outstanding.values())
+                received = sum(self.stats.replies.values())
+            if not outstanding:
                 return
+            if received != seen:
+                last, seen = time.perf_counter(), received
             time.sleep(0.01)
 
     def close(self) -> None:
