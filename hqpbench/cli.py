@@ -19,10 +19,14 @@ from .exceptions import (
     InputFileError,
     InvalidStackError,
     LevelSolveError,
+    MissingDependencyError,
     RobotModelError,
     RunFolderError,
+    SolverNotAvailableError,
     TaskError,
 )
+
+log = logging.getLogger(__name__)
 
 #: exit codes: 2 bad input (also click's usage errors), 3 a solve or run failed, 4 missing
 #: dependency, 5 CAN interface or bus error, 128 + N stopped by signal N (130 Ctrl-C, 143 SIGTERM,
@@ -34,17 +38,31 @@ def _interrupted_code(exc: BaseException) -> int:
     return 128 + getattr(exc, "signum", 2)
 
 
+def exit_codes() -> dict[type, int]:
+    """Every error class of hqpbench and its exit code (docs/exit-codes.md); a class missing
+    here is a bug (tests/test_exit_codes.py), never a silent 'missing dependency'."""
+    from .can.cia402 import DriveError
+    from .paper import PaperRunError
+    from .run_folder.writer import DiskFullError
+    from .study.engine import StudyEngineError
+    from .study.tune import OptunaMissingError
+
+    return {InputFileError: EXIT_BAD_INPUT, InvalidStackError: EXIT_BAD_INPUT, RobotModelError: EXIT_BAD_INPUT,
+            TaskError: EXIT_BAD_INPUT, RunFolderError: EXIT_BAD_INPUT, CanConfigError: EXIT_BAD_INPUT,
+            LevelSolveError: EXIT_SOLVE_FAILED, PaperRunError: EXIT_SOLVE_FAILED,
+            StudyEngineError: EXIT_SOLVE_FAILED, CanProtocolError: EXIT_SOLVE_FAILED,
+            SolverNotAvailableError: EXIT_UNAVAILABLE, MissingDependencyError: EXIT_UNAVAILABLE,
+            OptunaMissingError: EXIT_UNAVAILABLE, CanBusError: EXIT_CAN, DriveError: EXIT_CAN,
+            DiskFullError: EXIT_SOLVE_FAILED}
+
+
 def _exit_code(exc: HQPBenchError) -> int:
-    if isinstance(exc, (InputFileError, InvalidStackError, RobotModelError, TaskError, RunFolderError,
-                        CanConfigError)):
-        return EXIT_BAD_INPUT
-    if isinstance(exc, (LevelSolveError, RuntimeError)):
-        return EXIT_SOLVE_FAILED
-    if isinstance(exc, CanBusError):
-        return EXIT_CAN
-    if isinstance(exc, CanProtocolError):
-        return EXIT_SOLVE_FAILED
-    return EXIT_UNAVAILABLE
+    for cls in type(exc).__mro__:  # the most specific class listed
+        code = exit_codes().get(cls)
+        if code is not None:
+            return code
+    log.error("no exit code for %s; exiting 3", type(exc).__name__)
+    return EXIT_SOLVE_FAILED
 
 
 @click.group()

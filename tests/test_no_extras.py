@@ -181,3 +181,11 @@ def test_every_command_is_covered():
     covered_bench = {c.split()[1] for c in COMMANDS if c.startswith("bench ")}
     assert commands - {"bench"} <= covered, commands - covered
     assert bench <= covered_bench, bench - covered_bench
+
+
+def test_a_scheduler_without_dask_is_a_missing_dependency(bare):
+    """Exit 4, as documented (it was 3: the engine's error was taken for a failed run)."""
+    work = bare[1]
+    out = _run(bare, "sweep", str(_tiny_study(work, "sweep")), "--scheduler", "tcp://127.0.0.1:1", "--quiet")
+    _ok(out, code=4)
+    assert "pip install 'hqpbench[cluster]'" in out.stderr

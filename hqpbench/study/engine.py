@@ -26,7 +26,7 @@ import signal
 from collections.abc import Iterable, Iterator
 
 from .._blas import THREAD_VARIABLES
-from ..exceptions import HQPBenchError
+from ..exceptions import HQPBenchError, MissingDependencyError
 from .worker import VariantTask, run_variant
 
 log = logging.getLogger(__name__)
@@ -163,8 +163,8 @@ class DaskEngine:
         try:
             from distributed import Client
         except ImportError as exc:
-            raise StudyEngineError(f"--scheduler needs Dask distributed: pip install 'hqpbench[cluster]' ({exc})") \
-                from None
+            raise MissingDependencyError(f"--scheduler needs Dask distributed: pip install 'hqpbench[cluster]' "
+                                         f"({exc})") from None
         try:
             self.client = Client(address, timeout=timeout)
         except (OSError, TimeoutError) as exc:
