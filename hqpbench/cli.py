@@ -318,14 +318,18 @@ def _formats(text: str) -> tuple[str, ...]:
 
 @cli.command()
 @click.argument("run_dirs", nargs=-1, required=True, type=click.Path())
-@click.option("-o", "--output", "out_dir", default="plots", show_default=True, type=click.Path(file_okay=False))
+@click.option("-o", "--output", "out_dir", default=None, type=click.Path(file_okay=False),
+              help="Folder of the figures [default: figures/ inside the first RUN_DIR].")
 @click.option("--format", "fmt", default="pdf,png", show_default=True, help="Comma-separated: pdf, png, svg.")
 @click.option("--illustrations", is_flag=True, help="Also draw Fig. 1, 3 and 4 from solved 2-D stacks.")
-def plot(run_dirs: tuple[str, ...], out_dir: str, fmt: str, illustrations: bool) -> None:
-    """Regenerate the figures of stored RUN_DIRS (never re-simulates)."""
+def plot(run_dirs: tuple[str, ...], out_dir: str | None, fmt: str, illustrations: bool) -> None:
+    """Regenerate the figures of stored RUN_DIRS (never re-simulates), beside the first run
+    by default (hqpbench paper writes the repository's plots/)."""
     from .plots.figures import plot_illustrations, plot_runs
 
     formats = _formats(fmt)
+    if out_dir is None:  # never ./plots: in a checkout that is the paper's committed figures
+        out_dir = str(Path(run_dirs[0]) / "figures")
     written = plot_runs(run_dirs, out_dir, formats, report=lambda text: click.echo(text, err=True))
     if illustrations:
         from .illustrations import compute

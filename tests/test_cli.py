@@ -114,3 +114,21 @@ def test_solve_table_labels_build_and_solve_apart():
     total = re.search(r"total ([\d.]+) ms: build .* min-norm step \(([\d.]+) ms\)", out.stdout)
     assert total, out.stdout
     assert float(total.group(1)) == pytest.approx(build + solve + float(total.group(2)), abs=0.01)
+
+
+def test_plot_writes_beside_the_run_not_into_plots(tmp_path):
+    """In a checkout ./plots holds the paper's committed figures: plot must not touch it."""
+    from hqpbench.run_folder import RunFolder
+
+    made = subprocess.run([sys.executable, "-m", "hqpbench.cli", "run", "scenario1_prioritized", "--set", "steps=3",
+                           "--backend", "direct", "--quiet", "-o", str(tmp_path / "runs")], capture_output=True,
+                          text=True, cwd=tmp_path, timeout=300)
+    assert made.returncode == 0, made.stderr
+    run_dir = Path(re.search(r"run folder: (\S+)", made.stdout).group(1))
+    out = subprocess.run([sys.executable, "-m", "hqpbench.cli", "plot", str(run_dir), "--format", "png"],
+                         capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert out.returncode == 0, out.stderr
+    written = [Path(line) for line in out.stdout.splitlines()]
+    assert written and all(p.parent == run_dir / "figures" and p.is_file() for p in written)
+    assert not (tmp_path / "plots").exists()
+    RunFolder.open(run_dir).verify()  # still a whole run folder
