@@ -51,7 +51,7 @@ def test_what_is_appended_is_what_is_read_and_what_the_csv_says(tmp_path):
     assert (run.status, run.steps, run.states, run.version) == ("completed", 40, 41, 2)
     expected_q = np.array([_rows(k)["state"]["q"] for k in range(41)])
     np.testing.assert_array_equal(run.q.data[:, 1:], expected_q)
-    np.testing.assert_array_equal(run.q["t"], np.arange(41) * 0.01)
+    np.testing.assert_array_equal(run.q["t"], [round(k * 0.01, 2) for k in range(41)])  # k dt, as written
     np.testing.assert_array_equal(run.qdot.data[:, 1:], expected_q[:40] / 10)
     margins = np.array([_rows(k)["state"]["margins"] for k in range(41)])
     np.testing.assert_array_equal(run.margins.data[:, 1:], margins)  # nan where it does not apply
@@ -61,7 +61,7 @@ def test_what_is_appended_is_what_is_read_and_what_the_csv_says(tmp_path):
         header, data = read_csv(writer.path / f"{name}.csv")
         series = run.series(name)
         assert header == series.header
-        np.testing.assert_array_equal(data, series.data)  # '%.17g' is exact
+        np.testing.assert_array_equal(data, series.data)  # the shortest round-trip text is exact
     summary = json.loads((writer.path / "summary.json").read_text())
     assert summary["tasks"]["reach"] == {"initial": 1.0, "final": 1 / 41, "max": 1.0}
     assert summary["worst_margins"]["limits"] == pytest.approx(0.5 - 0.01 * 40)

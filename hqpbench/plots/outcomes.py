@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..numtext import exact
 from ..run_folder import RunFolder
 from .snapshots import _rotation
 
@@ -85,7 +86,7 @@ def write_outcomes(paths, out_dir: Path, name: str = "outcomes") -> list[Path]:
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(header)
     for row in rows:
-        writer.writerow(["" if row.get(k) is None else (format(row[k], ".17g") if isinstance(row[k], float)
+        writer.writerow(["" if row.get(k) is None else (exact(row[k]) if isinstance(row[k], float)
                                                          else row[k]) for k in header])
     csv_path = out_dir / f"{name}.csv"
     csv_path.write_text(buf.getvalue())

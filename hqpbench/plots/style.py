@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..numtext import exact
+
 COLUMN_WIDTH = 3.5  # [in] one IEEE column
 TEXT_WIDTH = 7.16  # [in] both columns
 RC = {
@@ -38,7 +40,7 @@ def pyplot():
 
 
 def write_columns(path: Path, columns: dict[str, np.ndarray]) -> None:
-    """Columns of unequal length are padded with empty cells; floats as '%.17g'."""
+    """Columns of unequal length are padded with empty cells; floats as the shortest round-trip text (repr)."""
     names = list(columns)
     arrays = [np.asarray(columns[n]).reshape(-1) for n in names]
     rows = max((len(a) for a in arrays), default=0)
@@ -52,7 +54,7 @@ def write_columns(path: Path, columns: dict[str, np.ndarray]) -> None:
                 elif isinstance(a[i], str):
                     cells.append(a[i])
                 else:
-                    cells.append(format(float(a[i]), ".17g"))
+                    cells.append(exact(a[i]))
             f.write(",".join(cells) + "\n")
 
 

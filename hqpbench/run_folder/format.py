@@ -17,7 +17,7 @@ Layout::
       heartbeat       touched at every flush while the run is going
       series/*.bin    the streams, appended while the run goes (below)
       q.csv qdot.csv tasks.csv margins.csv levels.csv timing.csv
-                      the same numbers as CSV, for people and spreadsheets ('%.17g', exact),
+                      the same numbers as CSV, for people and spreadsheets (shortest exact text),
                       written when the run ends
       summary.json    final and worst residuals, worst margins, timing medians, status
 

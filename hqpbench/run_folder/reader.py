@@ -19,6 +19,7 @@ import numpy as np
 import yaml
 
 from ..exceptions import RunFolderError
+from ..numtext import step_times
 from .format import ENDED, MAX_MANIFEST_BYTES, READABLE_VERSIONS, STALE_SECONDS, STATUSES, StreamSpec
 from .writer import sha256_file
 
@@ -360,7 +361,7 @@ class RunFolder:
         """One series with its time column first: q, qdot, tasks, margins, levels, timing."""
         if name not in self.streams:
             if name == "margins":  # format 1 has no margins
-                return Series(["t"], (np.arange(self.states) * self.dt)[:, None])
+                return Series(["t"], step_times(self.states, self.dt)[:, None])
             raise RunFolderError(f"{self.path}: no series {name!r}; series: {', '.join(self.streams)}")
         cache = self.__dict__.setdefault("_series_cache", {})
         if name in cache:
@@ -374,7 +375,7 @@ class RunFolder:
             spec = self.streams[name]
             raw = self._raw(name).astype(float)
             self._check_values(name, list(spec.columns), raw, str(self.path / spec.file))
-            first = ("step", np.arange(len(raw))) if name == "timing" else ("t", np.arange(len(raw)) * self.dt)
+            first = ("step", np.arange(len(raw))) if name == "timing" else ("t", step_times(len(raw), self.dt))
             series = Series([first[0], *spec.columns], np.c_[first[1].astype(float), raw])
         cache[name] = series
         return series

@@ -25,6 +25,7 @@ import numpy as np
 import yaml
 
 from ..exceptions import RunFolderError
+from ..numtext import exact
 from .format import CSV_EXPORTS, FLUSH_SECONDS, FLUSH_STEPS, FORMAT_VERSION, StreamSpec
 
 log = logging.getLogger(__name__)
@@ -83,10 +84,11 @@ def write_yaml(path: Path, data) -> None:
 
 
 def csv_bytes(header: list[str], columns: np.ndarray) -> bytes:
-    """Columns as repr-exact floats ('%.17g'), so that the CSV equals the stream bit for bit."""
+    """Columns as the shortest text that reads back to the same double (repr), so that the CSV
+    equals the stream bit for bit and reads 0.05, not 0.050000000000000003."""
     lines = [",".join(header)]
     for row in np.atleast_2d(columns).tolist():
-        lines.append(",".join("nan" if v != v else format(v, ".17g") for v in row))
+        lines.append(",".join(map(exact, row)))
     return ("\n".join(lines) + "\n").encode()
 
 

@@ -30,6 +30,7 @@ from pathlib import Path
 from ..exceptions import RunFolderError
 from ..experiment.manifest import base_manifest, package_versions, source_digest
 from ..experiment.overrides import apply_overrides
+from ..numtext import exact
 from ..run_folder import new_run_dir, now, write_json, write_yaml
 from ..run_folder.writer import _replace
 from ..yamlio import read_yaml
@@ -182,5 +183,5 @@ def _cell(value):
     if value is None:
         return "nan"
     if isinstance(value, float):
-        return format(value, ".17g")
+        return exact(value)
     return value

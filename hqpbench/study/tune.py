@@ -28,6 +28,7 @@ import yaml
 
 from ..exceptions import HQPBenchError
 from ..experiment.signals import RunInterrupted, interrupt_signals
+from ..numtext import exact
 from ..run_folder.writer import _replace
 from .engine import Dispatcher, make_engine
 from .folder import Digests, StudyFolder
@@ -278,7 +279,7 @@ def _write_trials(study, spec: TuneSpec, folder) -> None:
 
 
 def _num(v):
-    return "nan" if v is None else format(float(v), ".17g")
+    return "nan" if v is None else exact(v)
 
 
 def _figures(optuna, study, spec: TuneSpec, folder) -> list[Path]:

@@ -1,6 +1,14 @@
 // hqpbench viewer: draws runs from the data the page carries (no server, no network).
 // Poses arrive as int16 codes, differenced along time and deflated (see hqpbench/view/payload.py).
 "use strict";
+// Numbers as people read them: 6 significant digits at most, no binary noise (7.140000000000001)
+// and no "-0" (a tick or value that is zero up to round-off).
+function shortNumber(v) {
+  if (v == null || !Number.isFinite(v)) return v == null ? "" : String(v);
+  const r = Number(v.toPrecision(6));
+  return String(Object.is(r, -0) || Math.abs(r) < 1e-300 ? 0 : r);
+}
+
 
 const GROUP_COLOURS = { body: 0x8b93a6, head: 0xb0a27a, arm: 0x5f87c6, right_arm: 0x5f87c6, left_arm: 0x7d6fc2,
   leg: 0x5aa27c, right_leg: 0x5aa27c, left_leg: 0x6fb39a, hand: 0xd08a4a, foot: 0x6f7f8f };
@@ -393,7 +401,7 @@ class Viewer {
     const width = () => Math.max(260, holder.clientWidth - 16);
     const titles = [...new Set(this.views.flatMap((v) => v.run.plots.map((p) => p.title)))];
     this.plots = titles.map((title) => {
-      const tables = [], series = [{}];
+      const tables = [], series = [{ value: (u, v) => shortNumber(v) }];
       let unit = "";
       this.views.forEach((v, r) => {
         const plot = v.run.plots.find((p) => p.title === title);
@@ -403,7 +411,7 @@ class Viewer {
         plot.series.columns.forEach((c, j) => {
           series.push({ label: this.views.length > 1 ? `${v.run.name}: ${c.label}` : c.label,
             stroke: PLOT_COLOURS[j % PLOT_COLOURS.length], dash: RUN_DASH[r % RUN_DASH.length], width: 1.4,
-            spanGaps: false, points: { show: false } });
+            spanGaps: false, points: { show: false }, value: (u, v) => shortNumber(v) });
         });
       });
       const data = tables.length === 1 ? tables[0] : uPlot.join(tables);
@@ -412,7 +420,9 @@ class Viewer {
       holder.appendChild(el);
       const u = new uPlot({ title: unit ? `${title} [${unit}]` : title, width: width(), height: 170, series,
         cursor: { drag: { x: false, y: false } }, legend: { live: false },
-        scales: { x: { time: false } }, axes: [{ label: "t [s]", size: 36 }, { size: 56 }] }, data, el);
+        scales: { x: { time: false } },
+        axes: [{ label: "t [s]", size: 36, values: (u, ticks) => ticks.map(shortNumber) },
+               { size: 56, values: (u, ticks) => ticks.map(shortNumber) }] }, data, el);
       const line = document.createElement("div");
       line.className = "time-cursor";
       u.over.appendChild(line);
