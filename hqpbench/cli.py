@@ -649,6 +649,8 @@ _STUDY_OPTIONS = [
                       "process)."),
     click.option("--scheduler", default=None, metavar="tcp://HOST:8786",
                  help="Run on this Dask scheduler instead of the local pool."),
+    click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
+                 help="Override a key of the base experiment for every variant (added to the file's set:)."),
     click.option("--quiet", is_flag=True, help="No progress bar."),
     click.option("--json", "as_json", is_flag=True, help="Print the result as JSON."),
 ]
@@ -667,13 +669,17 @@ def _progress_text(item) -> str:
     return f"done {item['done']}, failed {item['failed']}, left {left}"
 
 
-def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: bool):
+def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: bool, sets=(), count=None):
     from .experiment.shipped import experiment_path
     from .experiment.signals import exit_guard
     from .study import load_sweep, load_tune, run_sweep
     from .study.tune import run_tune
 
-    spec = (load_sweep if kind == "sweep" else load_tune)(experiment_path(file))
+    overrides = _overrides(sets)
+    if kind == "sweep":
+        spec = load_sweep(experiment_path(file), overrides, samples=count)
+    else:
+        spec = load_tune(experiment_path(file), overrides, trials=count)
     total = len(spec.variants) if kind == "sweep" else spec.trials
     with click.progressbar(length=total, label=f"{kind} {spec.name}", file=sys.stderr, hidden=quiet,
                            item_show_func=_progress_text, show_eta=True) as bar:
@@ -699,9 +705,12 @@ def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: 
 @cli.command()
 @click.argument("sweep_file", metavar="SWEEP.yaml", type=click.Path(dir_okay=False))
 @_study_options
-def sweep(sweep_file: str, parent, resume, workers, scheduler, quiet: bool, as_json: bool) -> None:
+@click.option("--samples", type=click.IntRange(1, 100_000), default=None,
+              help="At most this many variants (a grid's first N; random and lhs draw N).")
+def sweep(sweep_file: str, parent, resume, workers, scheduler, sets, quiet: bool, as_json: bool,
+          samples: int | None) -> None:
     """Run every variant of a sweep file: one run folder each, a results table, figures."""
-    spec, result = _run_study("sweep", sweep_file, parent, resume, workers, scheduler, quiet)
+    spec, result = _run_study("sweep", sweep_file, parent, resume, workers, scheduler, quiet, sets, samples)
     if as_json:
         click.echo(json.dumps({"folder": str(result.path), "status": result.status, "counts": result.counts,
                                "skipped": result.skipped, "figures": [str(p) for p in result.figures]}, indent=2))
@@ -718,9 +727,11 @@ def sweep(sweep_file: str, parent, resume, workers, scheduler, quiet: bool, as_j
 @cli.command()
 @click.argument("tune_file", metavar="TUNE.yaml", type=click.Path(dir_okay=False))
 @_study_options
-def tune(tune_file: str, parent, resume, workers, scheduler, quiet: bool, as_json: bool) -> None:
+@click.option("--trials", type=click.IntRange(1, 100_000), default=None, help="The trial budget (default: the file's).")
+def tune(tune_file: str, parent, resume, workers, scheduler, sets, quiet: bool, as_json: bool,
+         trials: int | None) -> None:
     """Tune an experiment's parameters with Optuna: every trial a run folder; the best as experiment files."""
-    spec, result = _run_study("tune", tune_file, parent, resume, workers, scheduler, quiet)
+    spec, result = _run_study("tune", tune_file, parent, resume, workers, scheduler, quiet, sets, trials)
     if as_json:
         click.echo(json.dumps({"folder": str(result.path), "status": result.status, "trials": result.trials,
                                "best": result.best, "figures": [str(p) for p in result.figures]}, indent=2))

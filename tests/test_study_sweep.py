@@ -185,3 +185,18 @@ def test_a_relative_output_dir_is_the_working_directorys_not_the_files(tmp_path)
     done = _cli("sweep", str(path), "--workers", "1", "--quiet", cwd=work)
     assert done.returncode == 0, done.stderr
     assert len(list((work / "my-sweeps").iterdir())) == 1 and not (folder / "my-sweeps").exists()
+
+
+def test_a_shipped_sweep_shrinks_from_the_command_line(tmp_path):
+    """--set reaches the base experiment of every variant, --samples caps a grid at its first N;
+    the folder's sweep.yaml records both, so the folder says what ran."""
+    out = _cli("sweep", "sweep_scenario2", "--set", "steps=30", "--samples", "3", "-o", str(tmp_path), "--quiet",
+               "--workers", "1")
+    assert out.returncode == 0, out.stderr
+    (folder,) = tmp_path.iterdir()
+    rows = _table(folder)
+    assert len(rows) == 3
+    recorded = yaml.safe_load((folder / "sweep.yaml").read_text())
+    assert recorded["samples"] == 3 and recorded["set"]["steps"] == 30
+    for row in rows:
+        assert RunFolder.open(folder / row["run"]).steps == 30

@@ -183,3 +183,16 @@ def test_a_signal_stops_a_tuning_whose_resume_completes_the_budget(tmp_path):
     counted = [t for t in trials if t.state.name == "COMPLETE" or "error" in t.user_attrs]
     assert len(counted) == 6 and all(t.state.name == "COMPLETE" for t in counted)  # the budget, whole
     assert any(t.user_attrs.get("interrupted") for t in trials)  # the stopped ones are marked, not counted
+
+
+def test_a_shipped_tuning_shrinks_from_the_command_line(tmp_path):
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "hqpbench.cli", "tune", "tune_scenario2", "--set", "steps=30",
+                          "--trials", "2", "-o", str(tmp_path), "--quiet", "--workers", "1", "--json"],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode in (0, 3), out.stderr  # 3: no trial met the constraints in 30 steps
+    (folder,) = tmp_path.iterdir()
+    study = optuna.load_study(study_name="tune_scenario2", storage=f"sqlite:///{folder / 'study.db'}")
+    assert len(study.trials) == 2

@@ -103,8 +103,23 @@ def _engine(node: Node) -> Engine:
     return Engine(workers, scheduler)
 
 
-def _common(path: Path, kind: str, keys: tuple[str, ...], need_num: bool) -> tuple[Node, dict]:
+def shrunk(raw, overrides=(), **counts):
+    """The study file's data with the command line's ``--set`` added to its ``set:`` and its
+    ``samples``/``trials`` replaced (None: kept): the folder then records what really ran."""
+    if not isinstance(raw, dict) or (not overrides and all(v is None for v in counts.values())):
+        return raw
+    raw = dict(raw)
+    if overrides:
+        fixed = raw.get("set") if isinstance(raw.get("set"), dict) else {}
+        raw["set"] = {**fixed, **dict(overrides)}
+    raw.update({k: v for k, v in counts.items() if v is not None})
+    return raw
+
+
+def _common(path: Path, kind: str, keys: tuple[str, ...], need_num: bool, edit=None) -> tuple[Node, dict]:
     raw = read_yaml(path)
+    if edit is not None:
+        raw = edit(raw)
     root = Node(raw, str(path))
     if not isinstance(raw, dict):
         raise root.error(f"expected a {kind} file: a mapping with keys {', '.join(sorted(keys))}")
@@ -164,23 +179,33 @@ def _check_experiment(root: Node, common: dict) -> None:
     check_columns(common["metrics"], series_columns(config), root["metrics"])
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
+def load_sweep(path: str | Path, overrides=(), samples: int | None = None) -> SweepSpec:
+    """A sweep file; ``overrides`` (``--set``) go to its base experiment, ``samples`` caps the
+    variants (grid and zip: the first N in order; random and lhs: N drawn)."""
     path = Path(path)
-    raw = read_yaml(path)
+
+    def edit(raw):
+        return shrunk(raw, overrides, samples=samples)
+
+    raw = edit(read_yaml(path))
     sample = "grid"
     if isinstance(raw, dict) and "sample" in raw:
         sample = Node(raw, str(path))["sample"].string(space.SAMPLES)
-    root, common = _common(path, "sweep", SWEEP_KEYS, need_num=sample == "grid")
+    root, common = _common(path, "sweep", SWEEP_KEYS, need_num=sample == "grid", edit=edit)
     samples = int(root["samples"].number(1, space.MAX_VARIANTS, integer=True)) if root.has("samples") else None
     found = space.variants(common["parameters"], sample, samples, common["seed"], root)
+    if samples is not None and sample in ("grid", "zip"):
+        found = found[:samples]  # a grid's first N variants
     if not found:
         raise root["parameters"].error("the parameters give no variant")
     return SweepSpec(**common, sample=sample, samples=samples, variants=tuple(found))
 
 
-def load_tune(path: str | Path) -> TuneSpec:
+def load_tune(path: str | Path, overrides=(), trials: int | None = None) -> TuneSpec:
+    """A tuning file; ``overrides`` (``--set``) go to its base experiment, ``trials`` replaces its budget."""
     path = Path(path)
-    root, common = _common(path, "tune", TUNE_KEYS, need_num=False)
+    root, common = _common(path, "tune", TUNE_KEYS, need_num=False,
+                           edit=lambda raw: shrunk(raw, overrides, trials=trials))
     names = [m.name for m in common["metrics"]]
     objectives = []
     for node in root["objectives"].items() if root.has("objectives") else []:
