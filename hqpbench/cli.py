@@ -383,12 +383,22 @@ def schema() -> None:
 
 
 @cli.command()
-def experiments() -> None:
+@click.option("--all", "everything", is_flag=True,
+              help="Also the studies (sweep, tune), the ablations and the paper's own values.")
+def experiments(everything: bool) -> None:
     """List the shipped experiments (run one by name: hqpbench run NAME)."""
-    from .experiment.shipped import describe, shipped_experiments
+    from .experiment.shipped import describe, shipped_experiments, shipped_extras, shipped_studies
 
     for name, path in shipped_experiments().items():
-        click.echo(f"{name:<26} {describe(path)}")
+        click.echo(f"{name:<34} {describe(path)}")
+    if not everything:
+        click.echo("(--all also lists the studies for sweep and tune, the ablations and the paper's own values)")
+        return
+    for title, entries in (("studies (hqpbench sweep NAME / tune NAME)", shipped_studies()),
+                           ("ablations and the paper's values (hqpbench run NAME)", shipped_extras())):
+        click.echo(f"\n{title}:")
+        for name, path in entries.items():
+            click.echo(f"{name:<34} {describe(path)}")
 
 
 @cli.command()

@@ -132,3 +132,22 @@ def test_plot_writes_beside_the_run_not_into_plots(tmp_path):
     assert written and all(p.parent == run_dir / "figures" and p.is_file() for p in written)
     assert not (tmp_path / "plots").exists()
     RunFolder.open(run_dir).verify()  # still a whole run folder
+
+
+def test_every_shipped_file_runs_by_the_name_experiments_lists():
+    """`experiments --all` lists the studies, ablations and paper values, and each runs by name
+    (validate: the same lookup); a misspelt name gets a suggestion."""
+    listing = run("experiments", "--all")
+    assert listing.returncode == 0, listing.stderr
+    names = [line.split()[0] for line in listing.stdout.splitlines()
+             if line and not line.endswith(":") and not line.startswith("(")]
+    files = {p.stem for p in (ROOT / "experiments").glob("*.yaml") if not p.stem.startswith("stack_")}
+    files |= {p.stem for sub in ("variants", "paper_values") for p in (ROOT / "experiments" / sub).glob("*.yaml")}
+    assert set(names) == files
+    for name in names:
+        if name.startswith(("sweep_", "tune_")):
+            continue
+        out = run("validate", name)
+        assert out.returncode == 0, (name, out.stderr)
+    typo = run("run", "scenaro2")
+    assert typo.returncode == 2 and "did you mean 'scenario2'?" in typo.stderr

@@ -1,5 +1,8 @@
-"""Every command the docs show runs: each ```console block of docs/*.md is run as one bash
-script (its ``$ `` lines, in order) in a fresh folder, and must exit 0."""
+"""Every command the docs show runs: each ```console block of README.md and docs/*.md is run
+as one bash script (its ``$ `` lines, in order) in a fresh folder beside the shipped
+experiments and robots, and must exit 0; each ```python block runs too. (The README's two
+install commands are the quick start: tests/test_install.py and tests/test_no_extras.py
+install and run the package the same ways.)"""
 
 import os
 import re
@@ -14,8 +17,11 @@ BLOCK = re.compile(r"```console\n(.*?)```", re.S)
 PYTHON = re.compile(r"```python\n(.*?)```", re.S)
 
 
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+
+
 def console_blocks():
-    for page in sorted((ROOT / "docs").glob("*.md")):
+    for page in PAGES:
         for i, match in enumerate(BLOCK.finditer(page.read_text())):
             commands = [line[2:] for line in match.group(1).splitlines() if line.startswith("$ ")]
             if commands:
@@ -24,7 +30,9 @@ def console_blocks():
 
 @pytest.mark.parametrize("commands", list(console_blocks()))
 def test_every_console_block_of_the_docs_runs(tmp_path, commands):
-    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}", MPLBACKEND="Agg")
+    for shipped in ("experiments", "robots"):  # paths the pages use, as in a checkout
+        (tmp_path / shipped).symlink_to(ROOT / shipped)
     script = "set -euo pipefail\n" + "\n".join(commands) + "\n"
     out = subprocess.run(["bash", "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, f"{script}\n{out.stdout[-3000:]}\n{out.stderr[-3000:]}"
@@ -36,7 +44,7 @@ def test_the_docs_have_commands():
 
 
 def python_blocks():
-    for page in sorted((ROOT / "docs").glob("*.md")):
+    for page in PAGES:
         for i, match in enumerate(PYTHON.finditer(page.read_text())):
             yield pytest.param(match.group(1), id=f"{page.name}[{i}]")
 

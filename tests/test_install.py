@@ -73,7 +73,7 @@ def test_the_installed_package_is_the_wheels_not_the_checkout(installed):
 def test_shipped_experiments_are_listed_and_run_by_name(installed):
     listing = _hqpbench(installed, "experiments")
     assert listing.returncode == 0, listing.stderr
-    names = [line.split()[0] for line in listing.stdout.splitlines()]
+    names = [line.split()[0] for line in listing.stdout.splitlines() if not line.startswith("(")]
     # every experiment file of experiments/, not the stacks, sweeps and tuning studies
     assert names == sorted(p.stem for p in (ROOT / "experiments").glob("*.yaml")
                            if not p.stem.startswith(("stack_", "sweep_", "tune_")))
@@ -84,8 +84,7 @@ def test_shipped_experiments_are_listed_and_run_by_name(installed):
     (folder,) = (elsewhere / "runs").iterdir()
     assert (folder / "scene.json").is_file()
     unknown = _hqpbench(installed, "run", "scenario9")
-    assert unknown.returncode == 2 and "no shipped experiment of that name; shipped: scenario1_prioritized" in \
-        unknown.stderr
+    assert unknown.returncode == 2 and "no shipped experiment or study of that name; did you mean" in unknown.stderr
 
 
 def test_the_installed_viewer_carries_its_libraries(installed):

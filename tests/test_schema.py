@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_readme_holds_the_generated_table():
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "experiments.md").read_text()
     block = re.search(r"<!-- schema:start -->\n(.*?)<!-- schema:end -->", text, re.S)
     assert block is not None and block.group(1) == schema_table()
 

@@ -8,7 +8,8 @@ from .config import CAN_KEYS, DEFAULTS, KIND_FORMS, POSTURE_FORMS, REQUIRED, TAS
 TOP = {  # key -> (forms, meaning)
     "name": ("text", "names the run folder and the figures"),
     "description": ("text", "one line shown by `hqpbench experiments`"),
-    "robot": ("hrp2_standin, panda, kuka_iiwa, or a description .yaml / .urdf path (relative to the file)",
+    "robot": ("hrp2_standin, xarm6, panda, kuka_iiwa, or a description .yaml / .urdf path (relative to the file; "
+              "pybullet_data:REL inside pybullet_data)",
               "the robot"),
     "initial_posture": (POSTURE_FORMS, "q at t = 0; half_sitting is the description's pose, which is neutral "
                         "for a bare URDF; neutral puts every joint at 0 clipped into its limits (Panda's joint 4 "

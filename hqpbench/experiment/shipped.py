@@ -27,6 +27,16 @@ def shipped_studies() -> dict[str, Path]:
     return {p.stem: p for p in sorted(experiments_dir().glob("*.yaml")) if p.stem.startswith(STUDY_PREFIXES)}
 
 
+#: subfolders of shipped experiments that run by name too: ablations and the paper's own values
+EXTRA_FOLDERS = ("variants", "paper_values")
+
+
+def shipped_extras() -> dict[str, Path]:
+    """Name -> path of the ablations (variants/) and the paper's values (paper_values/)."""
+    folder = experiments_dir()
+    return {p.stem: p for sub in EXTRA_FOLDERS for p in sorted((folder / sub).glob("*.yaml"))}
+
+
 def describe(path: Path) -> str:
     """The first line of an experiment's description, or its name."""
     try:
@@ -43,8 +53,12 @@ def experiment_path(name_or_path: str) -> Path:
     path = Path(name_or_path)
     if path.exists() or path.suffix.lower() in (".yaml", ".yml", ".json") or "/" in name_or_path:
         return path
-    shipped = {**shipped_experiments(), **shipped_studies()}
+    shipped = {**shipped_extras(), **shipped_experiments(), **shipped_studies()}
     if name_or_path in shipped:
         return shipped[name_or_path]
-    raise InputFileError(name_or_path, None, f"no such file, and no shipped experiment of that name; shipped: "
-                                             f"{', '.join(shipped)} (`hqpbench experiments` lists them)")
+    from difflib import get_close_matches
+
+    close = get_close_matches(name_or_path, list(shipped), n=1)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    raise InputFileError(name_or_path, None, f"no such file, and no shipped experiment or study of that name; "
+                                             f"{hint}`hqpbench experiments` lists them all")
