@@ -616,7 +616,7 @@ def eds(robot: str, dt: float, output: str | None, velocity_offset: bool, heartb
     from .robot import actuated_joints
 
     text = eds_text(robot, default_drives(actuated_joints(robot)[0]), dt, velocity_offset=velocity_offset,
-                    heartbeat_ms=heartbeat_ms)
+                    heartbeat_ms=heartbeat_ms, file_name=Path(output).name if output else None)
     if output is None:
         click.echo(text, nl=False)
     else:

@@ -171,6 +171,14 @@ def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def did_you_mean(name: str, valid) -> str:
+    """'did you mean X? ' for the closest valid name (difflib), or ''."""
+    from difflib import get_close_matches
+
+    close = get_close_matches(name, [str(v) for v in valid], n=1, cutoff=0.6)
+    return f"did you mean {close[0]!r}? " if close else ""
+
+
 class Node:
     """One value of a parsed document with its file and key path."""
 
@@ -193,7 +201,8 @@ class Node:
             raise self.error(f"expected a mapping with keys {', '.join(valid)}; got {_kind(self.value)}")
         for k in self.value:
             if k not in valid:
-                raise self.error(f"unknown key; valid keys: {', '.join(valid)}", self.child_key(str(k)))
+                raise self.error(f"unknown key; {did_you_mean(str(k), valid)}valid keys: {', '.join(valid)}",
+                                 self.child_key(str(k)))
         for k in required:
             if k not in self.value:
                 raise self.error("missing required key", self.child_key(k))
@@ -237,7 +246,8 @@ class Node:
         choices = list(choices) if choices is not None else None
         if not isinstance(v, str) or (choices is not None and v not in choices):
             valid = f"one of {', '.join(choices)}" if choices is not None else "a string"
-            raise self.error(f"expected {valid}, got {show(v)}")
+            hint = did_you_mean(v, choices) if isinstance(v, str) and choices else ""
+            raise self.error(f"{hint}expected {valid}, got {show(v)}")
         if len(v) > max_length:
             raise self.error(f"expected a string of at most {max_length} characters, got {len(v)}")
         return v

@@ -374,3 +374,16 @@ def test_the_heartbeat_period_is_the_eds_own_and_supervised_as_such(trajectory, 
             assert {d.node.sdo[0x1017].raw for d in drives.drives.values()} == {250}  # written by SDO
             with pytest.raises(DriveError, match=r"node 5 \(joint .*\): no heartbeat for .* \(producer time 250 ms\)"):
                 master.replay(trajectory, cycles=400, speed=1.0)  # 4 s at dt = 10 ms
+
+
+def test_the_eds_names_the_file_it_is_written_to(tmp_path):
+    import configparser
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "hqpbench.cli", "eds", "-o", str(tmp_path / "robot.eds")],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    eds = configparser.ConfigParser(strict=False)
+    eds.read(tmp_path / "robot.eds")
+    assert eds["FileInfo"]["FileName"] == "robot.eds"

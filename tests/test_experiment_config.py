@@ -43,7 +43,8 @@ def _assign(data, path, value):
 
 MISTAKES = [
     # (what is wrong, change to the valid file, key path in the message, what the message says)
-    ("unknown top-level key", lambda d: d.update(levles=[]), "levles", "unknown key; valid keys"),
+    ("unknown top-level key", lambda d: d.update(levles=[]), "levles",
+     "unknown key; did you mean 'levels'? valid keys"),
     ("missing dt", lambda d: d.pop("dt"), "dt", "missing required key"),
     ("dt not a number", lambda d: d.update(dt="fast"), "dt", "expected a number in (0, 1]"),
     ("steps and duration", lambda d: d.update(duration=3.0), "steps", "exactly one of steps"),
@@ -54,15 +55,15 @@ MISTAKES = [
     ("unknown task type", lambda d: _assign(d, "levels[0].tasks[0].type", "reach"), "levels[0].tasks[0].type",
      "expected one of attractor, collision"),
     ("unknown task key", lambda d: d["levels"][0]["tasks"][0].update(speed=1), "levels[0].tasks[0].speed",
-     "unknown key; valid keys"),
+     "unknown key; did you mean 'max_speed'? valid keys"),
     ("missing frame", lambda d: d["levels"][0]["tasks"][0].pop("frame"), "levels[0].tasks[0].frame",
      "missing required key"),
     ("target of 2 numbers", lambda d: _assign(d, "levels[0].tasks[0].target", [1, 2]), "levels[0].tasks[0].target",
      "expected a list of 3 numbers"),
-    ("unknown frame", lambda d: _assign(d, "levels[0].tasks[0].frame", "right_hand"), "levels[0].tasks[0]",
-     "unknown frame 'right_hand'; valid frames:"),
-    ("unknown link in a pair", lambda d: d["constraints"][1].update(pairs=[["HEAD", "upper_bar"]]), "constraints[1]",
-     "unknown link or obstacle 'HEAD'"),
+    ("unknown frame", lambda d: _assign(d, "levels[0].tasks[0].frame", "right_hand"),
+     "levels[0].tasks[0].frame", "unknown frame 'right_hand'; did you mean 'r_hand'? valid frames:"),
+    ("unknown link in a pair", lambda d: d["constraints"][1].update(pairs=[["HEAD", "upper_bar"]]),
+     "constraints[1].pairs[0][0]", "unknown link or obstacle 'HEAD'"),
     ("unknown robot", lambda d: d.update(robot="asimo"), "robot", "unknown robot 'asimo'; shipped robots"),
     ("unknown joint in posture", lambda d: d.update(initial_posture={"joints": {"KNEE": 0.3}}), "initial_posture",
      "unknown joint 'KNEE'"),
@@ -177,5 +178,21 @@ def test_a_sweeps_set_on_an_omitted_section_works_and_errors_do_not_nest(tmp_pat
     with pytest.raises(InputFileError) as info:
         load_sweep(tmp_path / "sweep.yaml")
     text = str(info.value)
-    assert text.count("set:") == 1 and "solver.backendd: unknown key; valid keys: backend, min_norm, solver" in text
+    assert text.count("set:") == 1
+    assert "solver.backendd: unknown key; did you mean 'backend'? valid keys: backend, min_norm, solver" in text
     assert text.startswith(f"{base} (with set: of {tmp_path / 'sweep.yaml'})")
+
+
+@pytest.mark.parametrize(("task", "key", "hint"), [
+    ("{type: position, frame: r_hnd, gain: 1.0}", "levels[0].tasks[0].frame", "did you mean 'r_hand'?"),
+    ("{type: postur, gain: 1.0}", "levels[0].tasks[0].type", "did you mean 'posture'?"),
+    ("{type: posture, gian: 1.0}", "levels[0].tasks[0].gian", "did you mean 'gain'?"),
+    ("{type: collision, gain: 0.5, self_pairs: false, pairs: [[RARM_LINK5, CHEST_LINKK1]]}",
+     "levels[0].tasks[0].pairs[0][1]", "did you mean 'CHEST_LINK1'?"),
+])
+def test_a_misspelt_name_is_reported_at_its_key_with_a_suggestion(tmp_path, task, key, hint):
+    path = tmp_path / "exp.yaml"
+    path.write_text(f"robot: hrp2_standin\ndt: 0.01\nsteps: 3\nlevels:\n  - tasks:\n      - {task}\n")
+    with pytest.raises(InputFileError) as info:
+        build_experiment(load_experiment(path)).close()
+    assert info.value.key == key and hint in info.value.message

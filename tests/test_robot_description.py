@@ -34,9 +34,10 @@ def test_shipped_description_names_the_paper_frames():
 @pytest.mark.parametrize(("text", "message"), [
     ("urdf: missing.urdf\n", r"urdf: no such file"),
     ("name: x\n", r"urdf: missing required key"),
-    ("urdf: r.urdf\nbase: flying\n", r"base: expected one of floating, fixed, got 'flying'"),
+    ("urdf: r.urdf\nbase: flying\n", r"base: did you mean 'floating'\? expected one of floating, fixed, got 'flying'"),
     ("urdf: r.urdf\nframes: {hand: {link: L, xyz: [0, 0]}}\n", r"frames.hand.xyz: expected a list of 3 numbers"),
-    ("urdf: r.urdf\nframes: {hand: {lnk: L}}\n", r"frames.hand.lnk: unknown key; valid keys: link, rpy, xyz"),
+    ("urdf: r.urdf\nframes: {hand: {lnk: L}}\n",
+     r"frames.hand.lnk: unknown key; did you mean 'link'\? valid keys: link, rpy, xyz"),
     ("urdf: r.urdf\nsoles: {foot: [[0, 0], [1, 0], [0, 1]]}\n", r"soles.foot: no frame named 'foot'"),
     ("urdf: r.urdf\ncollision_pairs: [[a, b, c]]\n", r"collision_pairs\[0\]: expected a pair"),
     ("urdf: r.urdf\nhalf_sitting: {J0: fast}\n", r"half_sitting.J0: expected a number, got 'fast'"),

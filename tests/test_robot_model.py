@@ -154,7 +154,7 @@ def test_manipulator_jacobians_equal_finite_differences(manipulator):
 
 
 @pytest.mark.parametrize(("call", "expected"), [
-    (lambda m: m.frame_pose("r_hnad"), r"unknown frame 'r_hnad'; valid frames: .*r_hand"),
+    (lambda m: m.frame_pose("r_hnad"), r"unknown frame 'r_hnad'; did you mean 'r_hand'\? valid frames: .*r_hand"),
     (lambda m: m.link_pose("ARM"), r"unknown link 'ARM'; valid links: .*RARM_LINK5"),
     (lambda m: m.joint_index("KNEE"), r"unknown joint 'KNEE'; valid joints: .*RLEG_JOINT3"),
     (lambda m: m.update(np.zeros(33)), r"shape \(33,\); hrp2_standin expects \(34,\)"),

@@ -301,3 +301,9 @@ def test_stream_sends_no_frame_built_from_a_non_finite_value(tmp_path):
     out = _cli("stream", path, "--fast", "--interface", "virtual", "--log", log)
     assert out.returncode == 2 and "not a finite number" in out.stderr, out.stderr
     assert not log.exists() or log.read_text() == ""
+
+
+def test_an_ended_run_keeps_no_heartbeat(tmp_path):
+    writer = _write(tmp_path, 5)
+    assert RunFolder.open(writer.path).status == "completed"
+    assert not (writer.path / "heartbeat").exists()

@@ -73,7 +73,7 @@ U8, U16, U32, I8, I32 = 0x0005, 0x0006, 0x0007, 0x0002, 0x0004
 
 
 def eds_text(robot: str, drives: list[JointDrive], dt: float, velocity_offset: bool = False,
-             heartbeat_ms: int = HEARTBEAT_MS) -> str:
+             heartbeat_ms: int = HEARTBEAT_MS, file_name: str | None = None) -> str:
     """The EDS of the robot's drives; ``dt`` [s] is the default interpolation period (0x60C2);
     ``velocity_offset`` maps 0x60B1 after the target in RPDO1 (the master then sends qdot too);
     ``heartbeat_ms`` is the producer heartbeat time 0x1017, which the master configures and
@@ -84,7 +84,8 @@ def eds_text(robot: str, drives: list[JointDrive], dt: float, velocity_offset: b
     value = int(round(dt / 10**exponent))
     if not 0 < value <= 255:
         raise ValueError(f"interpolation period {dt} s does not fit 0x60C2 (value <= 255 x 10^{exponent} s)")
-    lines = ["[FileInfo]", f"FileName={robot}.eds", "FileVersion=1", "FileRevision=0", "EDSVersion=4.0",
+    name = file_name or f"{robot}.eds"
+    lines = ["[FileInfo]", f"FileName={name}", "FileVersion=1", "FileRevision=0", "EDSVersion=4.0",
              f"Description=CiA 402 drives of {robot} in cyclic synchronous position mode (hqpbench)",
              "CreatedBy=hqpbench", "", "[DeviceInfo]", "VendorName=hqpbench", "ProductName=hqpbench CSP drive",
              "BaudRate_1000=1", "SimpleBootUpSlave=1", "Granularity=8", "NrOfRXPDO=1", "NrOfTXPDO=1",

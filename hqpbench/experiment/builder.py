@@ -97,16 +97,33 @@ def make_task(spec: TaskSpec, model: RobotModel, world: CollisionWorld) -> Task:
     raise AssertionError(spec.type)
 
 
+def _holding(params: dict, name) -> str:
+    """The key path inside a task's parameters that holds ``name`` ('' if none does)."""
+    for key, value in params.items():
+        if value == name:
+            return f".{key}"
+        if isinstance(value, (list, tuple)):
+            for i, item in enumerate(value):
+                if item == name:
+                    return f".{key}[{i}]"
+                if isinstance(item, (list, tuple)) and name in item:
+                    return f".{key}[{i}][{list(item).index(name)}]"
+    return ""
+
+
 @contextlib.contextmanager
-def _at_key(path: str, key: str):
-    """A robot or task error becomes an InputFileError naming the file and the key path; an
-    InputFileError (e.g. from the robot's own description file) passes unchanged."""
+def _at_key(path: str, key: str, params: dict | None = None):
+    """A robot or task error becomes an InputFileError naming the file and the key path (down to
+    the task's key that holds an unknown name); an InputFileError (e.g. from the robot's own
+    description file) passes unchanged."""
     try:
         yield
     except InputFileError:
         raise
     except HQPBenchError as exc:
-        raise InputFileError(path, key, str(exc)) from None
+        unknown = getattr(exc, "unknown", None)
+        where = key + (_holding(params, unknown) if params and unknown is not None else "")
+        raise InputFileError(path, where, str(exc)) from None
 
 
 def _check_initial_distances(task: CollisionTask, path: str, key: str) -> None:
@@ -145,7 +162,7 @@ def build_experiment(config: ExperimentConfig, cache=None) -> Experiment:
         for level in config.levels:
             tasks = []
             for spec in level.tasks:
-                with _at_key(path, spec.key):
+                with _at_key(path, spec.key, spec.params):
                     tasks.append(make_task(spec, model, world))
             levels.append(TaskLevel(level.name, tasks, level.rho))
         for level in config.levels:

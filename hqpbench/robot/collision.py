@@ -160,11 +160,18 @@ class CollisionWorld:
             name = self.resolve(name)
             row = self.model.link_row(name)
             if not self.has_geometry(name):
-                raise RobotModelError(f"link {name!r} has no collision geometry; names with geometry: "
+                exc = RobotModelError(f"link {name!r} has no collision geometry; names with geometry: "
                                       f"{', '.join(self.geometry_names())}")
+                exc.unknown = name
+                raise exc
             return self.model.body, row - 1, row
-        raise RobotModelError(f"unknown link or obstacle {name!r}; valid names: "
+        from ..yamlio import did_you_mean
+
+        valid = self.geometry_names() + self.obstacle_names
+        exc = RobotModelError(f"unknown link or obstacle {name!r}; {did_you_mean(name, valid)}valid names: "
                               f"{', '.join(self.model.link_names + self.obstacle_names)}")
+        exc.unknown = name
+        raise exc
 
     def compile_pairs(self, pairs) -> tuple[tuple, ...]:
         """Check names once and resolve them to PyBullet ids: (body, link, row, body, link, row, swap)."""

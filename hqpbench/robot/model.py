@@ -57,7 +57,12 @@ def quaternions_to_matrices(quats: np.ndarray) -> np.ndarray:
 
 
 def _names_error(kind: str, name: str, valid) -> RobotModelError:
-    return RobotModelError(f"unknown {kind} {name!r}; valid {kind}s: {', '.join(valid)}")
+    from ..yamlio import did_you_mean
+
+    exc = RobotModelError(f"unknown {kind} {name!r}; {did_you_mean(str(name), valid)}valid {kind}s: "
+                          f"{', '.join(valid)}")
+    exc.unknown = name  # the experiment builder names the key that holds it
+    return exc
 
 
 class RobotModel:

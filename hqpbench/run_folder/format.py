@@ -14,7 +14,7 @@ Layout::
       scene.json      what readers draw without the robot: every collision shape (link, type,
                       dimensions, mesh file), the obstacles, the targets, the gaze and the
                       vision field, the frames whose poses are recorded
-      heartbeat       touched at every flush while the run is going
+      heartbeat       touched at every flush while the run is going; removed when it ends
       series/*.bin    the streams, appended while the run goes (below)
       q.csv qdot.csv tasks.csv margins.csv levels.csv timing.csv
                       the same numbers as CSV, for people and spreadsheets (shortest exact text),

@@ -286,6 +286,9 @@ class RunWriter:
             except OSError as exc:
                 log.error("%s: the final manifest could not be written (%s); readers will call the run crashed",
                           self.path, exc)
+            else:  # an ended run needs no liveness sign (readers look at it only while "running")
+                with contextlib.suppress(OSError):
+                    (self.path / "heartbeat").unlink()
             self.finished = True
         return deferred.received
 
