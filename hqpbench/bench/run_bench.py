@@ -180,14 +180,16 @@ def as_json(experiment: str, results: dict[str, dict]) -> dict:
 
 
 def format_report(experiment: str, results: dict[str, dict]) -> str:
-    lines = [f"per-step cost of {experiment}, medians and 95th percentiles [ms]",
-             f"  {'backend':<8}{'steps':>6}" + "".join(f"{p + ' med':>14}{'p95':>8}" for p in PARTS)]
-    for backend, r in _backends(results).items():
-        row = f"  {backend:<8}{r['steps']:>6}"
-        for part in PARTS:
-            values = r["timing"][part] * 1e3
-            row += f"{np.median(values):>14.3f}{np.percentile(values, 95):>8.3f}"
-        lines.append(row)
+    from .table import render
+
+    backends = _backends(results)
+    headers = ["part of a step"] + [h for b in backends for h in (f"{b} median [ms]", f"{b} p95 [ms]")]
+    rows = [[part, *[s for r in backends.values()
+                     for s in (np.median(r["timing"][part]) * 1e3, np.percentile(r["timing"][part], 95) * 1e3)]]
+            for part in PARTS]
+    steps = ", ".join(f"{b} {r['steps']}" for b, r in backends.items())
+    lines = [f"per-step cost of {experiment} (steps: {steps}), medians and 95th percentiles",
+             render(headers, rows, ["s"] + [".3f"] * (2 * len(backends)))]
     for backend, r in _backends(results).items():
         lines.append(f"  {backend}: recording (margins, poses, appending to the run folder) takes "
                      f"{100 * record_share(r):.1f} % of a step (median; target < 5 % with direct)")
@@ -199,8 +201,9 @@ def format_report(experiment: str, results: dict[str, dict]) -> str:
         ms = np.median(daqp["timing"]["solve"]) * 1e3
         lines.append(f"  DAQP's hierarchical solve of the same steps' stacks: {ms:.3f} ms median")
         for backend, r in _backends(results).items():
+            target = "   (target <= 4x)" if backend == "direct" else ""
             lines.append(f"  {backend} total step / DAQP hierarchical solve: "
-                         f"{np.median(r['timing']['total']) * 1e3 / ms:.1f}x   (target <= 4x for direct)")
+                         f"{np.median(r['timing']['total']) * 1e3 / ms:.1f}x{target}")
         if "pybullet" in results:
             calls = np.median(results["pybullet"]["timing"]["calls"]) * 1e3
             lines.append(f"  PyBullet's own calls in a step ({', '.join(PYBULLET_STEP_CALLS)}): {calls:.3f} ms "

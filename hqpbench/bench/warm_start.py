@@ -76,19 +76,19 @@ def run(steps: int = 40, every: int = 1, random_count: int = 200) -> dict:
 
 
 def format_report(result: dict) -> str:
+    from .table import render
+
+    headers = ["configuration", "source", "stacks", "failed", "worst |dx|", "worst dvalue", "no interior",
+               "|dx| there", "dvalue there", "rows differ", "of rows"]
+    rows = [[r["config"], r["source"], r["stacks"], r["failed"], r["worst_dx"], r["worst_dvalue"],
+             r["differ_no_interior"], r["worst_dx_no_interior"], r["worst_dvalue_no_interior"],
+             r["rows_reported_differently"], r["rows"]] for r in result["rows"]]
     lines = [f"warm start against a reset solver, {describe(result['machine'])}",
-             f"  {'configuration':<16}{'source':<14}{'stacks':>8}{'failed':>8}{'worst |dx|':>12}"
-             f"{'worst dvalue':>14}{'no interior':>13}{'|dx| there':>12}{'dvalue there':>14}"
-             f"{'rows differ':>13}{'of rows':>10}"]
-    for row in result["rows"]:
-        lines.append(f"  {row['config']:<16}{row['source']:<14}{row['stacks']:>8}{row['failed']:>8}"
-                     f"{row['worst_dx']:>12.1e}{row['worst_dvalue']:>14.1e}{row['differ_no_interior']:>13}"
-                     f"{row['worst_dx_no_interior']:>12.1e}{row['worst_dvalue_no_interior']:>14.1e}"
-                     f"{row['rows_reported_differently']:>13}{row['rows']:>10}")
-    lines.append("  dvalue: |value_warm - value_cold| / max(1, |value_cold|); no interior: stacks whose answers differ "
-                 f"by more than {DIFFER:g} in x and where a level is solved in a set without interior "
-                 f"(reference.interior_margin < {NO_INTERIOR:g}), counted apart; rows differ: inequality rows "
-                 "violated in one answer and not in the other (threshold 1e-7 max(1, |d|))")
+             render(headers, rows, ["s", "s", "d", "d", ".1e", ".1e", "d", ".1e", ".1e", "d", "d"]),
+             "  dvalue: |value_warm - value_cold| / max(1, |value_cold|); no interior: stacks whose answers differ "
+             f"by more than {DIFFER:g} in x and where a level is solved in a set without interior "
+             f"(reference.interior_margin < {NO_INTERIOR:g}), counted apart; rows differ: inequality rows "
+             "violated in one answer and not in the other (threshold 1e-7 max(1, |d|))"]
     return "\n".join(lines)
 
 
