@@ -324,13 +324,21 @@ def _formats(text: str) -> tuple[str, ...]:
 @click.option("--illustrations", is_flag=True, help="Also draw Fig. 1, 3 and 4 from solved 2-D stacks.")
 def plot(run_dirs: tuple[str, ...], out_dir: str | None, fmt: str, illustrations: bool) -> None:
     """Regenerate the figures of stored RUN_DIRS (never re-simulates), beside the first run
-    by default (hqpbench paper writes the repository's plots/)."""
+    by default (hqpbench paper writes the repository's plots/). A sweep or tuning folder:
+    each completed variant's figures in a subfolder named after the variant."""
     from .plots.figures import plot_illustrations, plot_runs
+    from .run_folder import expand_studies, study_kind
 
     formats = _formats(fmt)
     if out_dir is None:  # never ./plots: in a checkout that is the paper's committed figures
         out_dir = str(Path(run_dirs[0]) / "figures")
-    written = plot_runs(run_dirs, out_dir, formats, report=lambda text: click.echo(text, err=True))
+    report = lambda text: click.echo(text, err=True)  # noqa: E731
+    written = []
+    if any(study_kind(Path(p)) for p in run_dirs):  # variants share their run's name: one folder each
+        for run in expand_studies(run_dirs):
+            written += plot_runs([str(run)], str(Path(out_dir) / run.parent.name), formats, report=report)
+    else:
+        written = plot_runs(run_dirs, out_dir, formats, report=report)
     if illustrations:
         from .illustrations import compute
 
@@ -363,12 +371,31 @@ def view(run_dirs: tuple[str, ...], output: str | None, max_frames: int) -> None
 @click.option("--gif", is_flag=True, help="A small looping GIF (half size, 10 fps) instead of an MP4.")
 @click.option("--quiet", is_flag=True, help="No progress line.")
 def video(run_dirs: tuple[str, ...], output: str | None, fps: float, gif: bool, quiet: bool) -> None:
-    """Render RUN_DIRS side by side to a video from their stored poses (never re-simulates)."""
+    """Render RUN_DIRS side by side to a video from their stored poses (never re-simulates); a
+    sweep or tuning folder stands for its completed variants (at most 4 side by side)."""
+    import time
+
+    from .run_folder import expand_studies, study_kind
     from .view.video import write_video
 
-    def progress(done: int, total: int) -> None:
-        if not quiet and (done == total or done % 25 == 0):
-            click.echo(f"\rframe {done}/{total}", err=True, nl=done == total)
+    expanded = expand_studies(run_dirs)
+    if len(expanded) > 4 and any(study_kind(Path(p)) for p in run_dirs):
+        raise InputFileError(run_dirs[0], None, f"{len(expanded)} completed variants; a video shows at most 4 side "
+                             "by side: pass the variants' run folders (`hqpbench runs FOLDER` lists them) or use "
+                             "`hqpbench view FOLDER`")
+    run_dirs = tuple(map(str, expanded))
+    tty = sys.stderr.isatty()
+    shown = {"at": time.monotonic()}
+
+    def progress(done: int, total: int) -> None:  # a live line on a terminal, a line every 5 s in a log
+        if quiet:
+            return
+        if tty:
+            if done == total or done % 25 == 0:
+                click.echo(f"\rframe {done}/{total}", err=True, nl=done == total)
+        elif done == total or time.monotonic() - shown["at"] >= 5.0:
+            shown["at"] = time.monotonic()
+            click.echo(f"frame {done}/{total}", err=True)
 
     path = write_video(run_dirs, output, fps=fps, gif=gif, progress=progress)
     click.echo(f"{path} ({path.stat().st_size / 1e6:.2f} MB)")
@@ -626,27 +653,34 @@ def eds(robot: str, dt: float, output: str | None, velocity_offset: bool, heartb
 
 @cli.command()
 @click.argument("directory", type=click.Path(file_okay=False), default="runs")
+@click.option("--variants", is_flag=True, help="Also list the variants' run folders of every sweep and tuning.")
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
-def runs(directory: str, as_json: bool) -> None:
-    """List the run folders in DIRECTORY: name, status (crashed: its writer died), steps, duration."""
-    from .run_folder import list_runs
+def runs(directory: str, variants: bool, as_json: bool) -> None:
+    """List the run folders in DIRECTORY: name, status (crashed: its writer died), steps, duration;
+    sweep and tuning folders as such (given one, its variants)."""
+    from .bench.table import render
+    from .run_folder import list_runs, study_kind
 
-    entries = list_runs(directory)
+    entries = list_runs(directory, variants=variants)
     if as_json:
         click.echo(json.dumps([e.as_dict() for e in entries], indent=2))
         return
     if not entries:
         click.echo(f"no run folders in {directory}")
         return
-    click.echo(f"{'run folder':<52} {'status':<12} {'steps':>8} {'duration':>10} {'version':>8}  started")
+    rows = []
     for e in entries:
-        steps = "" if e.steps is None else str(e.steps)
+        path = Path(e.path)
+        variant = e.kind == "run" and study_kind(path.parent.parent.parent) is not None  # STUDY/runs/VARIANT/RUN
+        name = f"  {path.parent.name}/{path.name}" if variant else path.name
+        size = f"{e.variants} variants" if e.kind != "run" else ("" if e.steps is None else str(e.steps))
         duration = "" if e.duration is None else f"{e.duration:.2f} s"
         version = "" if e.hqpbench_version is None else f"{e.hqpbench_version}/{e.format_version}"
-        click.echo(f"{Path(e.path).name[:52]:<52} {e.status:<12} {steps:>8} {duration:>10} {version:>8}  "
-                   f"{e.started or ''}")
+        rows.append([name, e.kind, e.status, size, duration, version, e.started or ""])
         if e.status == "unreadable" and e.problem:
-            click.echo(f"  {e.problem}")
+            rows.append([f"  {e.problem}", "", "", "", "", "", ""])
+    click.echo(render(["folder", "kind", "status", "steps", "duration", "version", "started"], rows,
+                      ["s"] * 7, indent=""))
 
 
 _STUDY_OPTIONS = [

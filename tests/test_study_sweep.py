@@ -200,3 +200,26 @@ def test_a_shipped_sweep_shrinks_from_the_command_line(tmp_path):
     assert recorded["samples"] == 3 and recorded["set"]["steps"] == 30
     for row in rows:
         assert RunFolder.open(folder / row["run"]).steps == 30
+
+
+def test_sweep_folders_are_read_by_runs_plot_view_and_video(tmp_path):
+    out = _cli("sweep", "sweep_scenario2", "--set", "steps=20", "--samples", "2", "-o", str(tmp_path / "sweeps"),
+               "--quiet", "--workers", "1")
+    assert out.returncode == 0, out.stderr
+    (folder,) = (tmp_path / "sweeps").iterdir()
+    variants = sorted(p.parent for p in folder.glob("runs/*/*/manifest.json"))
+    assert len(variants) == 2
+    listing = json.loads(_cli("runs", str(tmp_path / "sweeps"), "--json").stdout)
+    assert [(e["kind"], e["status"], e["variants"]) for e in listing] == [("sweep", "completed", 2)]
+    for where in (folder, folder / "runs"):  # the study itself, and its runs/ folder
+        entries = json.loads(_cli("runs", str(where), "--json").stdout)
+        assert sorted(e["path"] for e in entries if e["kind"] == "run") == sorted(map(str, variants))
+        assert all(e["status"] == "completed" for e in entries)
+    plotted = _cli("plot", str(folder), "--format", "png", "-o", str(tmp_path / "figs"))
+    assert plotted.returncode == 0, plotted.stderr
+    for run in variants:  # every completed variant's overview, in a folder of its own
+        assert (tmp_path / "figs" / run.parent.name / f"overview_{RunFolder.open(run).name}.png").is_file()
+    video = _cli("video", str(folder), "--gif", "-o", str(tmp_path / "v.gif"), "--quiet")
+    assert video.returncode == 0 and (tmp_path / "v.gif").is_file(), video.stderr
+    page = _cli("view", str(folder), "-o", str(tmp_path / "v.html"))
+    assert page.returncode == 0 and (tmp_path / "v.html").is_file(), page.stderr

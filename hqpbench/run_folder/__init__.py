@@ -6,7 +6,7 @@ read with ``RunFolder``, without importing the loop.
 """
 
 from .format import FORMAT_VERSION, StreamSpec, stacks_spec, stream_specs
-from .listing import RunEntry, list_runs
+from .listing import RunEntry, expand_studies, list_runs, study_kind, variant_runs
 from .reader import RunFolder, Series, read_csv
 from .summary import summarize
 from .writer import DiskFullError, RunWriter, csv_bytes, new_run_dir, now, write_json, write_yaml
@@ -21,6 +21,9 @@ __all__ = [
     "StreamSpec",
     "csv_bytes",
     "list_runs",
+    "expand_studies",
+    "study_kind",
+    "variant_runs",
     "new_run_dir",
     "now",
     "read_csv",

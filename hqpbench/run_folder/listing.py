@@ -1,7 +1,13 @@
-"""``hqpbench runs``: the run folders under a directory, one line each."""
+"""``hqpbench runs``: the run folders under a directory, one line each; a sweep or tuning
+folder as such (kind, variants, status), and its variants' run folders on request.
+
+A study folder (``hqpbench sweep`` / ``tune``) has a manifest.json with ``kind`` sweep or tune
+and its variants' run folders one level deeper than a run's: ``STUDY/runs/<variant>/<run>``.
+"""
 
 from __future__ import annotations
 
+import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -20,21 +26,84 @@ class RunEntry:
     hqpbench_version: str | None
     format_version: int | None
     problem: str | None = None
+    kind: str = "run"  # run, sweep or tune
+    variants: int | None = None  # a study's variant run folders
 
     def as_dict(self) -> dict:
         return asdict(self)
 
 
-def list_runs(directory: str | Path) -> list[RunEntry]:
+STUDY_KINDS = ("sweep", "tune")
+
+
+def study_kind(path: Path) -> str | None:
+    """'sweep' or 'tune' for a study folder, else None (a run folder, or no folder)."""
+    try:
+        manifest = json.loads((Path(path) / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return None
+    kind = manifest.get("kind") if isinstance(manifest, dict) else None
+    return kind if kind in STUDY_KINDS else None
+
+
+def variant_runs(study: Path) -> list[Path]:
+    """The run folders of a study's variants, in variant order."""
+    return sorted(p.parent for p in (Path(study) / "runs").glob("*/*/manifest.json"))
+
+
+def _study_entry(path: Path, kind: str) -> RunEntry:
+    manifest = json.loads((path / "manifest.json").read_text())
+    return RunEntry(str(path), str(manifest.get("name", path.name)), str(manifest.get("status", "unknown")), None,
+                    None, manifest.get("started"), manifest.get("hqpbench_version"), manifest.get("study_format"),
+                    kind=kind, variants=len(variant_runs(path)))
+
+
+def expand_studies(paths) -> list[Path]:
+    """Run folders for commands that read runs: a study folder stands for its completed
+    variants' run folders (in order), any other path for itself."""
+    out = []
+    for path in map(Path, paths):
+        if study_kind(path) is None:
+            out.append(path)
+            continue
+        runs = [p for p in variant_runs(path) if _status(p) == "completed"]
+        if not runs:
+            raise RunFolderError(f"{path}: a {study_kind(path)} folder with no completed variant; "
+                                 f"`hqpbench runs {path}` lists its variants")
+        out += runs
+    return out
+
+
+def _status(path: Path) -> str | None:
+    try:
+        return json.loads((path / "manifest.json").read_text()).get("status")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def list_runs(directory: str | Path, variants: bool = False) -> list[RunEntry]:
     """Every folder directly under ``directory`` (or ``directory`` itself) holding a manifest.json,
-    oldest first; an unreadable one is listed with its problem instead of stopping the listing."""
+    oldest first; an unreadable one is listed with its problem instead of stopping the listing.
+    A study folder is listed as such, followed by its variants' run folders when ``variants``
+    (or when ``directory`` is the study itself); a study's ``runs/`` folder lists its variants."""
     directory = Path(directory)
     if not directory.is_dir():
         raise RunFolderError(f"{directory}: no such directory")
-    candidates = [directory] if (directory / "manifest.json").is_file() else sorted(
-        p for p in directory.iterdir() if p.is_dir() and (p / "manifest.json").is_file())
+    if (directory / "manifest.json").is_file():
+        candidates = [directory]
+        variants = variants or study_kind(directory) is not None
+    elif study_kind(directory.parent) is not None and directory.name == "runs":
+        candidates = variant_runs(directory.parent)
+    else:
+        candidates = sorted(p for p in directory.iterdir() if p.is_dir() and (p / "manifest.json").is_file())
     entries = []
     for path in candidates:
+        kind = study_kind(path)
+        if kind is not None:
+            entries.append(_study_entry(path, kind))
+            if variants:
+                entries += list_runs(path / "runs") if (path / "runs").is_dir() else []
+            continue
         try:
             run = RunFolder.open(path, verify=False)
         except RunFolderError as exc:
