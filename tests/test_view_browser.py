@@ -229,3 +229,24 @@ def test_a_sweep_page_lists_its_rows_and_opens_a_rows_run(browser, tmp_path):
         assert page.errors == [] and page.refused == []
     finally:
         page.close()
+
+
+def test_without_webgl_the_page_says_so_and_the_plots_still_work(browser, runs, tmp_path):
+    """Chromium started with WebGL off: the 3D pane explains itself (it was white, the error box
+    empty) and the plots, scrubber and time still work."""
+    page_path = write_view([runs["prioritized"]], tmp_path / "view.html")
+    no_webgl = browser.browser_type.launch(executable_path=_chromium(),
+                                           args=[*CHROMIUM_ARGS, "--disable-webgl", "--disable-3d-apis"])
+    try:
+        page = Page(no_webgl, page_path)
+        page.ready()
+        message = page.page.locator("#error").text_content()
+        assert "3D view unavailable" in message and "WebGL" in message
+        assert page.page.locator("#stage").text_content().startswith("3D view unavailable")
+        assert page.page.locator(".plot").count() >= 2  # the plots are drawn
+        page.scrub(0.1)
+        assert page.time() == pytest.approx(0.1, abs=0.011)
+        assert not [e for e in page.errors if "WebGL" not in e], page.errors
+        page.close()
+    finally:
+        no_webgl.close()

@@ -309,7 +309,20 @@ class Viewer {
     this.canvas = document.createElement("canvas");
     this.canvas.id = "scene";
     holder.appendChild(this.canvas);
-    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: true, preserveDrawingBuffer: true });
+    try {
+      this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: true, preserveDrawingBuffer: true });
+    } catch (err) {
+      // no WebGL (a browser started with --disable-gpu and no software fallback, a remote session):
+      // say so where the 3D view would be, and keep the plots, the scrubber and the table working
+      this.renderer = null;
+      this.canvas.remove();
+      const note = `3D view unavailable: this browser gives the page no WebGL (${String(err.message || err)}). ` +
+        "The plots below work; enable hardware acceleration or WebGL, or watch `hqpbench video` instead.";
+      document.getElementById("error").textContent = note;
+      holder.classList.add("no-webgl");
+      holder.textContent = note;
+      return;
+    }
     this.renderer.setPixelRatio(window.devicePixelRatio || 1);
     this.renderer.setScissorTest(true);
     const box = new THREE.Box3();
@@ -339,6 +352,7 @@ class Viewer {
   }
 
   resize() {
+    if (!this.renderer) return;
     const holder = document.getElementById("stage");
     const w = holder.clientWidth, h = holder.clientHeight;
     this.renderer.setSize(w, h, false);
@@ -478,6 +492,7 @@ class Viewer {
   }
 
   render() {
+    if (!this.renderer) { this.dirty = false; return; }
     const size = this.renderer.getSize(new THREE.Vector2());
     const n = this.views.length, w = Math.floor(size.x / n);
     this.views.forEach((v, i) => {
