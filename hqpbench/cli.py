@@ -250,8 +250,9 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
     live = _live_stream(config, profile=profile, eds=eds, interface=interface, channel=channel, bitrate=bitrate,
                         fd=fd, dbc=dbc, log=log_file) if stream_can else None
     try:
-        with click.progressbar(length=config.steps, label=config.name, file=sys.stderr,
-                               item_show_func=_residual_text, hidden=quiet) as bar:
+        from .progress import Progress
+
+        with Progress(config.steps, config.name, _residual_text, hidden=quiet) as bar:
             def on_step(info):
                 if live is not None:
                     live(info)
@@ -725,8 +726,10 @@ def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: 
     else:
         spec = load_tune(experiment_path(file), overrides, trials=count)
     total = len(spec.variants) if kind == "sweep" else spec.trials
-    with click.progressbar(length=total, label=f"{kind} {spec.name}", file=sys.stderr, hidden=quiet,
-                           item_show_func=_progress_text, show_eta=True) as bar:
+    from .progress import Progress
+
+    unit = "variants" if kind == "sweep" else "trials"
+    with Progress(total, f"{kind} {spec.name}", _progress_text, hidden=quiet, unit=unit) as bar:
         state = {"shown": 0}
 
         def on_progress(item):
