@@ -223,3 +223,30 @@ def test_sweep_folders_are_read_by_runs_plot_view_and_video(tmp_path):
     assert video.returncode == 0 and (tmp_path / "v.gif").is_file(), video.stderr
     page = _cli("view", str(folder), "-o", str(tmp_path / "v.html"))
     assert page.returncode == 0 and (tmp_path / "v.html").is_file(), page.stderr
+
+
+def test_one_writer_per_sweep_folder(tmp_path):
+    """A second writer of a folder being written is refused in one line naming the holder, exit 2
+    (two resumes together used to run every remaining variant twice); a kill -9 of the holder
+    releases the folder, and the resume then completes every variant exactly once."""
+    path = sweep_file(tmp_path, steps=3000, gains=(0.3, 0.4, 0.5), rhos=(0.1,))
+    proc = subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "sweep", str(path), "--workers", "1", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out_dir = tmp_path / "out"
+    deadline = time.monotonic() + 120
+    while not list(out_dir.glob("*/runs/*/*/heartbeat")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    (folder,) = out_dir.iterdir()
+    second = _cli("sweep", str(path), "--resume", str(folder), "--quiet")
+    assert second.returncode == 2, second.stdout + second.stderr
+    assert f"another process writes this folder (pid {proc.pid} on" in second.stderr
+    assert len(second.stderr.strip().splitlines()) == 1
+    listing = _cli("runs", str(folder), "--json")  # readers still read it
+    assert listing.returncode == 0 and json.loads(listing.stdout)[0]["status"] == "running"
+    proc.kill()  # kill -9: the kernel drops the lock
+    proc.communicate(timeout=60)
+    again = _cli("sweep", str(path), "--resume", str(folder), "--quiet", "--workers", "1")
+    assert again.returncode == 0, again.stderr
+    rows = [json.loads(line) for line in (folder / "results.jsonl").read_text().splitlines()]
+    completed = [r["id"] for r in rows if r["status"] == "completed"]
+    assert sorted(completed) == sorted(set(completed)) and len(completed) == 3  # each variant once

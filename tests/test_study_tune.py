@@ -196,3 +196,24 @@ def test_a_shipped_tuning_shrinks_from_the_command_line(tmp_path):
     (folder,) = tmp_path.iterdir()
     study = optuna.load_study(study_name="tune_scenario2", storage=f"sqlite:///{folder / 'study.db'}")
     assert len(study.trials) == 2
+
+
+def test_one_writer_per_tuning_folder(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    path = _tune_file(tmp_path, "locked", set={"steps": 3000, "solver.backend": "direct"}, trials=4)
+    proc = subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "tune", str(path), "--workers", "1", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list((tmp_path / "out").glob("*/runs/*/*/heartbeat")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    try:
+        (folder,) = (tmp_path / "out").iterdir()
+        second = subprocess.run([sys.executable, "-m", "hqpbench.cli", "tune", str(path), "--resume", str(folder),
+                                 "--quiet"], capture_output=True, text=True, timeout=300)
+        assert second.returncode == 2 and f"another process writes this folder (pid {proc.pid} on" in second.stderr
+    finally:
+        proc.kill()
+        proc.communicate(timeout=60)

@@ -59,12 +59,60 @@ def _clean(value):
     return value
 
 
+LOCK_FILE = ".writer.lock"
+
+
+class WriterLock:
+    """One writer per study folder: an OS lock (flock) on ``.writer.lock``, which the kernel
+    releases when the process dies (a kill -9 leaves nothing to clean). The file names the
+    holder (pid, host, since) for the refusal message; readers never take it."""
+
+    def __init__(self, folder: Path):
+        import fcntl
+        import os
+        import socket
+
+        self.path = Path(folder) / LOCK_FILE
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            try:
+                holder = json.loads(self.path.read_text() or "{}")
+            except (OSError, ValueError):
+                holder = {}
+            os.close(self._fd)
+            self._fd = None
+            raise RunFolderError(f"{folder}: another process writes this folder (pid {holder.get('pid', '?')} on "
+                                 f"{holder.get('host', '?')}, since {holder.get('since', '?')}); wait for it or "
+                                 "stop it, then --resume") from None
+        info = json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "since": now()}).encode()
+        os.ftruncate(self._fd, 0)
+        os.pwrite(self._fd, info, 0)
+
+    def release(self) -> None:
+        import fcntl
+        import os
+
+        if self._fd is not None:
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+            os.close(self._fd)
+            self._fd = None
+
+
 class StudyFolder:
     def __init__(self, path: Path, manifest: dict):
         self.path, self.manifest = path, manifest
         self.rows: dict[str, dict] = {}  # id -> row (the last one recorded)
         self._last_table = 0.0
         self._log = None
+        self._lock: WriterLock | None = None
+
+    def release(self) -> None:
+        """Let another writer in (the end of a run_sweep or run_tune, whatever its outcome)."""
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
 
     # -- creating and reopening ------------------------------------------------------------------
     @classmethod
@@ -76,6 +124,7 @@ class StudyFolder:
                         file=str(Path(spec.path).resolve()), experiment=spec.experiment, engine=engine,
                         study_packages=package_versions(STUDY_PACKAGES), variants=total, counts={}, resumed=[])
         folder = cls(path, manifest)
+        folder._lock = WriterLock(path)
         (path / "runs").mkdir()
         write_yaml(path / f"{spec.kind}.yaml", spec.data)
         folder.write_manifest()
@@ -92,6 +141,8 @@ class StudyFolder:
             raise RunFolderError(f"{path}: not a {spec.kind} folder (its manifest says kind "
                                  f"{manifest.get('kind') if isinstance(manifest, dict) else None!r})")
         folder = cls(path, manifest)
+        folder._lock = WriterLock(path)  # before anything is changed: a second writer is refused here
+        manifest = folder.manifest = json.loads((path / "manifest.json").read_text())  # as the holder left it
         folder._cut_partial_line()
         folder.rows = folder.read_rows()
         manifest.setdefault("resumed", []).append({"at": now(), "engine": engine, "command": command})

@@ -41,6 +41,7 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
     own_engine = engine is None  # an engine given by the caller stays open (a benchmark reuses its pool)
     if own_engine:
         engine = make_engine(workers, scheduler)
+    folder = None
     try:
         folder = StudyFolder.reopen(resume, spec, engine.describe(), command) if resume is not None else \
             StudyFolder.create(spec, engine.describe(), command, len(variants), parent)
@@ -92,5 +93,7 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
             raise interrupt
         return SweepResult(folder.path, status, folder.counts(), skipped, made)
     finally:
+        if folder is not None:
+            folder.release()
         if own_engine:
             engine.close()

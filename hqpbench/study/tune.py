@@ -116,6 +116,7 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
     own_engine = engine is None  # an engine given by the caller stays open (a benchmark reuses its pool)
     if own_engine:
         engine = make_engine(workers, scheduler)
+    folder = None
     try:
         folder = StudyFolder.reopen(resume, spec, engine.describe(), command) if resume is not None else \
             StudyFolder.create(spec, engine.describe(), command, spec.trials, parent)
@@ -176,6 +177,8 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
             raise interrupt
         return TuneResult(folder.path, status, finished(), best, made)
     finally:
+        if folder is not None:
+            folder.release()
         if own_engine:
             engine.close()
 
