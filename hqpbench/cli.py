@@ -653,6 +653,19 @@ def eds(robot: str, dt: float, output: str | None, velocity_offset: bool, heartb
 
 
 @cli.command()
+@click.argument("run_dirs", nargs=-1, required=True, type=click.Path(file_okay=False))
+@click.option("--csv", "as_csv", is_flag=True, default=True, help="The CSV copies of the streams (the only form yet).")
+def export(run_dirs: tuple[str, ...], as_csv: bool) -> None:
+    """Write the CSV copies of RUN_DIRS' streams (a sweep's variants keep the streams only, store:
+    series); a sweep or tuning folder stands for its completed variants."""
+    from .run_folder import expand_studies, export_csv
+
+    for run in expand_studies(run_dirs):
+        for path in export_csv(run):
+            click.echo(str(path))
+
+
+@cli.command()
 @click.argument("directory", type=click.Path(file_okay=False), default="runs")
 @click.option("--variants", is_flag=True, help="Also list the variants' run folders of every sweep and tuning.")
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
@@ -696,6 +709,9 @@ _STUDY_OPTIONS = [
                  help="Run on this Dask scheduler instead of the local pool."),
     click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
                  help="Override a key of the base experiment for every variant (added to the file's set:)."),
+    click.option("--store", type=click.Choice(["full", "series", "metrics"]), default=None,
+                 help="What to keep of each variant (default: the file's store:, else series): full run folders, "
+                      "their streams without CSV copies, or the results row and summary only."),
     click.option("--quiet", is_flag=True, help="No progress bar."),
     click.option("--json", "as_json", is_flag=True, help="Print the result as JSON."),
 ]
@@ -714,7 +730,8 @@ def _progress_text(item) -> str:
     return f"done {item['done']}, failed {item['failed']}, left {left}"
 
 
-def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: bool, sets=(), count=None):
+def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: bool, sets=(), count=None,
+               store=None):
     from .experiment.shipped import experiment_path
     from .experiment.signals import exit_guard
     from .study import load_sweep, load_tune, run_sweep
@@ -722,9 +739,9 @@ def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: 
 
     overrides = _overrides(sets)
     if kind == "sweep":
-        spec = load_sweep(experiment_path(file), overrides, samples=count)
+        spec = load_sweep(experiment_path(file), overrides, samples=count, store=store)
     else:
-        spec = load_tune(experiment_path(file), overrides, trials=count)
+        spec = load_tune(experiment_path(file), overrides, trials=count, store=store)
     total = len(spec.variants) if kind == "sweep" else spec.trials
     from .progress import Progress
 
@@ -754,10 +771,10 @@ def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: 
 @_study_options
 @click.option("--samples", type=click.IntRange(1, 100_000), default=None,
               help="At most this many variants (a grid's first N; random and lhs draw N).")
-def sweep(sweep_file: str, parent, resume, workers, scheduler, sets, quiet: bool, as_json: bool,
+def sweep(sweep_file: str, parent, resume, workers, scheduler, sets, store, quiet: bool, as_json: bool,
           samples: int | None) -> None:
     """Run every variant of a sweep file: one run folder each, a results table, figures."""
-    spec, result = _run_study("sweep", sweep_file, parent, resume, workers, scheduler, quiet, sets, samples)
+    spec, result = _run_study("sweep", sweep_file, parent, resume, workers, scheduler, quiet, sets, samples, store)
     if as_json:
         click.echo(json.dumps({"folder": str(result.path), "status": result.status, "counts": result.counts,
                                "skipped": result.skipped, "figures": [str(p) for p in result.figures]}, indent=2))
@@ -775,10 +792,10 @@ def sweep(sweep_file: str, parent, resume, workers, scheduler, sets, quiet: bool
 @click.argument("tune_file", metavar="TUNE.yaml", type=click.Path(dir_okay=False))
 @_study_options
 @click.option("--trials", type=click.IntRange(1, 100_000), default=None, help="The trial budget (default: the file's).")
-def tune(tune_file: str, parent, resume, workers, scheduler, sets, quiet: bool, as_json: bool,
+def tune(tune_file: str, parent, resume, workers, scheduler, sets, store, quiet: bool, as_json: bool,
          trials: int | None) -> None:
     """Tune an experiment's parameters with Optuna: every trial a run folder; the best as experiment files."""
-    spec, result = _run_study("tune", tune_file, parent, resume, workers, scheduler, quiet, sets, trials)
+    spec, result = _run_study("tune", tune_file, parent, resume, workers, scheduler, quiet, sets, trials, store)
     if as_json:
         click.echo(json.dumps({"folder": str(result.path), "status": result.status, "trials": result.trials,
                                "best": result.best, "figures": [str(p) for p in result.figures]}, indent=2))

@@ -123,6 +123,7 @@ COMMANDS = {
     "eds": ["eds", "-o", "robot.eds"],
     "describe": ["describe", "pybullet_data:xarm/xarm6_robot.urdf", "--samples", "5", "-o", "xarm.yaml"],
     "runs": ["runs", "runs"],
+    "export": ["export", "{run}"],
     "plot": ["plot", "{run}", "-o", "figs", "--format", "png"],
     "view": ["view", "{run}", "-o", "view.html"],
     "video": ["video", "{run}", "-o", "run.gif", "--gif", "--quiet"],

@@ -250,3 +250,39 @@ def test_one_writer_per_sweep_folder(tmp_path):
     rows = [json.loads(line) for line in (folder / "results.jsonl").read_text().splitlines()]
     completed = [r["id"] for r in rows if r["status"] == "completed"]
     assert sorted(completed) == sorted(set(completed)) and len(completed) == 3  # each variant once
+
+
+def test_store_levels_keep_what_they_say_and_readers_follow(tmp_path):
+    """full: today's run folders; series: the streams without CSV copies (every reader works,
+    `export` writes CSVs equal to full's byte for byte); metrics: the results row, manifest and
+    summary only, the same metric values, listed by `runs`, refused by `plot` in one line."""
+    folders = {}
+    for store in ("full", "series", "metrics"):
+        (tmp_path / store).mkdir()
+        path = sweep_file(tmp_path / store, steps=30, gains=(0.3, 0.5), rhos=(0.1,))
+        out = _cli("sweep", str(path), "--store", store, "--workers", "1", "--quiet")
+        assert out.returncode == 0, out.stderr
+        (folders[store],) = (tmp_path / store / "out").iterdir()
+    runs = {store: sorted(p.parent for p in folder.glob("runs/*/*/manifest.json")) for store, folder in folders.items()}
+    assert all(len(r) == 2 for r in runs.values())
+    for run in runs["full"]:
+        assert (run / "q.csv").is_file() and (run / "series" / "q.bin").is_file()
+    for run in runs["series"]:
+        assert not list(run.glob("*.csv")) and (run / "series" / "q.bin").is_file()
+        RunFolder.open(run).verify()
+    exported = _cli("export", str(folders["series"]))
+    assert exported.returncode == 0, exported.stderr
+    for full, series in zip(runs["full"], runs["series"]):
+        for name in ("q", "qdot", "tasks", "margins", "levels"):  # timing is not deterministic
+            assert (series / f"{name}.csv").read_bytes() == (full / f"{name}.csv").read_bytes()
+        RunFolder.open(series).verify()  # the manifest now lists the CSVs too
+    for run in runs["metrics"]:
+        assert sorted(p.name for p in run.iterdir()) == ["config.yaml", "manifest.json", "overrides.yaml",
+                                                         "summary.json"]
+    metric_columns = ["reach", "gaze", "shaky", "steps"]  # study_files.METRICS
+    for a, b in zip(_table(folders["full"]), _table(folders["metrics"])):
+        assert [a[c] for c in metric_columns] == [b[c] for c in metric_columns]
+    listing = json.loads(_cli("runs", str(folders["metrics"]), "--json").stdout)
+    assert [e["status"] for e in listing if e["kind"] == "run"] == ["completed", "completed"]
+    refused = _cli("plot", str(folders["metrics"]))
+    assert refused.returncode == 2 and "store: metrics" in refused.stderr

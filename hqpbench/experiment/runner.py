@@ -116,9 +116,11 @@ def series_columns(config: ExperimentConfig) -> dict[str, list[str]]:
 
 def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, command: list[str] | None = None,
                    on_step: Callable[[StepInfo], None] | None = None, backend: str | None = None,
-                   record_stacks: bool = False, cache: RunCache | None = None) -> RunResult:
+                   record_stacks: bool = False, cache: RunCache | None = None, store: str = "full") -> RunResult:
     """Run an experiment and write its run folder; returns even when the run fails.
 
+    ``store``: ``full`` (the streams and their CSV copies) or ``series`` (the streams only: a
+    sweep's default; ``hqpbench export RUN`` writes the CSVs later).
     ``record_stacks`` also stores every step's levels (A, b, C, d), for studying the solver
     on real stacks (``RunFolder.stacks``). ``cache`` shares the loaded robot and the compiled
     solver with earlier runs of this process (same results; see ``RunCache``).
@@ -151,7 +153,7 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
                         actuated_joints=_actuated(exp.model))
         writer = rf.RunWriter.create(out_dir if out_dir is not None else config.output["dir"], config.name,
                                      manifest, config.data, [f"{k}={v!r}" for k, v in config.overrides],
-                                     _streams(exp, scene, record_stacks), scene.data)
+                                     _streams(exp, scene, record_stacks), scene.data, store=store)
         log.info("run folder %s", writer.path)
         rec = _Recorder(exp, writer, scene, record_stacks)
         status, error, interrupt = "completed", None, None

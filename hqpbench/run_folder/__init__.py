@@ -9,7 +9,17 @@ from .format import FORMAT_VERSION, StreamSpec, stacks_spec, stream_specs
 from .listing import RunEntry, expand_studies, list_runs, study_kind, variant_runs
 from .reader import RunFolder, Series, read_csv
 from .summary import summarize
-from .writer import DiskFullError, RunWriter, csv_bytes, new_run_dir, now, write_json, write_yaml
+from .writer import (
+    DiskFullError,
+    RunWriter,
+    csv_bytes,
+    export_csv,
+    keep_metrics_only,
+    new_run_dir,
+    now,
+    write_json,
+    write_yaml,
+)
 
 __all__ = [
     "FORMAT_VERSION",
@@ -17,6 +27,8 @@ __all__ = [
     "RunEntry",
     "RunFolder",
     "RunWriter",
+    "export_csv",
+    "keep_metrics_only",
     "Series",
     "StreamSpec",
     "csv_bytes",

@@ -66,19 +66,27 @@ def expand_studies(paths) -> list[Path]:
         if study_kind(path) is None:
             out.append(path)
             continue
-        runs = [p for p in variant_runs(path) if _status(p) == "completed"]
+        completed = [p for p in variant_runs(path) if _status(p) == "completed"]
+        runs = [p for p in completed if _manifest(p).get("store") != "metrics"]
         if not runs:
-            raise RunFolderError(f"{path}: a {study_kind(path)} folder with no completed variant; "
-                                 f"`hqpbench runs {path}` lists its variants")
+            why = "whose variants were kept with store: metrics (no steps to read)" if completed else \
+                "with no completed variant"
+            raise RunFolderError(f"{path}: a {study_kind(path)} folder {why}; `hqpbench runs {path}` lists its "
+                                 "variants")
         out += runs
     return out
 
 
-def _status(path: Path) -> str | None:
+def _manifest(path: Path) -> dict:
     try:
-        return json.loads((path / "manifest.json").read_text()).get("status")
-    except (OSError, ValueError, AttributeError):
-        return None
+        manifest = json.loads((path / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return manifest if isinstance(manifest, dict) else {}
+
+
+def _status(path: Path) -> str | None:
+    return _manifest(path).get("status")
 
 
 def list_runs(directory: str | Path, variants: bool = False) -> list[RunEntry]:
@@ -103,6 +111,14 @@ def list_runs(directory: str | Path, variants: bool = False) -> list[RunEntry]:
             entries.append(_study_entry(path, kind))
             if variants:
                 entries += list_runs(path / "runs") if (path / "runs").is_dir() else []
+            continue
+        manifest = _manifest(path)
+        if manifest.get("store") == "metrics":  # a study's variant reduced to its summary: listed from its manifest
+            steps, dt = manifest.get("steps_completed"), manifest.get("dt")
+            entries.append(RunEntry(str(path), str(manifest.get("name", path.name)), str(manifest.get("status")),
+                                    steps, steps * dt if isinstance(steps, int) and isinstance(dt, (int, float))
+                                    else None, manifest.get("started"), manifest.get("hqpbench_version"),
+                                    manifest.get("format_version"), "kept with store: metrics"))
             continue
         try:
             run = RunFolder.open(path, verify=False)

@@ -186,6 +186,10 @@ class RunFolder:
         if type(version) is not int or version not in READABLE_VERSIONS:
             raise RunFolderError(f"{path / 'manifest.json'}: run folder format {version!r}; this hqpbench reads "
                                  f"formats {', '.join(map(str, READABLE_VERSIONS))}")
+        if manifest.get("store") == "metrics":
+            raise RunFolderError(f"{path}: kept with store: metrics (its manifest, summary and configuration only; "
+                                 "its study's results row has the metrics): nothing to read the steps from; rerun "
+                                 "the study with store: series to keep them")
         if manifest.get("status") not in STATUSES:
             raise RunFolderError(f"{path / 'manifest.json'}: status {manifest.get('status')!r}; valid: "
                                  f"{', '.join(STATUSES)}")

@@ -138,8 +138,9 @@ class RunWriter:
     summary and the final manifest.
     """
 
-    def __init__(self, path: Path, manifest: dict, streams: dict[str, StreamSpec]):
+    def __init__(self, path: Path, manifest: dict, streams: dict[str, StreamSpec], exports: bool = True):
         self.path = path
+        self.exports = exports  # the CSV copies of the streams (store: full); hqpbench export writes them later
         self.manifest = manifest
         self.streams = streams
         self._files = {}
@@ -154,11 +155,15 @@ class RunWriter:
 
     @classmethod
     def create(cls, parent: str | Path, name: str, manifest: dict, config, overrides: list[str],
-               streams: dict[str, StreamSpec], scene: dict) -> RunWriter:
+               streams: dict[str, StreamSpec], scene: dict, store: str = "full") -> RunWriter:
+        """``store``: ``full`` (the streams and their CSV copies) or ``series`` (the streams only)."""
+        if store not in ("full", "series"):
+            raise ValueError(f"store {store!r}: a run writes full or series")
         path = new_run_dir(parent, name)
         manifest = dict(manifest, format_version=FORMAT_VERSION, pid=os.getpid(), host=socket.gethostname(),
-                        status="running", series={n: s.as_dict() for n, s in streams.items()}, files=None)
-        writer = cls(path, manifest, streams)
+                        status="running", series={n: s.as_dict() for n, s in streams.items()}, files=None,
+                        store=store)
+        writer = cls(path, manifest, streams, exports=store == "full")
         try:
             (path / "series").mkdir()
             write_yaml(path / "config.yaml", config)
@@ -267,7 +272,8 @@ class RunWriter:
             self.manifest["steps_completed"] = self.steps
             try:
                 run = RunFolder.open(self.path, verify=False)
-                self._write_exports(run)
+                if self.exports:
+                    self._write_exports(run)
                 self.summary = _finite(summary_of(run, status))
                 write_json(self.path / "summary.json", self.summary)
             except OSError as exc:
@@ -325,3 +331,48 @@ def _finite(value):
     if isinstance(value, float) and not np.isfinite(value):
         return None
     return value
+
+
+def export_csv(path: str | Path) -> list[Path]:
+    """Write the CSV copies of an ended run folder's streams (a ``store: series`` folder gets what
+    ``store: full`` would have written) and record them in its manifest; returns the files."""
+    from .reader import RunFolder
+
+    run = RunFolder.open(path)
+    if not run.ended:
+        raise RunFolderError(f"{run.path}: the run is {run.status}; export an ended run")
+    written = []
+    for name in CSV_EXPORTS:
+        series = run.series(name)
+        target = run.path / f"{name}.csv"
+        _replace(target, csv_bytes(series.header, series.data))
+        written.append(target)
+    manifest = dict(run.manifest)
+    files = dict(manifest.get("files") or {})
+    files.update({p.name: {"bytes": p.stat().st_size, "sha256": sha256_file(p)} for p in written})
+    manifest.update(files=files, store="full")
+    write_json(run.path / "manifest.json", manifest)
+    return written
+
+
+KEEP_FOR_METRICS = ("manifest.json", "summary.json", "config.yaml", "overrides.yaml")
+
+
+def keep_metrics_only(path: str | Path) -> None:
+    """Reduce an ended run folder to what ``store: metrics`` keeps: its manifest, summary and
+    configuration (the study's results row holds its metrics); the manifest says so, and
+    readers then refuse it in one line instead of failing on missing streams."""
+    import shutil
+
+    path = Path(path)
+    manifest = json.loads((path / "manifest.json").read_text())
+    for entry in path.iterdir():
+        if entry.name in KEEP_FOR_METRICS:
+            continue
+        if entry.is_dir():
+            shutil.rmtree(entry, ignore_errors=True)
+        else:
+            entry.unlink(missing_ok=True)
+    files = {k: v for k, v in (manifest.get("files") or {}).items() if k in KEEP_FOR_METRICS}
+    manifest.update(files=files, store="metrics")
+    write_json(path / "manifest.json", manifest)

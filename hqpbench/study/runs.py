@@ -15,7 +15,7 @@ log = logging.getLogger(__name__)
 def task_for(spec, index: int, values: dict, digest: str, folder, pack: bool, label: str = "v") -> VariantTask:
     vid = f"{label}{index:04d}-{digest[:8]}"
     return VariantTask(index, vid, spec.experiment, (*spec.fixed, *values.items()), str(folder.path / "runs"), pack,
-                       ("hqpbench", spec.kind, str(spec.path), vid), spec.metrics)
+                       ("hqpbench", spec.kind, str(spec.path), vid), spec.metrics, spec.store)
 
 
 def row_for(spec, outcome: dict, values: dict, digest: str, folder) -> dict:

@@ -19,7 +19,10 @@ from ..yamlio import Node, read_yaml, show
 from . import space
 from .metrics import Metric, metrics
 
-COMMON_KEYS = ("name", "description", "experiment", "set", "parameters", "metrics", "output", "engine")
+COMMON_KEYS = ("name", "description", "experiment", "set", "parameters", "metrics", "output", "engine", "store")
+#: what a study keeps of each variant: full (streams and CSV copies), series (the streams: every
+#: reader works, `hqpbench export` writes the CSVs), metrics (the results row and summary only)
+STORES = ("full", "series", "metrics")
 SWEEP_KEYS = (*COMMON_KEYS, "sample", "samples", "seed")
 TUNE_KEYS = (*COMMON_KEYS, "objectives", "constraints", "trials", "batch", "seed", "sampler", "start")
 SAMPLERS = ("tpe", "nsga2", "random")
@@ -72,6 +75,7 @@ class StudySpec:
     output_dir: str
     engine: Engine
     seed: int = 0
+    store: str = "series"
 
 
 @dataclass(frozen=True)
@@ -152,7 +156,8 @@ def _common(path: Path, kind: str, keys: tuple[str, ...], need_num: bool, edit=N
     common = dict(path=str(path), kind=kind, data=raw, name=root.get("name", path.stem).string(max_length=100),
                   description=root.get("description", "").string(), experiment=str(resolved), fixed=fixed,
                   parameters=params, metrics=found, output_dir=output, engine=_engine(root.get("engine")),
-                  seed=int(root.get("seed", 0).number(0, 2**32 - 1, integer=True)))
+                  seed=int(root.get("seed", 0).number(0, 2**32 - 1, integer=True)),
+                  store=root.get("store", "series").string(STORES))
     _check_experiment(root, common)
     return root, common
 
@@ -179,13 +184,13 @@ def _check_experiment(root: Node, common: dict) -> None:
     check_columns(common["metrics"], series_columns(config), root["metrics"])
 
 
-def load_sweep(path: str | Path, overrides=(), samples: int | None = None) -> SweepSpec:
+def load_sweep(path: str | Path, overrides=(), samples: int | None = None, store: str | None = None) -> SweepSpec:
     """A sweep file; ``overrides`` (``--set``) go to its base experiment, ``samples`` caps the
     variants (grid and zip: the first N in order; random and lhs: N drawn)."""
     path = Path(path)
 
     def edit(raw):
-        return shrunk(raw, overrides, samples=samples)
+        return shrunk(raw, overrides, samples=samples, store=store)
 
     raw = edit(read_yaml(path))
     sample = "grid"
@@ -201,11 +206,11 @@ def load_sweep(path: str | Path, overrides=(), samples: int | None = None) -> Sw
     return SweepSpec(**common, sample=sample, samples=samples, variants=tuple(found))
 
 
-def load_tune(path: str | Path, overrides=(), trials: int | None = None) -> TuneSpec:
+def load_tune(path: str | Path, overrides=(), trials: int | None = None, store: str | None = None) -> TuneSpec:
     """A tuning file; ``overrides`` (``--set``) go to its base experiment, ``trials`` replaces its budget."""
     path = Path(path)
     root, common = _common(path, "tune", TUNE_KEYS, need_num=False,
-                           edit=lambda raw: shrunk(raw, overrides, trials=trials))
+                           edit=lambda raw: shrunk(raw, overrides, trials=trials, store=store))
     names = [m.name for m in common["metrics"]]
     objectives = []
     for node in root["objectives"].items() if root.has("objectives") else []:

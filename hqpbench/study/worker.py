@@ -33,6 +33,7 @@ class VariantTask:
     pack: bool = False  # send the run folder back as bytes (Dask: no shared file system needed)
     command: tuple[str, ...] = ()
     metrics: tuple = ()  # study.metrics.Metric: evaluated here, on the run folder just written
+    store: str = "series"  # full, series or metrics (the run folder reduced once its metrics are read)
 
 
 _local = threading.local()
@@ -62,7 +63,8 @@ def run_variant(task: VariantTask) -> dict:
     try:
         try:
             config = load_experiment(task.experiment, task.overrides)
-            result = run_experiment(config, parent, command=list(task.command), cache=worker_cache())
+            result = run_experiment(config, parent, command=list(task.command), cache=worker_cache(),
+                                    store="full" if task.store == "full" else "series")
             out.update(status=result.status, error=result.error)
         except KeyboardInterrupt as exc:  # the run folder is whole and says interrupted
             out.update(status="interrupted", error=f"{getattr(exc, 'signal_name', 'SIGINT')}")
@@ -76,6 +78,10 @@ def run_variant(task: VariantTask) -> dict:
             run = folders[-1]
             out["run"] = run.name
             out.update(measure(run, task.metrics))
+            if task.store == "metrics" and out.get("read_error") is None:
+                from ..run_folder import keep_metrics_only
+
+                keep_metrics_only(run)
             if task.pack:
                 out["archive"] = pack(run)
         out["seconds"] = time.perf_counter() - t0
