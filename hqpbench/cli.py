@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import sys
@@ -784,8 +785,28 @@ def sweep(sweep_file: str, parent, resume, workers, scheduler, sets, store, quie
     click.echo(f"{len(spec.variants)} variants: {counts}" + (f" ({result.skipped} kept from before)"
                                                                if result.skipped else ""))
     click.echo(f"results: {result.path / 'results.csv'}")
+    for line in _sweep_extremes(result.path, spec):
+        click.echo(line)
     if result.counts.get("failed"):
         sys.exit(EXIT_SOLVE_FAILED)
+
+
+def _sweep_extremes(folder: Path, spec) -> list[str]:
+    """Per metric, the completed variants with its least and greatest value (a sweep has no
+    objective: both ends, for the reader to pick)."""
+    rows = []
+    with contextlib.suppress(OSError, ValueError):
+        rows = [json.loads(line) for line in (folder / "results.jsonl").read_text().splitlines() if line.strip()]
+    done = {r["id"]: r for r in rows if r.get("status") == "completed"}  # the last row of each variant
+    out = []
+    for metric in spec.metrics:
+        values = [(r["metrics"].get(metric.name), vid) for vid, r in done.items()
+                  if isinstance(r.get("metrics", {}).get(metric.name), (int, float))]
+        values = [(v, vid) for v, vid in values if v == v]  # NaN: not reached
+        if values:
+            (lo, lo_id), (hi, hi_id) = min(values), max(values)
+            out.append(f"  {metric.name}: least {lo:.6g} ({lo_id}), greatest {hi:.6g} ({hi_id})")
+    return out
 
 
 @cli.command()
@@ -801,6 +822,8 @@ def tune(tune_file: str, parent, resume, workers, scheduler, sets, store, quiet:
                                "best": result.best, "figures": [str(p) for p in result.figures]}, indent=2))
         return
     click.echo(f"tuning folder: {result.path} ({result.trials} trials; study {spec.name} in study.db)")
+    click.echo(f"{result.trials} trials: {result.feasible} met every constraint"
+               + (f", {result.kept} kept from before" if result.kept else ""))
     if not result.best:
         click.echo("no trial met every constraint", err=True)
         sys.exit(EXIT_SOLVE_FAILED)

@@ -198,6 +198,10 @@ def test_a_shipped_sweep_shrinks_from_the_command_line(tmp_path):
     assert len(rows) == 3
     recorded = yaml.safe_load((folder / "sweep.yaml").read_text())
     assert recorded["samples"] == 3 and recorded["set"]["steps"] == 30
+    # the closing summary: each metric's least and greatest variant, as the table has them
+    shaky = {r["id"]: float(r["shaky"]) for r in rows}
+    low = min(shaky, key=shaky.get)
+    assert f"  shaky: least {shaky[low]:.6g} ({low})" in out.stdout
     for row in rows:
         assert RunFolder.open(folder / row["run"]).steps == 30
 

@@ -196,6 +196,14 @@ def test_a_shipped_tuning_shrinks_from_the_command_line(tmp_path):
     (folder,) = tmp_path.iterdir()
     study = optuna.load_study(study_name="tune_scenario2", storage=f"sqlite:///{folder / 'study.db'}")
     assert len(study.trials) == 2
+    import csv
+
+    with open(folder / "trials.csv") as f:
+        met = sum(row["feasible"] == "1" for row in csv.DictReader(f))
+    text = subprocess.run([sys.executable, "-m", "hqpbench.cli", "tune", "tune_scenario2", "--set", "steps=30",
+                           "--trials", "2", "--resume", str(folder), "--quiet"], capture_output=True, text=True,
+                          timeout=600).stdout
+    assert f"2 trials: {met} met every constraint, 2 kept from before" in text
 
 
 def test_one_writer_per_tuning_folder(tmp_path):

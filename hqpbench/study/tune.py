@@ -49,6 +49,8 @@ class TuneResult:
     trials: int  # finished trials in the study
     best: list[dict]  # {number, params, values, run, file} of the best trial or the Pareto set
     figures: list[Path]
+    feasible: int = 0  # completed trials that met every constraint
+    kept: int = 0  # trials finished before this session (a resume)
 
 
 def _optuna():
@@ -136,6 +138,7 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
             stopped by a signal or left running by a killed session, and is not counted."""
             return sum(1 for t in study.get_trials(deepcopy=False, states=(states.COMPLETE, states.FAIL, states.PRUNED))
                        if t.state != states.FAIL or "error" in t.user_attrs)
+        kept = finished()
         params, names = [p.key for p in spec.parameters], [m.name for m in spec.metrics]
         progress = {"total": spec.trials, "done": finished(), "failed": 0, "skipped": 0}
         status, interrupt = "completed", None
@@ -175,7 +178,8 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
         if interrupt is not None:
             interrupt.folder = folder.path  # the CLI names it, for --resume
             raise interrupt
-        return TuneResult(folder.path, status, finished(), best, made)
+        met = sum(1 for t in study.get_trials(deepcopy=False, states=(states.COMPLETE,)) if feasible(t))
+        return TuneResult(folder.path, status, finished(), best, made, feasible=met, kept=kept)
     finally:
         if folder is not None:
             folder.release()
