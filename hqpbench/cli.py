@@ -23,6 +23,7 @@ from .exceptions import (
     MissingDependencyError,
     RobotModelError,
     RunFolderError,
+    RunPruned,
     SolverNotAvailableError,
     TaskError,
 )
@@ -54,7 +55,7 @@ def exit_codes() -> dict[type, int]:
             StudyEngineError: EXIT_SOLVE_FAILED, CanProtocolError: EXIT_SOLVE_FAILED,
             SolverNotAvailableError: EXIT_UNAVAILABLE, MissingDependencyError: EXIT_UNAVAILABLE,
             OptunaMissingError: EXIT_UNAVAILABLE, CanBusError: EXIT_CAN, DriveError: EXIT_CAN,
-            DiskFullError: EXIT_SOLVE_FAILED}
+            DiskFullError: EXIT_SOLVE_FAILED, RunPruned: EXIT_SOLVE_FAILED}
 
 
 def _exit_code(exc: HQPBenchError) -> int:
@@ -732,7 +733,7 @@ def _progress_text(item) -> str:
 
 
 def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: bool, sets=(), count=None,
-               store=None):
+               store=None, pruner=None):
     from .experiment.shipped import experiment_path
     from .experiment.signals import exit_guard
     from .study import load_sweep, load_tune, run_sweep
@@ -742,7 +743,7 @@ def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: 
     if kind == "sweep":
         spec = load_sweep(experiment_path(file), overrides, samples=count, store=store)
     else:
-        spec = load_tune(experiment_path(file), overrides, trials=count, store=store)
+        spec = load_tune(experiment_path(file), overrides, trials=count, store=store, pruner=pruner)
     total = len(spec.variants) if kind == "sweep" else spec.trials
     from .progress import Progress
 
@@ -813,16 +814,21 @@ def _sweep_extremes(folder: Path, spec) -> list[str]:
 @click.argument("tune_file", metavar="TUNE.yaml", type=click.Path(dir_okay=False))
 @_study_options
 @click.option("--trials", type=click.IntRange(1, 100_000), default=None, help="The trial budget (default: the file's).")
+@click.option("--pruner", type=click.Choice(["none", "median", "successive_halving", "hyperband"]), default=None,
+              help="Stop trials early that cannot win (default: the file's pruner:, else none).")
 def tune(tune_file: str, parent, resume, workers, scheduler, sets, store, quiet: bool, as_json: bool,
-         trials: int | None) -> None:
+         trials: int | None, pruner: str | None) -> None:
     """Tune an experiment's parameters with Optuna: every trial a run folder; the best as experiment files."""
-    spec, result = _run_study("tune", tune_file, parent, resume, workers, scheduler, quiet, sets, trials, store)
+    spec, result = _run_study("tune", tune_file, parent, resume, workers, scheduler, quiet, sets, trials, store,
+                              pruner)
     if as_json:
         click.echo(json.dumps({"folder": str(result.path), "status": result.status, "trials": result.trials,
-                               "best": result.best, "figures": [str(p) for p in result.figures]}, indent=2))
+                               "pruned": result.pruned, "best": result.best,
+                               "figures": [str(p) for p in result.figures]}, indent=2))
         return
     click.echo(f"tuning folder: {result.path} ({result.trials} trials; study {spec.name} in study.db)")
     click.echo(f"{result.trials} trials: {result.feasible} met every constraint"
+               + (f", {result.pruned} pruned" if spec.pruner.kind != "none" or result.pruned else "")
                + (f", {result.kept} kept from before" if result.kept else ""))
     if not result.best:
         click.echo("no trial met every constraint", err=True)
@@ -840,18 +846,50 @@ def bench() -> None:
     """Benchmarks that print numbers (medians and ratios)."""
 
 
+def _counts(ctx, param, value: str) -> tuple[int, ...]:
+    try:
+        counts = tuple(int(v) for v in value.split(","))
+    except ValueError:
+        raise click.BadParameter(f"{value!r}: a count or counts separated by commas, e.g. 100,300,1000") from None
+    if not counts or not all(1 <= c <= 100_000 for c in counts):
+        raise click.BadParameter(f"{value!r}: every count is in [1, 100000]")
+    return counts
+
+
 @bench.command("sweep")
-@click.option("--variants", default=32, show_default=True, type=click.IntRange(1, 10_000))
+@click.option("--variants", default="32", show_default=True, callback=_counts, metavar="N[,N...]",
+              help="Variants per sweep; several counts (100,300,1000) measure the sweep at scale.")
 @click.option("--steps", default=50, show_default=True, type=click.IntRange(1, 100_000), help="Steps per variant.")
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(2, 1024), help="Processes of the pool.")
 @click.option("--backend", type=click.Choice(["direct", "cvxpy"]), default="direct", show_default=True)
+@click.option("--store", type=click.Choice(["full", "series", "metrics"]), default=None,
+              help="At scale: what each variant keeps (given, or several counts: the scale report).")
+@click.option("--scheduler", default=None, metavar="local|tcp://HOST:8786",
+              help="At scale, on Dask: 'local' starts a cluster of --workers processes here; the table is "
+                   "compared with the local pool's.")
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
-def bench_sweep(variants: int, steps: int, workers: int, backend: str, as_json: bool) -> None:
-    """Sweep throughput: sequential (with and without the run cache) against the local pool."""
-    from .bench.sweep_bench import format_report, run_sweep_benchmark
+def bench_sweep(variants: tuple[int, ...], steps: int, workers: int, backend: str, store: str | None,
+                scheduler: str | None, as_json: bool) -> None:
+    """Sweep throughput: sequential (with and without the run cache) against the local pool; at
+    scale (--store, several --variants or --scheduler): variants per second, the client's
+    memory, the folder's size and the tasks in flight at each count."""
+    from .bench import sweep_bench
 
-    result = run_sweep_benchmark(variants, steps, workers, backend)
-    click.echo(json.dumps(result, indent=2) if as_json else format_report(result))
+    if store is None and scheduler is None and len(variants) == 1:
+        result = sweep_bench.run_sweep_benchmark(variants[0], steps, workers, backend)
+        click.echo(json.dumps(result, indent=2) if as_json else sweep_bench.format_report(result))
+        return
+    if scheduler is not None and scheduler != "local" and not scheduler.startswith(("tcp://", "tls://")):
+        raise click.BadParameter(f"{scheduler!r}: local, or a scheduler address such as tcp://HOST:8786",
+                                 param_hint="--scheduler")
+
+    def shown(row):
+        if not as_json:
+            click.echo(f"  {row['variants']} variants: {row['wall_s']:.1f} s", err=True)
+
+    result = sweep_bench.run_scale_benchmark(variants, steps, workers, store or "series", backend, scheduler,
+                                             on_sweep=shown)
+    click.echo(json.dumps(result, indent=2) if as_json else sweep_bench.format_scale_report(result))
 
 
 @bench.command("solver")

@@ -104,3 +104,8 @@ class CanBusError(HQPBenchError, OSError):
 
 class MissingDependencyError(HQPBenchError, ImportError):
     """An optional package a command needs is not installed (exit 4)."""
+
+
+class RunPruned(HQPBenchError, RuntimeError):
+    """Raised by a step callback to end a run early as "pruned" (a tuning's trial that cannot
+    win); the message says where and why. Not an error of the run: its folder is whole."""

@@ -290,3 +290,43 @@ def test_store_levels_keep_what_they_say_and_readers_follow(tmp_path):
     assert [e["status"] for e in listing if e["kind"] == "run"] == ["completed", "completed"]
     refused = _cli("plot", str(folders["metrics"]))
     assert refused.returncode == 2 and "store: metrics" in refused.stderr
+
+
+def test_a_kill_9_of_the_whole_sweep_at_half_of_1000_variants_reruns_only_the_unfinished(tmp_path):
+    """kill -9 of the client and its workers (the process group) about half way through 1,000
+    variants; --resume then runs exactly the variants without a completed row, counted here
+    from the table the kill left, and every variant ends with one completed row."""
+    n = 1000
+    path = write(tmp_path, "thousand", {
+        "experiment": SCENARIO1, "set": {"steps": 2, "solver.backend": "direct"}, "store": "metrics",
+        "parameters": {"levels[0].tasks[0].gain": {"range": [0.2, 1.0]}, "levels[0].rho": {"range": [0.01, 0.3]}},
+        "sample": "random", "samples": n, "seed": 4,
+        "metrics": {"reach": {"series": "tasks", "column": "reaching", "reduce": "final"}}})
+    proc = subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "sweep", str(path), "--workers", "2", "--quiet"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    out_dir = tmp_path / "out"
+    deadline = time.monotonic() + 600
+    log = None
+    while time.monotonic() < deadline:
+        logs = list(out_dir.glob("*/results.jsonl"))
+        if logs and logs[0].read_bytes().count(b"\n") >= n // 2:
+            log = logs[0]
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=60)
+    assert log is not None, "the sweep did not reach half way"
+    before = [json.loads(line) for line in log.read_bytes().split(b"\n")[:-1]]  # a cut last line reruns
+    done_before = {r["id"] for r in before if r["status"] == "completed"}
+    assert n // 2 <= len(done_before) < n
+    folder = log.parent
+    again = _cli("sweep", str(path), "--resume", str(folder), "--workers", "2", "--quiet", "--json")
+    assert again.returncode == 0, again.stderr
+    report = json.loads(again.stdout)
+    assert report["skipped"] == len(done_before)
+    after = [json.loads(line) for line in log.read_text().splitlines()]
+    new = after[len(before):]
+    assert len(new) == n - len(done_before)  # only the unfinished ran
+    assert not {r["id"] for r in new} & done_before
+    completed = [r["id"] for r in after if r["status"] == "completed"]
+    assert len(completed) == len(set(completed)) == n

@@ -13,13 +13,20 @@ import logging
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .. import run_folder as rf
-from ..exceptions import HQPBenchError, InputFileError, LevelSolveError, RunFolderError, SolverNotAvailableError
+from ..exceptions import (
+    HQPBenchError,
+    InputFileError,
+    LevelSolveError,
+    RunFolderError,
+    RunPruned,
+    SolverNotAvailableError,
+)
 from ..hqp import HierarchicalSolver, active_rows
 from ..hqp.stack import stack_shape
 from ..tasks import build_levels
@@ -52,6 +59,7 @@ class StepInfo:
     qdot: np.ndarray  # (nq,) qdot_k
     q_next: np.ndarray  # (nq,) q_k+1 = q_k + qdot_k dt
     levels: tuple = ()  # the stack of Levels solved for qdot_k (read-only arrays)
+    margins: dict = field(default_factory=dict)  # inequality task -> margin at q_k (the margins series)
 
 
 class _Recorder:
@@ -64,12 +72,14 @@ class _Recorder:
         self.names = [task.name for task in self.tasks]
         self.done = 0  # solved steps
         self.residual_time = self.record_time = 0.0  # [s] of the last state
+        self.margins: dict[str, float] = {}  # of the last state, by inequality task
 
     def state(self) -> dict[str, float]:
         t0 = time.perf_counter()
         measures = [task.measures() for task in self.tasks]  # (residual, margin), one f or g each
         t1 = time.perf_counter()
         residuals = [r for r, _ in measures]
+        self.margins = {self.names[i]: measures[i][1] for i in self.inequalities}
         shapes, frames = self.scene.poses()
         extra = {"pairs": self.scene.pair_rows()} if self.scene.pair_names else {}
         self.writer.state(q=self.exp.model.q, tasks=residuals, margins=[measures[i][1] for i in self.inequalities],
@@ -162,6 +172,8 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
                 _loop(exp, hqp, config, rec, on_step, signals.check)
             except LevelSolveError as exc:
                 status, error = "failed", f"step {rec.done}: {exc}"
+            except RunPruned as exc:  # a tuning stopped it: an outcome, not a failure
+                status, error = "pruned", str(exc)
             except RunInterrupted as exc:
                 status, error, interrupt = "interrupted", f"{exc.signal_name} at step {rec.done}", exc
             except KeyboardInterrupt as exc:
@@ -193,6 +205,7 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
     t_kin = 0.0
     for k in range(config.steps):
         residuals = rec.state()
+        margins = rec.margins
         t0 = time.perf_counter()
         levels = build_levels(exp.levels, model.nq)
         t1 = time.perf_counter()
@@ -207,7 +220,7 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
         model.update(model.q + dt * sol.x, check_limits=False)
         t_kin = time.perf_counter() - t3
         if on_step is not None:
-            on_step(StepInfo(k, config.steps, residuals, sol.x, model.q, tuple(levels)))
+            on_step(StepInfo(k, config.steps, residuals, sol.x, model.q, tuple(levels), margins))
         check_signals()
     rec.state()
 

@@ -75,8 +75,10 @@ READABLE_VERSIONS = (1, 2)
 FLUSH_SECONDS = 0.5  # [s] at most this much wall time between flushes while steps are computed
 FLUSH_STEPS = 256  # and at most this many steps
 STALE_SECONDS = 120.0  # [s] a running folder whose heartbeat is older than this is crashed
-STATUSES = ("running", "completed", "failed", "interrupted")
-ENDED = ("completed", "failed", "interrupted")
+# pruned: a tuning stopped the trial early (its intermediate values could not win); the folder
+# holds the steps up to there and says where in its error
+STATUSES = ("running", "completed", "failed", "interrupted", "pruned")
+ENDED = ("completed", "failed", "interrupted", "pruned")
 TIMING_COLUMNS = ("kinematics", "build", "solve", "residuals", "record", "total")
 POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 PAIR_COLUMNS = ("d", "ax", "ay", "az", "bx", "by", "bz")

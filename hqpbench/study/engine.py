@@ -218,9 +218,11 @@ class Dispatcher:
         self.engine, self._queue = engine, iter(tasks)
         self.pending: dict = {}  # future -> (task, attempt, pool generation)
         self.stopped = False
+        self.peak = 0  # the most tasks in flight at once (the scale benchmark reports it)
 
     def _submit(self, task: VariantTask, attempt: int) -> None:
         self.pending[self.engine.submit(task)] = (task, attempt, getattr(self.engine, "generation", 0))
+        self.peak = max(self.peak, len(self.pending))
 
     def _fill(self) -> None:
         while len(self.pending) < getattr(self.engine, "in_flight", 2 * self.engine.slots) and not self.stopped:

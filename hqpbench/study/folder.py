@@ -107,6 +107,7 @@ class StudyFolder:
         self._last_table = 0.0
         self._log = None
         self._lock: WriterLock | None = None
+        self._completed: dict[str, dict] | None = None  # digest -> completed row, built when first asked
 
     def release(self) -> None:
         """Let another writer in (the end of a run_sweep or run_tune, whatever its outcome)."""
@@ -179,17 +180,19 @@ class StudyFolder:
         return rows
 
     def completed(self, digest: str) -> dict | None:
-        """The completed row of a variant with this digest, if any."""
-        for row in self.rows.values():
-            if row.get("digest") == digest and row.get("status") == "completed":
-                return row
-        return None
+        """The completed row of a variant with this digest, if any (an index: a resume of
+        10,000 variants asks 10,000 times)."""
+        if self._completed is None:
+            self._completed = {row.get("digest"): row for row in self.rows.values() if row.get("status") == "completed"}
+        return self._completed.get(digest)
 
     # -- recording -------------------------------------------------------------------------------
     def record(self, row: dict) -> None:
         row = {k: (_clean(v) if not isinstance(v, dict) else {a: _clean(b) for a, b in v.items()})
                for k, v in row.items()}
         self.rows[row["id"]] = row
+        if self._completed is not None and row.get("status") == "completed":
+            self._completed[row.get("digest")] = row
         if self._log is None:
             self._log = open(self.path / "results.jsonl", "a", buffering=1)
         self._log.write(json.dumps(row, allow_nan=False) + "\n")

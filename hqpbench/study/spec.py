@@ -18,13 +18,14 @@ from ..experiment.shipped import experiment_path
 from ..yamlio import Node, read_yaml, show
 from . import space
 from .metrics import Metric, metrics
+from .pruning import PrunerSpec, check_objective, pruner_spec
 
 COMMON_KEYS = ("name", "description", "experiment", "set", "parameters", "metrics", "output", "engine", "store")
 #: what a study keeps of each variant: full (streams and CSV copies), series (the streams: every
 #: reader works, `hqpbench export` writes the CSVs), metrics (the results row and summary only)
 STORES = ("full", "series", "metrics")
 SWEEP_KEYS = (*COMMON_KEYS, "sample", "samples", "seed")
-TUNE_KEYS = (*COMMON_KEYS, "objectives", "constraints", "trials", "batch", "seed", "sampler", "start")
+TUNE_KEYS = (*COMMON_KEYS, "objectives", "constraints", "trials", "batch", "seed", "sampler", "start", "pruner")
 SAMPLERS = ("tpe", "nsga2", "random")
 MAX_TRIALS = 100_000
 MAX_WORKERS = 1024
@@ -93,6 +94,8 @@ class TuneSpec(StudySpec):
     batch: int = 1
     sampler: str = "tpe"
     start: str = "experiment"  # experiment: the first trial is the experiment's own values; none
+    pruner: PrunerSpec = field(default_factory=PrunerSpec)  # none: every trial runs to its end
+    steps: int = 0  # the base experiment's steps (with set:), for the pruner's report interval
 
 
 def _engine(node: Node) -> Engine:
@@ -206,11 +209,21 @@ def load_sweep(path: str | Path, overrides=(), samples: int | None = None, store
     return SweepSpec(**common, sample=sample, samples=samples, variants=tuple(found))
 
 
-def load_tune(path: str | Path, overrides=(), trials: int | None = None, store: str | None = None) -> TuneSpec:
-    """A tuning file; ``overrides`` (``--set``) go to its base experiment, ``trials`` replaces its budget."""
+def load_tune(path: str | Path, overrides=(), trials: int | None = None, store: str | None = None,
+              pruner: str | None = None) -> TuneSpec:
+    """A tuning file; ``overrides`` (``--set``) go to its base experiment, ``trials`` replaces its
+    budget, ``pruner`` (a kind) its pruner."""
     path = Path(path)
-    root, common = _common(path, "tune", TUNE_KEYS, need_num=False,
-                           edit=lambda raw: shrunk(raw, overrides, trials=trials, store=store))
+
+    def edit(raw):
+        raw = shrunk(raw, overrides, trials=trials, store=store)
+        if pruner is not None and isinstance(raw, dict):  # the kind replaced, the file's options kept
+            given = raw.get("pruner")
+            raw = dict(raw, pruner={**given, "kind": pruner} if isinstance(given, dict) and pruner != "none"
+                       else pruner)
+        return raw
+
+    root, common = _common(path, "tune", TUNE_KEYS, need_num=False, edit=edit)
     names = [m.name for m in common["metrics"]]
     objectives = []
     for node in root["objectives"].items() if root.has("objectives") else []:
@@ -231,8 +244,11 @@ def load_tune(path: str | Path, overrides=(), trials: int | None = None, store: 
         if p.values is not None and not all(v is None or isinstance(v, (bool, int, float, str)) for v in p.values):
             raise root["parameters"].error("a tuned list of values holds numbers, strings, booleans or null "
                                            "(Optuna's categorical choices)", f"parameters.{p.key}")
+    pruning = pruner_spec(root["pruner"]) if root.has("pruner") else PrunerSpec()
+    check_objective(pruning, objectives, common["metrics"], root["pruner"] if root.has("pruner") else root)
     return TuneSpec(
-        **common, objectives=tuple(objectives), constraints=tuple(constraints),
+        **common, objectives=tuple(objectives), constraints=tuple(constraints), pruner=pruning,
+        steps=load_experiment(common["experiment"], list(common["fixed"])).steps,
         trials=int(root.get("trials", 20).number(1, MAX_TRIALS, integer=True)),
         batch=int(root.get("batch", 2).number(1, MAX_WORKERS, integer=True)),
         sampler=root.get("sampler", sampler_default).string(SAMPLERS),

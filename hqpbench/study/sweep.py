@@ -23,6 +23,7 @@ class SweepResult:
     counts: dict[str, int]
     skipped: int  # variants already completed (resume)
     figures: list[Path]
+    in_flight: int = 0  # the most variants submitted at once (at most 2 x the engine's slots)
 
 
 def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | Path | None = None,
@@ -87,11 +88,11 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
                 from .figures import sweep_figures
 
                 made = sweep_figures(folder, spec)
-            folder.finish(status, {"skipped": skipped})
+            folder.finish(status, {"skipped": skipped, "in_flight_peak": dispatcher.peak})
         if interrupt is not None:
             interrupt.folder = folder.path  # the CLI names it, for --resume
             raise interrupt
-        return SweepResult(folder.path, status, folder.counts(), skipped, made)
+        return SweepResult(folder.path, status, folder.counts(), skipped, made, dispatcher.peak)
     finally:
         if folder is not None:
             folder.release()

@@ -16,6 +16,7 @@ scikit-learn needed), Pareto front.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import logging
 import math
@@ -32,6 +33,7 @@ from ..numtext import exact
 from ..run_folder.writer import _replace
 from .engine import Dispatcher, make_engine
 from .folder import Digests, StudyFolder
+from .pruning import PruneTask, history_of
 from .runs import row_for, task_for
 from .spec import TuneSpec, base_values, variant_document
 
@@ -51,6 +53,7 @@ class TuneResult:
     figures: list[Path]
     feasible: int = 0  # completed trials that met every constraint
     kept: int = 0  # trials finished before this session (a resume)
+    pruned: int = 0  # trials stopped early by the pruner (they count in the budget)
 
 
 def _optuna():
@@ -151,6 +154,12 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
                         values = _suggest(trial, spec)
                         asked[trial.number] = (trial, values, digests(values))
                     tasks = [task_for(spec, n, v, d, folder, engine.pack, label="t") for n, (_, v, d) in asked.items()]
+                    if spec.pruner.kind != "none":  # every trial of the batch sees the study as it was asked
+                        history = history_of(study)
+                        tasks = [dataclasses.replace(t, prune=PruneTask(
+                            spec.pruner, spec.name, t.index, spec.objectives[0].direction,
+                            next(m for m in spec.metrics if m.name == spec.objectives[0].metric), spec.steps,
+                            history)) for t in tasks]
                     dispatcher = Dispatcher(engine, tasks)
                     outcomes = {}
                     try:
@@ -179,7 +188,8 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
             interrupt.folder = folder.path  # the CLI names it, for --resume
             raise interrupt
         met = sum(1 for t in study.get_trials(deepcopy=False, states=(states.COMPLETE,)) if feasible(t))
-        return TuneResult(folder.path, status, finished(), best, made, feasible=met, kept=kept)
+        pruned = len(study.get_trials(deepcopy=False, states=(states.PRUNED,)))
+        return TuneResult(folder.path, status, finished(), best, made, feasible=met, kept=kept, pruned=pruned)
     finally:
         if folder is not None:
             folder.release()
@@ -211,14 +221,22 @@ def _tell(study, spec: TuneSpec, folder, asked: dict, outcomes: dict, progress, 
         trial.set_user_attr("run", row["run"])
         trial.set_user_attr("status", row["status"])
         trial.set_user_attr("metrics", {k: (v if v is None or math.isfinite(v) else None) for k, v in found.items()})
-        if row["status"] == "completed" and all(v is not None and math.isfinite(v) for v in objectives):
+        for step, value in outcome.get("intermediate") or ():  # what the worker's pruner saw
+            trial.report(value, step)
+        if outcome.get("pruner_attrs"):
+            trial.set_user_attr("pruner_attrs", outcome["pruner_attrs"])
+        if row["status"] == "pruned":
+            trial.set_user_attr("pruned", (row["error"] or "").splitlines()[0])
+            study.tell(trial, state=optuna.trial.TrialState.PRUNED)
+        elif row["status"] == "completed" and all(v is not None and math.isfinite(v) for v in objectives):
             trial.set_user_attr("constraints", [c.violation(found.get(c.metric, math.nan)) for c in spec.constraints])
             study.tell(trial, objectives)
         else:
             trial.set_user_attr("error", (row["error"] or row["status"]).splitlines()[0])
             study.tell(trial, state=optuna.trial.TrialState.FAIL)
         progress["done"] += 1
-        progress["failed"] += row["status"] != "completed"
+        progress["failed"] += row["status"] not in ("completed", "pruned")
+        progress["pruned"] = progress.get("pruned", 0) + (row["status"] == "pruned")
         if on_progress is not None:
             on_progress(dict(progress, last=row))
 
@@ -281,7 +299,7 @@ def _write_trials(study, spec: TuneSpec, folder) -> None:
                       *[t.params.get(k, "") for k in keys], *[_num(v) for v in values],
                       *[_num(cons[i]) if i < len(cons) else "" for i in range(len(spec.constraints))],
                       *[_num(found.get(n)) for n in names], t.user_attrs.get("run") or "",
-                      t.user_attrs.get("error", "")])
+                      t.user_attrs.get("error", t.user_attrs.get("pruned", ""))])
     _replace(folder.path / "trials.csv", buf.getvalue().encode())
 
 

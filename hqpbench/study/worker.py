@@ -34,6 +34,7 @@ class VariantTask:
     command: tuple[str, ...] = ()
     metrics: tuple = ()  # study.metrics.Metric: evaluated here, on the run folder just written
     store: str = "series"  # full, series or metrics (the run folder reduced once its metrics are read)
+    prune: object = None  # study.pruning.PruneTask: a tuning's trial that may stop early
 
 
 _local = threading.local()
@@ -63,8 +64,17 @@ def run_variant(task: VariantTask) -> dict:
     try:
         try:
             config = load_experiment(task.experiment, task.overrides)
-            result = run_experiment(config, parent, command=list(task.command), cache=worker_cache(),
-                                    store="full" if task.store == "full" else "series")
+            pruning = None
+            if task.prune is not None:
+                from .pruning import Pruning
+
+                pruning = Pruning(task.prune, config.dt)
+            try:
+                result = run_experiment(config, parent, command=list(task.command), cache=worker_cache(),
+                                        store="full" if task.store == "full" else "series", on_step=pruning)
+            finally:
+                if pruning is not None:  # also for a failed or interrupted run: what it reported stands
+                    out.update(intermediate=pruning.reported, pruner_attrs=pruning.attrs())
             out.update(status=result.status, error=result.error)
         except KeyboardInterrupt as exc:  # the run folder is whole and says interrupted
             out.update(status="interrupted", error=f"{getattr(exc, 'signal_name', 'SIGINT')}")
