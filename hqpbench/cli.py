@@ -697,6 +697,12 @@ def runs(directory: str, variants: bool, as_json: bool) -> None:
             rows.append([f"  {e.problem}", "", "", "", "", "", ""])
     click.echo(render(["folder", "kind", "status", "steps", "duration", "version", "started"], rows,
                       ["s"] * 7, indent=""))
+    if study_kind(Path(directory)) is not None:  # given a sweep or tuning: its best variants per metric
+        lines = _sweep_extremes(Path(directory))
+        if lines:
+            click.echo("per metric, over the completed variants:")
+            for line in lines:
+                click.echo(line)
 
 
 _STUDY_OPTIONS = [
@@ -786,28 +792,19 @@ def sweep(sweep_file: str, parent, resume, workers, scheduler, sets, store, quie
     click.echo(f"{len(spec.variants)} variants: {counts}" + (f" ({result.skipped} kept from before)"
                                                                if result.skipped else ""))
     click.echo(f"results: {result.path / 'results.csv'}")
-    for line in _sweep_extremes(result.path, spec):
+    for line in _sweep_extremes(result.path, [m.name for m in spec.metrics]):
         click.echo(line)
     if result.counts.get("failed"):
         sys.exit(EXIT_SOLVE_FAILED)
 
 
-def _sweep_extremes(folder: Path, spec) -> list[str]:
+def _sweep_extremes(folder: Path, names: list[str] | None = None) -> list[str]:
     """Per metric, the completed variants with its least and greatest value (a sweep has no
     objective: both ends, for the reader to pick)."""
-    rows = []
-    with contextlib.suppress(OSError, ValueError):
-        rows = [json.loads(line) for line in (folder / "results.jsonl").read_text().splitlines() if line.strip()]
-    done = {r["id"]: r for r in rows if r.get("status") == "completed"}  # the last row of each variant
-    out = []
-    for metric in spec.metrics:
-        values = [(r["metrics"].get(metric.name), vid) for vid, r in done.items()
-                  if isinstance(r.get("metrics", {}).get(metric.name), (int, float))]
-        values = [(v, vid) for v, vid in values if v == v]  # NaN: not reached
-        if values:
-            (lo, lo_id), (hi, hi_id) = min(values), max(values)
-            out.append(f"  {metric.name}: least {lo:.6g} ({lo_id}), greatest {hi:.6g} ({hi_id})")
-    return out
+    from .study.tables import extremes, finished_rows
+
+    return [f"  {name}: least {lo:.6g} ({lo_id}), greatest {hi:.6g} ({hi_id})"
+            for name, lo, lo_id, hi, hi_id in extremes(finished_rows(folder), names)]
 
 
 @cli.command()
@@ -890,6 +887,22 @@ def bench_sweep(variants: tuple[int, ...], steps: int, workers: int, backend: st
     result = sweep_bench.run_scale_benchmark(variants, steps, workers, store or "series", backend, scheduler,
                                              on_sweep=shown)
     click.echo(json.dumps(result, indent=2) if as_json else sweep_bench.format_scale_report(result))
+
+
+@bench.command("prune")
+@click.option("--tuning", default="tune_scenario2", show_default=True, help="A shipped tuning's name or a file.")
+@click.option("--pruner", type=click.Choice(["median", "successive_halving", "hyperband"]), default="median",
+              show_default=True)
+@click.option("--trials", type=click.IntRange(1, 100_000), default=None, help="The budget (default: the file's).")
+@click.option("--workers", default=2, show_default=True, type=click.IntRange(1, 1024))
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a key of the base experiment.")
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+def bench_prune(tuning: str, pruner: str, trials: int | None, workers: int, sets, as_json: bool) -> None:
+    """Pruning's saving: a tuning without and with a pruner (same seed, same budget): time, steps, best."""
+    from .bench.prune_bench import format_prune_report, run_prune_benchmark
+
+    result = run_prune_benchmark(tuning, pruner, trials, workers, _overrides(sets))
+    click.echo(json.dumps(result, indent=2) if as_json else format_prune_report(result))
 
 
 @bench.command("solver")

@@ -231,7 +231,10 @@ def run_scale_benchmark(counts=(100, 300, 1000), steps: int = 50, workers: int =
     from ..study.engine import DaskEngine, LocalEngine
 
     experiment = str(experiment_path(experiment or "scenario1_prioritized"))
-    out = {"steps": steps, "workers": workers, "store": store, "backend": backend,
+    from .machine import machine
+
+    out = {"benchmark": "sweep at scale", "machine": machine(), "steps": steps, "workers": workers, "store": store,
+           "backend": backend,
            "engine": "local pool" if scheduler is None else f"dask {scheduler}", "sweeps": []}
     cluster = None
     with tempfile.TemporaryDirectory(prefix="hqpbench-bench-scale-") as tmp:
@@ -286,8 +289,10 @@ def run_scale_benchmark(counts=(100, 300, 1000), steps: int = 50, workers: int =
 
 
 def format_scale_report(result: dict) -> str:
+    from .machine import describe
+
     lines = [f"sweeps of {result['steps']} steps a variant, store {result['store']}, on the {result['engine']} "
-             f"({result['workers']} workers, started in {result['start_s']:.2f} s)",
+             f"({result['workers']} workers, started in {result['start_s']:.2f} s), {describe(result['machine'])}",
              f"  {'variants':>8}{'done':>6}{'wall s':>8}{'variants/s':>11}{'client MB':>10}{'folder MB':>10}"
              f"{'kB/variant':>11}{'in flight':>10}" + (f"{'sched. MB':>10}{'= pool':>7}"
                                                          if "dask" in result["engine"] else "")]

@@ -215,6 +215,10 @@ class StudyFolder:
                           row.get("steps"), _cell(row.get("seconds")), row.get("run") or "",
                           error[0] if error else ""])
         _replace(self.path / "results.csv", buf.getvalue().encode())
+        if force:  # at the end (and on an interruption): Parquet too, when pyarrow is installed
+            from .tables import write_parquet
+
+            write_parquet(self.path, params, metrics)
 
     def counts(self) -> dict[str, int]:
         out: dict[str, int] = {}
