@@ -463,7 +463,6 @@ def paper(out_dir: str, runs_dir: str, experiments_dir: str, fmt: str, rerun: bo
 def stream(run_dir, profile, eds, interface, channel, bitrate, fd, dbc, log_file, speed, fast, with_joint_sim,
            reply_every):
     """Replay the joint commands of a stored run on CAN at the recorded control rate."""
-    import contextlib
 
     from .can import JointTrajectory, emulator_beside, open_streamer, protocol_for
     from .can.session import bus_budget
@@ -494,7 +493,6 @@ def stream(run_dir, profile, eds, interface, channel, bitrate, fd, dbc, log_file
 
 
 def _stream_cia402(traj, settings, speed, with_joint_sim: bool, run_dir: str) -> None:
-    import contextlib
 
     from .can import drives_beside, open_cia402
 
