@@ -713,6 +713,12 @@ _STUDY_OPTIONS = [
                       "process)."),
     click.option("--scheduler", default=None, metavar="tcp://HOST:8786",
                  help="Run on this Dask scheduler instead of the local pool."),
+    click.option("--tls-ca", type=click.Path(dir_okay=False, exists=True), default=None,
+                 help="With --scheduler tls://...: the cluster's CA certificate (PEM)."),
+    click.option("--tls-cert", type=click.Path(dir_okay=False, exists=True), default=None,
+                 help="With --scheduler tls://...: this client's certificate (PEM), signed by that CA."),
+    click.option("--tls-key", type=click.Path(dir_okay=False, exists=True), default=None,
+                 help="With --scheduler tls://...: this client's private key (PEM)."),
     click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
                  help="Override a key of the base experiment for every variant (added to the file's set:)."),
     click.option("--store", type=click.Choice(["full", "series", "metrics"]), default=None,
@@ -729,6 +735,17 @@ def _study_options(f):
     return f
 
 
+def _tls_files(ca, cert, key):
+    given = [v for v in (ca, cert, key) if v is not None]
+    if not given:
+        return None
+    if len(given) != 3:
+        raise click.UsageError("TLS needs all three of --tls-ca, --tls-cert and --tls-key")
+    from .study.engine import TLSFiles
+
+    return TLSFiles(*(str(Path(v).resolve()) for v in (ca, cert, key)))
+
+
 def _progress_text(item) -> str:
     if item is None:
         return ""
@@ -737,7 +754,7 @@ def _progress_text(item) -> str:
 
 
 def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: bool, sets=(), count=None,
-               store=None, pruner=None):
+               store=None, pruner=None, tls=None):
     from .experiment.shipped import experiment_path
     from .experiment.signals import exit_guard
     from .study import load_sweep, load_tune, run_sweep
@@ -763,7 +780,7 @@ def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: 
         try:
             with exit_guard():
                 return spec, run(spec, parent=parent, resume=resume, workers=workers, scheduler=scheduler,
-                                 command=sys.argv, on_progress=on_progress)
+                                 command=sys.argv, on_progress=on_progress, tls=tls)
         except KeyboardInterrupt as exc:
             folder = getattr(exc, "folder", None)
             how = f"hqpbench {kind} {file} --resume {folder}" if folder else "--resume FOLDER"
@@ -777,10 +794,11 @@ def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: 
 @_study_options
 @click.option("--samples", type=click.IntRange(1, 100_000), default=None,
               help="At most this many variants (a grid's first N; random and lhs draw N).")
-def sweep(sweep_file: str, parent, resume, workers, scheduler, sets, store, quiet: bool, as_json: bool,
-          samples: int | None) -> None:
+def sweep(sweep_file: str, parent, resume, workers, scheduler, tls_ca, tls_cert, tls_key, sets, store, quiet: bool,
+          as_json: bool, samples: int | None) -> None:
     """Run every variant of a sweep file: one run folder each, a results table, figures."""
-    spec, result = _run_study("sweep", sweep_file, parent, resume, workers, scheduler, quiet, sets, samples, store)
+    spec, result = _run_study("sweep", sweep_file, parent, resume, workers, scheduler, quiet, sets, samples, store,
+                              tls=_tls_files(tls_ca, tls_cert, tls_key))
     if as_json:
         click.echo(json.dumps({"folder": str(result.path), "status": result.status, "counts": result.counts,
                                "skipped": result.skipped, "figures": [str(p) for p in result.figures]}, indent=2))
@@ -811,11 +829,11 @@ def _sweep_extremes(folder: Path, names: list[str] | None = None) -> list[str]:
 @click.option("--trials", type=click.IntRange(1, 100_000), default=None, help="The trial budget (default: the file's).")
 @click.option("--pruner", type=click.Choice(["none", "median", "successive_halving", "hyperband"]), default=None,
               help="Stop trials early that cannot win (default: the file's pruner:, else none).")
-def tune(tune_file: str, parent, resume, workers, scheduler, sets, store, quiet: bool, as_json: bool,
-         trials: int | None, pruner: str | None) -> None:
+def tune(tune_file: str, parent, resume, workers, scheduler, tls_ca, tls_cert, tls_key, sets, store, quiet: bool,
+         as_json: bool, trials: int | None, pruner: str | None) -> None:
     """Tune an experiment's parameters with Optuna: every trial a run folder; the best as experiment files."""
     spec, result = _run_study("tune", tune_file, parent, resume, workers, scheduler, quiet, sets, trials, store,
-                              pruner)
+                              pruner, _tls_files(tls_ca, tls_cert, tls_key))
     if as_json:
         click.echo(json.dumps({"folder": str(result.path), "status": result.status, "trials": result.trials,
                                "pruned": result.pruned, "best": result.best,

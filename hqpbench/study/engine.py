@@ -24,6 +24,7 @@ import multiprocessing
 import os
 import signal
 from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
 
 from .._blas import THREAD_VARIABLES
 from ..exceptions import HQPBenchError, MissingDependencyError
@@ -156,29 +157,76 @@ class LocalEngine:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
+@dataclass(frozen=True)
+class TLSFiles:
+    """The client's certificates for a tls:// scheduler: the cluster's CA, and this client's
+    certificate and key (PEM files). Dask checks both ways: the scheduler only lets in clients
+    whose certificate the CA signed."""
+
+    ca: str
+    cert: str
+    key: str
+
+    def security(self):
+        from distributed.security import Security
+
+        return Security(tls_ca_file=self.ca, tls_client_cert=self.cert, tls_client_key=self.key,
+                        require_encryption=True)
+
+
+def _security(address: str, tls: TLSFiles | None):
+    """Dask's Security for ``address``: from ``tls``, else Dask's own configuration
+    (distributed.comm.tls.*); a tls:// address with neither is refused here, in one line."""
+    from distributed.security import Security
+
+    if tls is not None:
+        if not address.startswith("tls://"):
+            raise StudyEngineError(f"TLS certificates are given but the scheduler address {address} is not tls://")
+        return tls.security()
+    security = Security()
+    if address.startswith("tls://") and not (security.tls_ca_file and security.tls_client_cert):
+        raise StudyEngineError(f"{address} needs TLS certificates: give --tls-ca, --tls-cert and --tls-key (or "
+                               "engine: {tls: {ca, cert, key}} in the file, or Dask's distributed.comm.tls "
+                               "configuration)")
+    return security
+
+
 class DaskEngine:
     kind, pack = "dask", True
 
-    def __init__(self, address: str, timeout: float = 20.0) -> None:
+    def __init__(self, address: str, timeout: float = 20.0, tls: TLSFiles | None = None) -> None:
         try:
             from distributed import Client
         except ImportError as exc:
             raise MissingDependencyError(f"--scheduler needs Dask distributed: pip install 'hqpbench[cluster]' "
                                          f"({exc})") from None
+        security = _security(address, tls)
         try:
-            self.client = Client(address, timeout=timeout)
+            self.client = Client(address, timeout=timeout, security=security)
         except (OSError, TimeoutError) as exc:
-            raise StudyEngineError(f"no Dask scheduler answers at {address}: {exc}") from None
+            refused = " (TLS: a certificate the scheduler's CA did not sign is refused)" if tls is not None else ""
+            raise StudyEngineError(f"no Dask scheduler answers at {address}{refused}: "
+                                   f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
         self.address = address
         self.slots = max(1, sum(self.client.nthreads().values()))
+        self._shared: dict = {}  # bundle digest -> the scattered pack's future
 
     def describe(self) -> dict:
         workers = self.client.scheduler_info().get("workers", {})
         return {"kind": self.kind, "scheduler": self.address, "workers": len(workers), "threads": self.slots}
 
+    def share(self, bundle) -> tuple:
+        """Send a study's files to the cluster once (study.bundle); tasks name it by digest."""
+        if bundle.digest not in self._shared:
+            # broadcast: every worker holds a copy, none fetches it per variant
+            self._shared[bundle.digest] = self.client.scatter(bundle.data, broadcast=True, hash=False)
+        return (bundle.digest, bundle.root, bundle.rewrites)
+
     def submit(self, task: VariantTask):
         # pure=False: a rerun of a variant (resume) is a new computation, not a cached result
-        return self.client.submit(run_variant, task, key=f"hqpbench-{task.vid}-{os.urandom(4).hex()}", pure=False)
+        data = self._shared.get(task.bundle[0]) if task.bundle is not None else None
+        return self.client.submit(run_variant, task, data, key=f"hqpbench-{task.vid}-{os.urandom(4).hex()}",
+                                  pure=False)
 
     def wait(self, pending, timeout: float | None = None):
         from distributed import wait
@@ -197,9 +245,11 @@ class DaskEngine:
         self.client.close()
 
 
-def make_engine(workers: int | None = None, scheduler: str | None = None):
+def make_engine(workers: int | None = None, scheduler: str | None = None, tls: TLSFiles | None = None):
     if scheduler is not None:
-        return DaskEngine(scheduler)
+        return DaskEngine(scheduler, tls=tls)
+    if tls is not None:
+        raise StudyEngineError("TLS certificates are for a Dask scheduler: give --scheduler tls://HOST:PORT too")
     if workers == 1:
         return InlineEngine()
     return LocalEngine(workers)

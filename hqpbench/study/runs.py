@@ -12,10 +12,22 @@ from .worker import VariantTask, unpack
 log = logging.getLogger(__name__)
 
 
-def task_for(spec, index: int, values: dict, digest: str, folder, pack: bool, label: str = "v") -> VariantTask:
+def task_for(spec, index: int, values: dict, digest: str, folder, pack: bool, label: str = "v",
+             bundle: tuple | None = None) -> VariantTask:
     vid = f"{label}{index:04d}-{digest[:8]}"
     return VariantTask(index, vid, spec.experiment, (*spec.fixed, *values.items()), str(folder.path / "runs"), pack,
-                       ("hqpbench", spec.kind, str(spec.path), vid), spec.metrics, spec.store)
+                       ("hqpbench", spec.kind, str(spec.path), vid), spec.metrics, spec.store, bundle=bundle)
+
+
+def share_files(spec, engine) -> tuple | None:
+    """On a cluster, the study's files packed and sent once (study.bundle); None elsewhere."""
+    share = getattr(engine, "share", None)
+    if share is None:
+        return None
+    from .bundle import PATH_KEYS, make_bundle
+
+    more = [(*spec.fixed, (p.key, v)) for p in spec.parameters if p.key in PATH_KEYS and p.values for v in p.values]
+    return share(make_bundle(spec.experiment, spec.fixed, more))
 
 
 def row_for(spec, outcome: dict, values: dict, digest: str, folder) -> dict:

@@ -38,6 +38,7 @@ class Engine:
 
     workers: int | None = None  # None: the machine's cores
     scheduler: str | None = None  # tcp://HOST:8786
+    tls: object = None  # study.engine.TLSFiles for a tls:// scheduler
 
 
 @dataclass(frozen=True)
@@ -98,16 +99,31 @@ class TuneSpec(StudySpec):
     steps: int = 0  # the base experiment's steps (with set:), for the pruner's report interval
 
 
-def _engine(node: Node) -> Engine:
+def _engine(node: Node, folder: Path) -> Engine:
     if node.value is None:
         return Engine()
-    node.mapping(("workers", "scheduler"))
+    node.mapping(("workers", "scheduler", "tls"))
     workers = int(node["workers"].number(1, MAX_WORKERS, integer=True)) if node.has("workers") else None
     scheduler = node["scheduler"].string(max_length=500) if node.has("scheduler") else None
     if scheduler is not None and not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
         raise node["scheduler"].error(f"expected a Dask scheduler address such as tcp://HOST:8786, got "
                                       f"{show(scheduler)}")
-    return Engine(workers, scheduler)
+    tls = None
+    if node.has("tls"):
+        from .engine import TLSFiles
+
+        sub = node["tls"].mapping(("ca", "cert", "key"), required=("ca", "cert", "key"))
+        files = {}
+        for key in ("ca", "cert", "key"):  # relative to the study file
+            given = Path(sub[key].string(max_length=4096))
+            found = given if given.is_absolute() else folder / given
+            if not found.is_file():
+                raise sub[key].error(f"no such file {found} (a PEM file; relative paths start at the file's folder)")
+            files[key] = str(found.resolve())
+        if scheduler is None or not scheduler.startswith("tls://"):
+            raise node["tls"].error("TLS certificates need a scheduler: tls://HOST:PORT")
+        tls = TLSFiles(**files)
+    return Engine(workers, scheduler, tls)
 
 
 def shrunk(raw, overrides=(), **counts):
@@ -158,7 +174,8 @@ def _common(path: Path, kind: str, keys: tuple[str, ...], need_num: bool, edit=N
             output = str(Path(node["dir"].string(max_length=4096)).resolve())
     common = dict(path=str(path), kind=kind, data=raw, name=root.get("name", path.stem).string(max_length=100),
                   description=root.get("description", "").string(), experiment=str(resolved), fixed=fixed,
-                  parameters=params, metrics=found, output_dir=output, engine=_engine(root.get("engine")),
+                  parameters=params, metrics=found, output_dir=output,
+                  engine=_engine(root.get("engine"), path.parent),
                   seed=int(root.get("seed", 0).number(0, 2**32 - 1, integer=True)),
                   store=root.get("store", "series").string(STORES))
     _check_experiment(root, common)

@@ -10,7 +10,7 @@ from pathlib import Path
 from ..experiment.signals import RunInterrupted, interrupt_signals
 from .engine import Dispatcher, make_engine
 from .folder import Digests, StudyFolder
-from .runs import row_for, task_for
+from .runs import row_for, share_files, task_for
 from .spec import SweepSpec
 
 log = logging.getLogger(__name__)
@@ -28,6 +28,7 @@ class SweepResult:
 
 def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | Path | None = None,
               workers: int | None = None, scheduler: str | None = None, command: list[str] | None = None,
+              tls=None,
               on_progress: Callable[[dict], None] | None = None, figures: bool = True, engine=None) -> SweepResult:
     """Run every variant of ``spec`` (skipping completed ones when resuming) and write the folder.
 
@@ -37,11 +38,12 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
     """
     workers = workers if workers is not None else spec.engine.workers
     scheduler = scheduler if scheduler is not None else spec.engine.scheduler
+    tls = tls if tls is not None else spec.engine.tls
     digests = Digests(spec)
     variants = [(i, values, digests(values)) for i, values in enumerate(spec.variants)]
     own_engine = engine is None  # an engine given by the caller stays open (a benchmark reuses its pool)
     if own_engine:
-        engine = make_engine(workers, scheduler)
+        engine = make_engine(workers, scheduler, tls)
     folder = None
     try:
         folder = StudyFolder.reopen(resume, spec, engine.describe(), command) if resume is not None else \
@@ -51,7 +53,9 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
         by_index = {i: (v, d) for i, v, d in todo}
         params, names = [p.key for p in spec.parameters], [m.name for m in spec.metrics]
         progress = {"total": len(variants), "done": skipped, "failed": 0, "skipped": skipped}
-        dispatcher = Dispatcher(engine, (task_for(spec, i, v, d, folder, engine.pack) for i, v, d in todo))
+        bundle = share_files(spec, engine) if todo else None
+        dispatcher = Dispatcher(engine, (task_for(spec, i, v, d, folder, engine.pack, bundle=bundle)
+                                         for i, v, d in todo))
         status, interrupt = "completed", None
 
         def take(outcome):

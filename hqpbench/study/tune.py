@@ -34,7 +34,7 @@ from ..run_folder.writer import _replace
 from .engine import Dispatcher, make_engine
 from .folder import Digests, StudyFolder
 from .pruning import PruneTask, history_of
-from .runs import row_for, task_for
+from .runs import row_for, share_files, task_for
 from .spec import TuneSpec, base_values, variant_document
 
 log = logging.getLogger(__name__)
@@ -113,14 +113,16 @@ def _start(spec: TuneSpec) -> dict | None:
 
 def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Path | None = None,
              workers: int | None = None, scheduler: str | None = None, command: list[str] | None = None,
+             tls=None,
              on_progress: Callable[[dict], None] | None = None, figures: bool = True, engine=None) -> TuneResult:
     optuna = _optuna()
     workers = workers if workers is not None else spec.engine.workers
     scheduler = scheduler if scheduler is not None else spec.engine.scheduler
+    tls = tls if tls is not None else spec.engine.tls
     digests = Digests(spec)
     own_engine = engine is None  # an engine given by the caller stays open (a benchmark reuses its pool)
     if own_engine:
-        engine = make_engine(workers, scheduler)
+        engine = make_engine(workers, scheduler, tls)
     folder = None
     try:
         folder = StudyFolder.reopen(resume, spec, engine.describe(), command) if resume is not None else \
@@ -147,13 +149,15 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
         status, interrupt = "completed", None
         with interrupt_signals() as signals:
             try:
+                bundle = share_files(spec, engine) if finished() < spec.trials else None
                 while finished() < spec.trials:
                     batch = [study.ask() for _ in range(min(spec.batch, spec.trials - finished()))]
                     asked = {}
                     for trial in batch:
                         values = _suggest(trial, spec)
                         asked[trial.number] = (trial, values, digests(values))
-                    tasks = [task_for(spec, n, v, d, folder, engine.pack, label="t") for n, (_, v, d) in asked.items()]
+                    tasks = [task_for(spec, n, v, d, folder, engine.pack, label="t", bundle=bundle)
+                             for n, (_, v, d) in asked.items()]
                     if spec.pruner.kind != "none":  # every trial of the batch sees the study as it was asked
                         history = history_of(study)
                         tasks = [dataclasses.replace(t, prune=PruneTask(

@@ -35,6 +35,7 @@ class VariantTask:
     metrics: tuple = ()  # study.metrics.Metric: evaluated here, on the run folder just written
     store: str = "series"  # full, series or metrics (the run folder reduced once its metrics are read)
     prune: object = None  # study.pruning.PruneTask: a tuning's trial that may stop early
+    bundle: tuple | None = None  # (digest, client root, rewrites): the files travel in a pack (study.bundle)
 
 
 _local = threading.local()
@@ -51,12 +52,18 @@ def worker_cache():
     return cache
 
 
-def run_variant(task: VariantTask) -> dict:
-    """Run one variant; returns its status, error, run folder (path, or packed bytes) and timing."""
+def run_variant(task: VariantTask, bundle_data: bytes | None = None) -> dict:
+    """Run one variant; returns its status, error, run folder (path, or packed bytes) and timing.
+    ``bundle_data``: the pack of the files ``task.bundle`` names (a Dask worker's copy)."""
     from ..exceptions import HQPBenchError
     from ..experiment import load_experiment, run_experiment
 
     t0 = time.perf_counter()
+    if task.bundle is not None and bundle_data is not None:
+        from .bundle import localize, materialize
+
+        digest, root, rewrites = task.bundle
+        task = localize(task, root, rewrites, materialize(digest, bundle_data))
     scratch = Path(tempfile.mkdtemp(prefix="hqpbench-variant-")) if task.pack else None
     parent = (scratch if scratch is not None else Path(task.out_dir)) / task.vid
     out = {"index": task.index, "vid": task.vid, "status": "failed", "error": None, "run": None, "archive": None,
