@@ -158,6 +158,11 @@ def test_a_signal_leaves_a_consistent_folder_that_resume_completes(tmp_path, sig
     ({"sample": "sobol"}, "sample", "expected one of grid, zip, random, lhs"),
     ({"sample": "random"}, "samples", "needs samples"),
     ({"engine": {"scheduler": "localhost:8786"}}, "engine.scheduler", "tcp://HOST:8786"),
+    ({"engine": {"scheduler": "tls://h:1", "tls": {"ca": "ca.pem", "cert": "c.pem", "key": "k.pem"}}},
+     "engine.tls.ca", "no such file"),
+    ({"engine": {"scheduler": "tls://h:1", "tls": {"ca": "bad.yaml"}}}, "engine.tls", "cert"),
+    ({"engine": {"scheduler": "tcp://h:1", "tls": {"ca": "bad.yaml", "cert": "bad.yaml", "key": "bad.yaml"}}},
+     "engine.tls", "need a scheduler: tls://"),
     ({"set": {"levels[0].rho": 0.2}}, "set.levels[0].rho", "both set and a parameter"),
 ])
 def test_a_bad_sweep_file_is_one_line_and_exit_2_before_anything_runs(tmp_path, doc, key, message):
