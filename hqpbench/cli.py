@@ -406,10 +406,48 @@ def video(run_dirs: tuple[str, ...], output: str | None, fps: float, gif: bool, 
 
 @cli.command()
 def schema() -> None:
-    """Print every key of an experiment file with its valid forms and default (Markdown)."""
+    """Print every key of an experiment file with its valid forms and default (Markdown);
+    task types that plugins add are marked with their package."""
     from .experiment.schema import schema_table
+    from .tasks.registry import problems
 
     click.echo(schema_table(), nl=False)
+    for line in problems():
+        click.echo(f"warning: {line}", err=True)
+
+
+@cli.command()
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+def solvers(as_json: bool) -> None:
+    """List the cascade backends (hqpbench's and plugins'), the QP solvers each can use with
+    their versions, and what is missing."""
+    from .hqp.backends import PROTOCOLS, available_backends, backend_problems, backend_source, get_backend_class
+
+    rows = []
+    for name in available_backends():
+        source, version = backend_source(name)
+        try:
+            cls = get_backend_class(name)
+            found, problem = cls.qp_solvers(), None
+            protocol = cls.PROTOCOL
+        except HQPBenchError as exc:
+            found, problem, protocol = {}, str(exc), None
+        rows.append({"backend": name, "from": source if version is None else f"{source} {version}",
+                     "protocol": protocol, "solvers": {k: v for k, v in found.items() if v is not None},
+                     "missing": sorted(k for k, v in found.items() if v is None), "problem": problem})
+    left_out = backend_problems()
+    if as_json:
+        click.echo(json.dumps({"protocols": list(PROTOCOLS), "backends": rows, "left_out": left_out}, indent=2))
+        return
+    from .bench.table import render
+
+    table = [[r["backend"], r["from"], str(r["protocol"] or ""),
+              ", ".join(f"{k} {v}" for k, v in r["solvers"].items()) or (r["problem"] or "none"),
+              ", ".join(r["missing"])] for r in rows]
+    click.echo(render(["backend", "from", "protocol", "QP solvers (version)", "not installed"], table, ["s"] * 5,
+                      indent=""))
+    for line in left_out:
+        click.echo(f"warning: {line}", err=True)
 
 
 @cli.command()
@@ -880,9 +918,11 @@ def _counts(ctx, param, value: str) -> tuple[int, ...]:
 @click.option("--scheduler", default=None, metavar="local|tcp://HOST:8786",
               help="At scale, on Dask: 'local' starts a cluster of --workers processes here; the table is "
                    "compared with the local pool's.")
+@click.option("--experiment", default="scenario1_prioritized", show_default=True,
+              help="At scale: the shipped experiment (or file) whose variants run.")
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
 def bench_sweep(variants: tuple[int, ...], steps: int, workers: int, backend: str, store: str | None,
-                scheduler: str | None, as_json: bool) -> None:
+                scheduler: str | None, experiment: str, as_json: bool) -> None:
     """Sweep throughput: sequential (with and without the run cache) against the local pool; at
     scale (--store, several --variants or --scheduler): variants per second, the client's
     memory, the folder's size and the tasks in flight at each count."""
@@ -901,7 +941,7 @@ def bench_sweep(variants: tuple[int, ...], steps: int, workers: int, backend: st
             click.echo(f"  {row['variants']} variants: {row['wall_s']:.1f} s", err=True)
 
     result = sweep_bench.run_scale_benchmark(variants, steps, workers, store or "series", backend, scheduler,
-                                             on_sweep=shown)
+                                             experiment, on_sweep=shown)
     click.echo(json.dumps(result, indent=2) if as_json else sweep_bench.format_scale_report(result))
 
 

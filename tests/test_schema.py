@@ -5,7 +5,7 @@ import re
 from pathlib import Path
 
 from hqpbench.experiment import load_experiment
-from hqpbench.experiment.config import DEFAULTS, TASK_SCHEMAS
+from hqpbench.experiment.config import DEFAULTS, task_schemas
 from hqpbench.experiment.schema import schema_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -19,7 +19,7 @@ def test_readme_holds_the_generated_table():
 
 def test_every_task_key_and_every_default_is_in_the_table():
     table = schema_table()
-    for kind, schema in TASK_SCHEMAS.items():
+    for kind, schema in task_schemas().items():
         assert f"| `{kind}` |" in table
         for key in schema:
             assert f"| `{key}` |" in table
@@ -37,4 +37,4 @@ def test_a_minimal_file_gets_the_stated_defaults(tmp_path):
     assert config.solver == {"backend": DEFAULTS["solver.backend"], "solver": DEFAULTS["solver.solver"],
                              "min_norm": DEFAULTS["solver.min_norm"]}
     assert config.output == {"dir": DEFAULTS["output.dir"]} and config.obstacles == ()
-    assert config.levels[0].tasks[0].params["reference"] == TASK_SCHEMAS["posture"]["reference"][1]
+    assert config.levels[0].tasks[0].params["reference"] == task_schemas()["posture"]["reference"][1]

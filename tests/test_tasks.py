@@ -191,7 +191,7 @@ def test_bad_task_arguments(robot):
         PositionTask(robot, "r_hand", [0, 0, 0], gain=-1.0)
     with pytest.raises(TaskError, match="target must be 3 finite numbers"):
         PositionTask(robot, "r_hand", [0, 0], gain=1.0)
-    with pytest.raises(RobotModelError, match="unknown frame 'hand'; valid frames"):
+    with pytest.raises(RobotModelError, match="unknown frame 'hand'; did you mean 'r_hand'. valid frames"):
         PositionTask(robot, "hand", [0, 0, 0], gain=1.0)
     with pytest.raises(RobotModelError, match="unknown joint 'ELBOW'"):
         PostureTask(robot, robot.half_sitting(), 1.0, joints=["ELBOW"])

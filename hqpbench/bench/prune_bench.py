@@ -66,3 +66,22 @@ def format_prune_report(result: dict) -> str:
     lines.append(f"  with {result['pruner']}: {result['time_ratio']:.2f}x the time, "
                  f"{result['steps_ratio']:.2f}x the steps; best = {next(iter(result['runs'].values()))['objective']}")
     return "\n".join(lines)
+
+
+def docs_table(result: dict) -> str:
+    """The Markdown table docs/studies.md shows, from `bench prune --json` (docs/data/prune.json)."""
+    from .machine import describe
+
+    a, b = result["runs"]["none"], result["runs"][result["pruner"]]
+    lines = [f"Measured {describe(result['machine'])}: `hqpbench bench prune --tuning {result['tuning']} --pruner "
+             f"{result['pruner']} --json` ({a['trials']} trials, seed of the file, one pool of "
+             f"{result['workers']}).", "",
+             f"| pruner | wall s | trials pruned | feasible | steps run | best {a['objective']} | best trial |",
+             "|---|---|---|---|---|---|---|"]
+    for kind, r in result["runs"].items():
+        best = "none" if r["best_value"] is None else f"{r['best_value']:.4g}"
+        lines.append(f"| {kind} | {r['wall_s']:.0f} | {r['pruned']} of {r['trials']} | {r['feasible']} | "
+                     f"{r['steps_run']} of {r['steps_planned']} | {best} | {r['best_trial']} |")
+    lines += ["", f"With the {result['pruner']} pruner: {b['wall_s'] / a['wall_s']:.2f}x the time and "
+              f"{b['steps_run'] / a['steps_run']:.2f}x the steps."]
+    return "\n".join(lines)

@@ -160,7 +160,8 @@ def _scale_sweep_file(folder: Path, experiment: str, variants: int, steps: int, 
            "set": {"steps": steps, "solver.backend": backend}, "store": store,
            "parameters": {"levels[0].tasks[0].gain": {"range": [0.2, 1.0]}, "levels[0].rho": {"range": [0.01, 0.3]}},
            "sample": "random", "samples": variants, "seed": 0,
-           "metrics": {"reach": {"series": "tasks", "column": "reaching", "reduce": "final"},
+           # metrics every experiment has (any shipped one can be measured)
+           "metrics": {"steps": {"run": "steps"},
                        "shaky": {"series": "qdot", "column": "all", "reduce": "total_variation"}},
            "output": {"dir": str(folder)}}
     path = folder / f"scale{variants}.yaml"
@@ -233,8 +234,8 @@ def run_scale_benchmark(counts=(100, 300, 1000), steps: int = 50, workers: int =
     experiment = str(experiment_path(experiment or "scenario1_prioritized"))
     from .machine import machine
 
-    out = {"benchmark": "sweep at scale", "machine": machine(), "steps": steps, "workers": workers, "store": store,
-           "backend": backend,
+    out = {"benchmark": "sweep at scale", "machine": machine(), "experiment": Path(experiment).stem, "steps": steps,
+           "workers": workers, "store": store, "backend": backend,
            "engine": "local pool" if scheduler is None else f"dask {scheduler}", "sweeps": []}
     cluster = None
     with tempfile.TemporaryDirectory(prefix="hqpbench-bench-scale-") as tmp:
@@ -309,4 +310,38 @@ def format_scale_report(result: dict) -> str:
                      f"size per variant {result['disk_per_variant_ratio']:.2f}x")
     lines.append("  client MB: the peak resident memory of this process during the sweep; in flight: the most "
                  "variants submitted at once / the limit (2 x workers)")
+    return "\n".join(lines)
+
+
+def docs_table(results: list[dict]) -> str:
+    """The Markdown table docs/studies.md shows, from the files `bench sweep --json` wrote
+    (docs/data/sweep_scale_*.json), and the cost of 10,000 variants recomputed from them."""
+    from .machine import describe
+
+    lines = [f"Measured {describe(results[0]['machine'])}: `hqpbench bench sweep --variants "
+             f"{','.join(str(r['variants']) for r in results[0]['sweeps'])} --steps {results[0]['steps']} "
+             "--store LEVEL [--scheduler local] --json`; Scenario 2: `--experiment scenario2 --variants 8 "
+             "--steps 3000`.", "",
+             "| experiment x steps | store | engine | variants | variants/s | client peak MB | scheduler MB "
+             "| folder MB | kB a variant | in flight (limit) | same table as the pool |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for result in results:
+        for r in result["sweeps"]:
+            sched = f"{r['scheduler_rss_mb']:.0f}" if "scheduler_rss_mb" in r else ""
+            same = "" if "same_table_as_pool" not in r else ("yes" if r["same_table_as_pool"] else "no")
+            lines.append(f"| {result.get('experiment', 'scenario1_prioritized')} x {result['steps']} | "
+                         f"{result['store']} | {result['engine']} | {r['variants']} | {r['variants_per_s']:.1f} | "
+                         f"{r['client_peak_rss_mb']:.0f} | {sched} | {r['folder_mb']:.1f} | "
+                         f"{r['per_variant_kb']:.1f} | {r['in_flight_peak']} ({r['in_flight_limit']}) | {same} |")
+    lines += ["", "10,000 variants, recomputed from the largest sweep of each row above (time on this "
+              f"machine's {results[0]['workers']} workers, and on 30 assuming the rate grows with the workers; "
+              "disk at the measured size a variant):", "",
+              "| experiment x steps | store | engine | hours here | hours on 30 cores | disk GB |",
+              "|---|---|---|---|---|---|"]
+    for result in results:
+        r = result["sweeps"][-1]
+        hours = 10_000 / r["variants_per_s"] / 3600
+        lines.append(f"| {result.get('experiment', 'scenario1_prioritized')} x {result['steps']} | {result['store']} | "
+                     f"{result['engine']} | {hours:.2f} | {hours * result['workers'] / 30:.3f} | "
+                     f"{r['per_variant_kb'] * 10_000 / 2**20:.2f} |")
     return "\n".join(lines)

@@ -13,22 +13,9 @@ import numpy as np
 
 from ..exceptions import HQPBenchError, InputFileError
 from ..robot import CollisionWorld, Obstacle, RobotModel, load_robot
-from ..tasks import (
-    AttractorTask,
-    CollisionTask,
-    ComPointTask,
-    ComPolygonTask,
-    GazeTask,
-    JointLimitTask,
-    OrientationTask,
-    PoseTask,
-    PositionTask,
-    PostureTask,
-    RepulsionTask,
-    Task,
-    TaskLevel,
-    VisionFieldTask,
-)
+from ..tasks import CollisionTask, Task, TaskLevel
+from ..tasks.keys import BuildContext
+from ..tasks.registry import task_types
 from .config import ExperimentConfig, TaskSpec
 
 
@@ -58,43 +45,11 @@ def posture(model: RobotModel, spec) -> np.ndarray:
     return model.configuration(spec["joints"], base=base)
 
 
-def _collision_pairs(spec: TaskSpec, model: RobotModel, world: CollisionWorld) -> list[tuple[str, str]]:
-    p = spec.params
-    pairs = [tuple(pair) for pair in p["pairs"]]
-    if p["self_pairs"]:
-        pairs = list(model.description.collision_pairs) + pairs
-    pairs += [(link, name) for name in world.obstacle_names for link in p["obstacle_links"]]
-    return pairs
-
-
-def make_task(spec: TaskSpec, model: RobotModel, world: CollisionWorld) -> Task:
-    p, name = spec.params, spec.name
-    if spec.type == "position":
-        return PositionTask(model, p["frame"], p["target"], p["gain"], p["max_speed"], name=name)
-    if spec.type == "orientation":
-        return OrientationTask(model, p["frame"], p["target"], p["gain"], p["max_rate"], name=name)
-    if spec.type == "pose":
-        return PoseTask(model, p["frame"], p["position"], p["orientation"], p["gain"], name=name)
-    if spec.type == "gaze":
-        return GazeTask(model, p["target"], p["gain"], p["max_rate"], p["axis_length"], name=name)
-    if spec.type == "attractor":
-        return AttractorTask(model, p["frame"], p["target"], p["gain"], p["stiffness"], p["lower"], p["upper"],
-                             name=name, normalize=p["normalize"], max_speed=p["max_speed"])
-    if spec.type == "vision_field":
-        return VisionFieldTask(model, p["frame"], p["radius"], p["gain"], p["epsilon"], p["length"], name=name)
-    if spec.type == "collision":
-        return CollisionTask(world, _collision_pairs(spec, model, world), p["gain"], p["d_min"], name=name)
-    if spec.type == "repulsion":
-        return RepulsionTask(world, _collision_pairs(spec, model, world), p["gain"], p["d_act"], name=name)
-    if spec.type == "joint_limits":
-        return JointLimitTask(model, p["gain"], p["margin"], name=name)
-    if spec.type == "com":
-        if p["mode"] == "polygon":
-            return ComPolygonTask(model, p["gain"], p["margin"], soles=p["soles"], name=name)
-        return ComPointTask(model, p["gain"], p["target"], name=name)
-    if spec.type == "posture":
-        return PostureTask(model, posture(model, p["reference"]), p["gain"], p["joints"], name=name)
-    raise AssertionError(spec.type)
+def make_task(spec: TaskSpec, model: RobotModel, world: CollisionWorld, dt: float = 0.01) -> Task:
+    """The task of a validated spec, by its type's own ``from_spec`` (hqpbench.tasks.registry)."""
+    cls = task_types()[spec.type].cls
+    return cls.from_spec(BuildContext(model, world, dt, lambda reference: posture(model, reference)), spec.params,
+                         spec.name)
 
 
 def _holding(params: dict, name) -> str:
@@ -163,7 +118,7 @@ def build_experiment(config: ExperimentConfig, cache=None) -> Experiment:
             tasks = []
             for spec in level.tasks:
                 with _at_key(path, spec.key, spec.params):
-                    tasks.append(make_task(spec, model, world))
+                    tasks.append(make_task(spec, model, world, config.dt))
             levels.append(TaskLevel(level.name, tasks, level.rho))
         for level in config.levels:
             for spec, task in zip(level.tasks, next(lv.tasks for lv in levels if lv.name == level.name)):

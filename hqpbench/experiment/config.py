@@ -12,7 +12,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..exceptions import InputFileError
 from ..hqp.level import MAX_RHO
+from ..tasks.keys import KIND_FORMS, POSTURE_FORMS, REQUIRED  # noqa: F401 - the schema table's
+from ..tasks.registry import problems as plugin_problems
+from ..tasks.registry import task_types
 from ..yamlio import Node, read_yaml, show
 from .overrides import apply_overrides
 
@@ -22,42 +26,7 @@ NAME_CHARS = 100  # task and level names label CSV columns and figures
 
 TOP_KEYS = ("name", "description", "robot", "initial_posture", "dt", "steps", "duration", "obstacles",
             "constraints", "levels", "solver", "output", "can")
-REQUIRED = object()
-
-# per task type: key -> (kind, default); REQUIRED marks a required key
-TASK_SCHEMAS: dict[str, dict[str, tuple[str, Any]]] = {
-    "position": {"frame": ("string", REQUIRED), "target": ("vec3", None), "gain": ("gain", REQUIRED),
-                 "max_speed": ("positive", None)},
-    "orientation": {"frame": ("string", REQUIRED), "target": ("vec3", None), "gain": ("gain", REQUIRED),
-                    "max_rate": ("positive", None)},
-    "pose": {"frame": ("string", REQUIRED), "position": ("vec3", None), "orientation": ("vec3", None),
-             "gain": ("gain", REQUIRED)},
-    "gaze": {"target": ("vec3", REQUIRED), "gain": ("gain", REQUIRED), "max_rate": ("positive", None),
-             "axis_length": ("positive", 1.0)},
-    "attractor": {"frame": ("string", REQUIRED), "target": ("vec3", REQUIRED), "gain": ("gain", REQUIRED),
-                  "stiffness": ("positive", 2e-2), "lower": ("nonnegative", None), "upper": ("positive", None),
-                  "normalize": ("boolean", False), "max_speed": ("positive", None)},
-    "vision_field": {"frame": ("string", REQUIRED), "radius": ("positive", REQUIRED), "gain": ("gain", REQUIRED),
-                     "epsilon": ("nonnegative", 5e-5), "length": ("positive", 2.0)},
-    "collision": {"gain": ("gain", REQUIRED), "d_min": ("nonnegative", 0.02), "self_pairs": ("boolean", True),
-                  "pairs": ("pairs", []), "obstacle_links": ("strings", [])},
-    "repulsion": {"gain": ("gain", REQUIRED), "d_act": ("positive", 0.1), "self_pairs": ("boolean", True),
-                  "pairs": ("pairs", []), "obstacle_links": ("strings", [])},
-    "joint_limits": {"gain": ("gain", REQUIRED), "margin": ("nonnegative", 0.0)},
-    "com": {"gain": ("gain", REQUIRED), "mode": ("com_mode", "polygon"), "margin": ("nonnegative", 0.0),
-            "target": ("vec2", None), "soles": ("strings", None)},
-    "posture": {"gain": ("gain", REQUIRED), "reference": ("posture", "half_sitting"), "joints": ("strings", None)},
-}
 SHAPE_KEYS = ("name", "shape", "position", "rpy", "radius", "length", "half_extents")
-BACKENDS = ("direct", "cvxpy")
-POSTURE_FORMS = "half_sitting, neutral, or {base: half_sitting or neutral, joints: {JOINT: value [rad or m]}}"
-# the valid forms of each value kind, for the schema table and the error messages
-KIND_FORMS = {
-    "string": "text", "vec3": "[x, y, z], each within +-1000", "vec2": "[x, y], each within +-1000",
-    "gain": "number in (0, 1/dt] [1/s]", "positive": "number > 0", "nonnegative": "number >= 0",
-    "boolean": "true or false", "strings": "list of names", "com_mode": "polygon or point",
-    "pairs": "list of [link, link or obstacle]", "posture": POSTURE_FORMS,
-}
 # every default the loader applies, by key path: the schema table in the README is made from it
 DEFAULTS: dict[str, Any] = {
     "name": "the file name without .yaml", "description": "", "initial_posture": "half_sitting",
@@ -113,6 +82,8 @@ def _value(node: Node, kind: str, dt: float):
         return node.number(0.0, lo_open=True)
     if kind == "nonnegative":
         return node.number(0.0)
+    if kind == "number":
+        return node.number()
     if kind == "boolean":
         return node.boolean()
     if kind == "strings":
@@ -148,25 +119,44 @@ def _posture(node: Node):
     return {"base": base, "joints": joints}
 
 
+def _valid_types() -> str:
+    text = ", ".join(sorted(task_types()))
+    left_out = plugin_problems()
+    return text + (f" ({len(left_out)} task type plugin(s) left out: {left_out[0]})" if left_out else "")
+
+
 def _task(node: Node, dt: float) -> TaskSpec:
     if not isinstance(node.value, dict):
         raise node.error("expected a task mapping with a type, e.g. {type: position, frame: r_hand, ...}")
-    kind = node.get("type").string(sorted(TASK_SCHEMAS)) if node.has("type") else None
-    if kind is None:
-        valid = ", ".join(sorted(TASK_SCHEMAS))
-        raise node.error(f"missing required key; valid types: {valid}", node.child_key("type"))
-    schema = TASK_SCHEMAS[kind]
-    node.mapping(("type", "name", *schema), required=[k for k, (_, default) in schema.items() if default is REQUIRED])
+    types = task_types()
+    if not node.has("type"):
+        raise node.error(f"missing required key; valid types: {_valid_types()}", node.child_key("type"))
+    kind = node["type"].string()
+    if kind not in types:
+        try:
+            node["type"].string(sorted(types))  # the one-line refusal, with a did-you-mean
+        except InputFileError as exc:
+            left_out = plugin_problems()
+            if not left_out:
+                raise
+            raise InputFileError(exc.path, exc.key, f"{exc.message} ({len(left_out)} task type plugin(s) left out: "
+                                                    f"{left_out[0]})") from None
+    cls = types[kind].cls
+    node.mapping(("type", "name", *cls.keys), required=[k for k, spec in cls.keys.items() if spec.required])
     params = {}
-    for key, (value_kind, default) in schema.items():
-        params[key] = _value(node[key], value_kind, dt) if node.has(key) and node.value[key] is not None else (
-            None if default is REQUIRED else default)
-    if kind == "attractor" and params["lower"] is not None and params["upper"] is not None \
-            and params["lower"] > params["upper"]:
-        raise node.error(f"lower ({params['lower']}) must not exceed upper ({params['upper']})",
-                         node.child_key("lower"))
-    name = node.get("name", f"{kind} {params.get('frame') or ''}".strip()).string(max_length=NAME_CHARS)
+    for key, spec in cls.keys.items():
+        params[key] = _value(node[key], spec.kind, dt) if node.has(key) and node.value[key] is not None else (
+            None if spec.required else spec.default)
+    problem = cls.check(params)
+    if problem is not None:
+        raise node.error(problem[1], node.child_key(problem[0]))
+    name = node.get("name", cls.default_name(params)).string(max_length=NAME_CHARS)
     return TaskSpec(kind, name, params, node.key)
+
+
+def task_schemas() -> dict[str, dict[str, tuple[str, object]]]:
+    """Every task type's keys as (kind, default), hqpbench's own types first."""
+    return {name: {k: (v.kind, v.default) for k, v in t.keys.items()} for name, t in task_types().items()}
 
 
 def _obstacle(node: Node) -> dict:
@@ -319,7 +309,9 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
     if root.has("solver"):
         node = root["solver"].mapping(("backend", "solver", "min_norm"))
         if node.has("backend"):
-            solver["backend"] = node["backend"].string(BACKENDS)
+            from ..hqp.backends import available_backends
+
+            solver["backend"] = node["backend"].string(available_backends())
         if node.has("solver") and node.value["solver"] is not None:
             solver["solver"] = node["solver"].string()
         if node.has("min_norm"):

@@ -160,6 +160,7 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
         manifest.update(experiment=str(Path(config.path).resolve()), name=config.name, dt=config.dt,
                         steps_planned=config.steps, steps_completed=0, solver=solver_opts,
                         joints=list(exp.model.joint_names), tasks=_task_table(exp),
+                        plugins=_plugins(exp, solver_opts["backend"]),
                         actuated_joints=_actuated(exp.model))
         writer = rf.RunWriter.create(out_dir if out_dir is not None else config.output["dir"], config.name,
                                      manifest, config.data, [f"{k}={v!r}" for k, v in config.overrides],
@@ -237,9 +238,35 @@ def _actuated(model) -> dict:
 
 
 def _task_table(exp: Experiment) -> list[dict]:
+    from ..tasks.registry import task_types
+
+    types = task_types()
+    specs = [spec for level in exp.config.levels for spec in level.tasks]
     table = []
-    for level, task in exp.tasks:
+    for (level, task), spec in zip(exp.tasks, specs):
         rows = task.compute()
-        table.append({"level": level, "task": task.name, "type": type(task).__name__, "kind": task.kind,
-                      "equality_rows": int(rows.A.shape[0]), "inequality_rows": int(rows.C.shape[0])})
+        info = types[spec.type]
+        entry = {"level": level, "task": task.name, "type": type(task).__name__, "task_type": spec.type,
+                 "kind": task.kind, "equality_rows": int(rows.A.shape[0]), "inequality_rows": int(rows.C.shape[0])}
+        if info.source != "hqpbench":  # a plugin's task: which package and version made it
+            entry["plugin"] = {"distribution": info.source, "version": info.version}
+        table.append(entry)
     return table
+
+
+def _plugins(exp: Experiment, backend: str) -> list[dict]:
+    """The plugins a run used (task types and backend), with their versions, for the manifest."""
+    from ..hqp.backends import backend_source
+    from ..tasks.registry import task_types
+
+    used = {}
+    types = task_types()
+    for level in exp.config.levels:
+        for spec in level.tasks:
+            info = types[spec.type]
+            if info.source != "hqpbench":
+                used[("hqpbench.tasks", spec.type)] = (info.source, info.version)
+    source, version = backend_source(backend)
+    if source != "hqpbench":
+        used[("hqpbench.backends", backend)] = (source, version)
+    return [{"group": g, "name": n, "distribution": d, "version": v} for (g, n), (d, v) in sorted(used.items())]

@@ -15,10 +15,8 @@ import numpy as np
 from ..robot.description import rpy_matrix
 from ..robot.poses import PoseRecorder, matrix_to_quaternion
 from ..tasks.collision_task import CollisionTask
+from ..tasks.registry import task_types
 from .builder import Experiment
-
-FRAME_KEYS = {"position": "frame", "orientation": "frame", "pose": "frame", "attractor": "frame",
-              "vision_field": "frame"}
 
 
 @dataclass
@@ -60,31 +58,18 @@ def _obstacle(o: dict) -> dict:
 def build_scene(exp: Experiment) -> Scene:
     model, config = exp.model, exp.config
     camera = model.description.camera
-    frames, targets, gaze, fields = [], [], [], []
-
-    def frame(name):
-        if name not in frames:
-            frames.append(name)
-
+    frames: list[str] = []
+    items: dict[str, list] = {"targets": [], "gaze": [], "vision_fields": []}  # a plugin may add "markers"
+    types = task_types()
     for level in config.levels:
-        for spec in level.tasks:
-            p = spec.params
-            if spec.type in FRAME_KEYS:
-                frame(p[FRAME_KEYS[spec.type]])
-            if spec.type in ("position", "attractor") and p.get("target") is not None:
-                targets.append({"task": spec.name, "type": spec.type, "frame": p["frame"],
-                                "position": [float(v) for v in p["target"]]})
-            if spec.type == "pose" and p.get("position") is not None:
-                targets.append({"task": spec.name, "type": spec.type, "frame": p["frame"],
-                                "position": [float(v) for v in p["position"]]})
-            if spec.type in ("gaze", "vision_field") and camera is not None:
-                frame(camera.frame)
-            if spec.type == "gaze" and camera is not None:
-                gaze.append({"task": spec.name, "target": [float(v) for v in p["target"]], "camera": camera.frame,
-                             "axis": camera.axis.tolist(), "axis_length": p["axis_length"]})
-            if spec.type == "vision_field" and camera is not None:
-                fields.append({"task": spec.name, "frame": p["frame"], "camera": camera.frame,
-                               "axis": camera.axis.tolist(), "radius": p["radius"], "length": p["length"]})
+        for spec in level.tasks:  # what each task's type says it adds (plugins too)
+            for key, values in types[spec.type].cls.scene_items(spec.params, spec.name, camera).items():
+                if key == "frames":
+                    for f in values:
+                        if f not in frames:
+                            frames.append(f)
+                else:
+                    items.setdefault(key, []).extend(values)
     shapes = list(model.collision_shapes)
     collision = [task for _, task in exp.tasks if isinstance(task, CollisionTask)]
     pairs = [{"name": f"{task.name}:{a}|{b}", "task": task.name, "a": a, "b": b, "d_min": task.d_min}
@@ -95,9 +80,7 @@ def build_scene(exp: Experiment) -> Scene:
         "shapes": [s.as_dict() for s in shapes],
         "obstacles": [_obstacle(o) for o in config.obstacles],
         "frames": frames,
-        "targets": targets,
-        "gaze": gaze,
-        "vision_fields": fields,
+        **items,
         "camera": None if camera is None else {"frame": camera.frame, "axis": camera.axis.tolist()},
         "pairs": pairs,
     }

@@ -1,9 +1,11 @@
 """The experiment file's schema as a table (``hqpbench schema``), made from the loader's own
-tables (TASK_SCHEMAS, DEFAULTS, KIND_FORMS), so that the README's copy cannot drift."""
+tables (the task types' declarations in the registry, DEFAULTS, KIND_FORMS), so that the docs'
+copy cannot drift. Plugin task types appear too, marked with their package."""
 
 from __future__ import annotations
 
-from .config import CAN_KEYS, DEFAULTS, KIND_FORMS, POSTURE_FORMS, REQUIRED, TASK_SCHEMAS, TOP_KEYS
+from ..tasks.registry import task_types
+from .config import CAN_KEYS, DEFAULTS, KIND_FORMS, POSTURE_FORMS, REQUIRED, TOP_KEYS
 
 TOP = {  # key -> (forms, meaning)
     "name": ("text", "names the run folder and the figures"),
@@ -48,12 +50,6 @@ def _default(value) -> str:
     return f"`{value}`" if not isinstance(value, str) or " " not in value else value
 
 
-# what an omitted optional key means, where "none" would not say it
-_ABSENT = {("position", "target"): "held at the start", ("orientation", "target"): "held at the start",
-           ("pose", "position"): "held at the start", ("pose", "orientation"): "held at the start",
-           ("com", "target"): "held at the start (point mode)", ("com", "soles"): "every sole of the robot"}
-
-
 def schema_table() -> str:
     """Markdown: every key of an experiment file, its valid forms and its default."""
     lines = ["| key | valid forms | default | meaning |", "|---|---|---|---|"]
@@ -64,10 +60,14 @@ def schema_table() -> str:
         lines.append(f"| `{key}` | {forms} | {default} | {meaning} |")
         for sub, sub_meaning in SUBKEYS.get(key, {}).items():
             lines.append(f"| `{sub}` | | {_default(DEFAULTS[sub])} | {sub_meaning} |")
-    lines += ["", "| task type | key | valid forms | default |", "|---|---|---|---|"]
-    for kind, schema in TASK_SCHEMAS.items():
-        lines.append(f"| `{kind}` | `name` | text | `<type> <frame>` |")
-        for key, (value_kind, default) in schema.items():
-            shown = _ABSENT.get((kind, key), _default(default))
-            lines.append(f"| | `{key}` | {KIND_FORMS[value_kind]} | {shown} |")
+    lines += ["", "| task type | key | valid forms | default | meaning |", "|---|---|---|---|---|"]
+    for kind, info in task_types().items():
+        origin = "" if info.source == "hqpbench" else f" (plugin: {info.source} {info.version or ''})".rstrip()
+        summary = info.cls.summary + origin
+        named = info.cls.default_name({"frame": "<frame>"} if "frame" in info.keys else {})
+        lines.append(f"| `{kind}` | `name` | text | `{named}` | {summary} |")
+        for key, spec in info.keys.items():
+            shown = spec.absent if spec.absent is not None else _default(spec.default)
+            unit = f" [{spec.unit}]" if spec.unit else ""
+            lines.append(f"| | `{key}` | {KIND_FORMS[spec.kind]} | {shown} | {spec.meaning}{unit} |")
     return "\n".join(lines) + "\n"

@@ -7,6 +7,7 @@ import numpy as np
 from ..exceptions import TaskError
 from ..robot import RobotModel
 from .base import Task, TaskRows
+from .keys import Key
 from .position_task import as_point
 
 
@@ -34,6 +35,37 @@ class AttractorTask(Task):
     total variation of qdot of 140 rad/s over Scenario 2 with a cap of 10 |.|, 2.2 with
     lambda |.|). So with ``normalize`` the lower bound acts only while lambda |.| exceeds it.
     """
+
+    type_name = "attractor"
+    summary = "the paper's reaching potential, an inequality P(q) <= P_max (Section VI-B)"
+    keys = {"frame": Key("string", meaning="a frame of the robot description, or a link"),
+            "target": Key("vec3", unit="m", meaning="the object, world frame"),
+            "gain": Key("gain", unit="1/s", meaning="lambda"),
+            "stiffness": Key("positive", 2e-2, "", "of the potential"),
+            "lower": Key("nonnegative", None, "m^2", "the potential's lower bound"),
+            "upper": Key("positive", None, "m^2", "the potential's upper bound"),
+            "normalize": Key("boolean", False, "", "the gradient normalised"),
+            "max_speed": Key("positive", None, "m/s", "bound on the feedback's norm")}
+    _target_key = "target"
+
+    @classmethod
+    def from_spec(cls, ctx, params, name):
+        p = params
+        return cls(ctx.model, p["frame"], p["target"], p["gain"], p["stiffness"], p["lower"], p["upper"], name=name,
+                   normalize=p["normalize"], max_speed=p["max_speed"])
+
+    @classmethod
+    def check(cls, params):
+        if params["lower"] is not None and params["upper"] is not None and params["lower"] > params["upper"]:
+            return "lower", f"lower ({params['lower']}) must not exceed upper ({params['upper']})"
+        return None
+
+    @classmethod
+    def scene_items(cls, params, name, camera):
+        items = super().scene_items(params, name, camera)
+        items["targets"] = [{"task": name, "type": cls.type_name, "frame": params["frame"],
+                             "position": [float(v) for v in params["target"]]}]
+        return items
 
     def __init__(self, model: RobotModel, frame: str, target, gain: float, stiffness: float = 2e-2,
                  lower: float | None = None, upper: float | None = None, name: str | None = None,

@@ -9,11 +9,12 @@ at its current configuration (the control loop updates it first) and reports its
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
 from ..exceptions import TaskError
+from .keys import BuildContext, Key
 
 
 class TaskRows(NamedTuple):
@@ -54,9 +55,40 @@ class Task(ABC):
     Attributes:
         name: Label in reports and run series.
         gain: lambda of the ODE/ODI [1/s].
+
+    A class usable from experiment files also declares (hqpbench.tasks.registry reads it):
+    ``type_name`` (its ``type:`` in YAML), ``keys`` (name -> ``Key``), ``from_spec`` (built from
+    validated parameters), and optionally ``default_name``, ``check`` (relations between keys)
+    and ``scene_items`` (what it adds to the run folder's scene.json, for the viewer).
     """
 
     kind: str = "equality"  # or "inequality": which measure residual() uses
+    type_name: ClassVar[str | None] = None  # None: not an experiment-file task type
+    keys: ClassVar[dict[str, Key]] = {}
+    summary: ClassVar[str] = ""  # one line for hqpbench schema
+
+    @classmethod
+    def from_spec(cls, ctx: BuildContext, params: dict, name: str) -> Task:
+        """The task from an experiment file's validated ``params`` (every declared key present,
+        defaults applied)."""
+        raise NotImplementedError(f"{cls.__name__} declares no from_spec")
+
+    @classmethod
+    def default_name(cls, params: dict) -> str:
+        """The name a task gets when the file gives none: its type, then its frame if any."""
+        return f"{cls.type_name} {params.get('frame') or ''}".strip()
+
+    @classmethod
+    def check(cls, params: dict) -> tuple[str, str] | None:
+        """(key, message) when the parameters contradict each other; None when they agree."""
+        return None
+
+    @classmethod
+    def scene_items(cls, params: dict, name: str, camera) -> dict[str, list]:
+        """What the task adds to scene.json (merged over the tasks): ``frames`` (names whose
+        poses are recorded), ``targets``, ``gaze``, ``vision_fields``, ``markers``. ``camera``:
+        the robot description's camera, or None."""
+        return {"frames": [params["frame"]]} if isinstance(params.get("frame"), str) else {}
 
     def __init__(self, name: str, gain: float):
         self.name = name

@@ -7,6 +7,7 @@ import numpy as np
 from ..exceptions import TaskError
 from ..robot import CollisionWorld
 from .base import Task, TaskRows
+from .keys import Key
 
 
 class CollisionTask(Task):
@@ -14,6 +15,26 @@ class CollisionTask(Task):
 
     Pairs are (robot link, robot link or obstacle); robot-obstacle and self pairs mix freely.
     """
+
+    type_name = "collision"
+    summary = "distance dampers between pairs of links and obstacles: d >= d_min"
+    keys = {"gain": Key("gain", unit="1/s", meaning="lambda"),
+            "d_min": Key("nonnegative", 0.02, "m", "the distance kept"),
+            "self_pairs": Key("boolean", True, "", "the description's collision pairs"),
+            "pairs": Key("pairs", [], "", "more pairs"),
+            "obstacle_links": Key("strings", [], "", "links paired with every obstacle")}
+
+    @classmethod
+    def from_spec(cls, ctx, params, name):
+        return cls(ctx.world, cls._pairs(ctx, params), params["gain"], params["d_min"], name=name)
+
+    @staticmethod
+    def _pairs(ctx, params) -> list[tuple[str, str]]:
+        pairs = [tuple(pair) for pair in params["pairs"]]
+        if params["self_pairs"]:
+            pairs = list(ctx.model.description.collision_pairs) + pairs
+        pairs += [(link, name) for name in ctx.world.obstacle_names for link in params["obstacle_links"]]
+        return pairs
 
     kind = "inequality"
 

@@ -7,6 +7,7 @@ import numpy as np
 from ..exceptions import TaskError
 from ..robot import RobotModel
 from .base import Task, TaskRows
+from .keys import Key
 from .position_task import as_point
 
 
@@ -48,6 +49,20 @@ def support_polygon(model: RobotModel, soles=None) -> np.ndarray:
 class ComPolygonTask(Task):
     """``a_i^T J_xy qdot <= lambda (beta_i - margin - a_i^T c_xy)`` for each hull edge
     a_i^T x <= beta_i of the support polygon, taken at the start (the feet are held)."""
+
+    type_name = "com"
+    summary = "the centre of mass over the support polygon (polygon) or at a point (point)"
+    keys = {"gain": Key("gain", unit="1/s", meaning="lambda"),
+            "mode": Key("com_mode", "polygon", "", "polygon: an inequality; point: an equality"),
+            "margin": Key("nonnegative", 0.0, "m", "kept inside the polygon"),
+            "target": Key("vec2", None, "m", "point mode: x, y", absent="held at the start (point mode)"),
+            "soles": Key("strings", None, "", "the soles of the polygon", absent="every sole of the robot")}
+
+    @classmethod
+    def from_spec(cls, ctx, params, name):
+        if params["mode"] == "polygon":
+            return cls(ctx.model, params["gain"], params["margin"], soles=params["soles"], name=name)
+        return ComPointTask(ctx.model, params["gain"], params["target"], name=name)
 
     kind = "inequality"
 

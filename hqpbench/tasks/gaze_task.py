@@ -7,6 +7,7 @@ import numpy as np
 from ..exceptions import TaskError
 from ..robot import RobotModel
 from .base import Task, TaskRows, bounded
+from .keys import Key
 from .position_task import as_point
 
 
@@ -21,6 +22,25 @@ class GazeTask(Task):
     ov is the camera's optical axis scaled to ``axis_length`` [m] (a vector "ahead of o"); the
     error ov x op_t then has units of m^2, as the paper's bound does.
     """
+
+    type_name = "gaze"
+    summary = "the camera's axis through a point"
+    keys = {"target": Key("vec3", unit="m", meaning="the point looked at, world frame"),
+            "gain": Key("gain", unit="1/s", meaning="lambda"),
+            "max_rate": Key("positive", None, "rad/s", "bound on the feedback's norm"),
+            "axis_length": Key("positive", 1.0, "m", "length of the drawn camera axis")}
+
+    @classmethod
+    def from_spec(cls, ctx, params, name):
+        return cls(ctx.model, params["target"], params["gain"], params["max_rate"], params["axis_length"], name=name)
+
+    @classmethod
+    def scene_items(cls, params, name, camera):
+        if camera is None:
+            return {}
+        return {"frames": [camera.frame], "gaze": [{"task": name, "target": [float(v) for v in params["target"]],
+                                                    "camera": camera.frame, "axis": camera.axis.tolist(),
+                                                    "axis_length": params["axis_length"]}]}
 
     def __init__(self, model: RobotModel, target, gain: float, max_rate: float | None = None,
                  axis_length: float = 1.0, camera: str | None = None, name: str | None = None):

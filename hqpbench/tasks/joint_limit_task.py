@@ -6,16 +6,26 @@ import numpy as np
 
 from ..robot import RobotModel
 from .base import Task, TaskRows
+from .keys import Key
 
 
 class JointLimitTask(Task):
     """``qdot_i <= lambda (q_max - q)_i`` and ``-qdot_i <= lambda (q - q_min)_i``: two rows per
     limited joint (56 for the humanoid), upper bounds first. ``margin`` [rad] shrinks the range."""
 
+    type_name = "joint_limits"
+    summary = "every joint within its limits, less a margin"
+    keys = {"gain": Key("gain", unit="1/s", meaning="lambda"),
+            "margin": Key("nonnegative", 0.0, "rad or m", "kept from each limit")}
+
+    @classmethod
+    def from_spec(cls, ctx, params, name):
+        return cls(ctx.model, params["gain"], params["margin"], name=name)
+
     kind = "inequality"
 
     def __init__(self, model: RobotModel, gain: float, margin: float = 0.0, name: str | None = None):
-        super().__init__(name or "joint limits", gain)
+        super().__init__(name or "joint_limits", gain)
         self.model = model
         self.index = np.flatnonzero(np.isfinite(model.lower) & np.isfinite(model.upper))
         self.lower = model.lower[self.index] + margin

@@ -10,6 +10,7 @@ from ..robot import RobotModel
 from ..robot.description import rpy_matrix
 from ..robot.poses import rotation_vector
 from .base import Task, TaskRows, bounded
+from .keys import Key
 from .position_task import as_point
 
 
@@ -30,6 +31,18 @@ def as_rotation(name: str, value) -> np.ndarray:
 class OrientationTask(Task):
     """``J_w qdot = -lambda log(R R_t^T)``, feedback bounded by ``max_rate`` [rad/s]."""
 
+    type_name = "orientation"
+    summary = "a frame's orientation: log(R R_t^T) = 0"
+    keys = {"frame": Key("string", meaning="a frame of the robot description, or a link"),
+            "target": Key("vec3", None, "rad", "roll, pitch, yaw (R = Rz Ry Rx), world frame",
+                          absent="held at the start"),
+            "gain": Key("gain", unit="1/s", meaning="lambda"),
+            "max_rate": Key("positive", None, "rad/s", "bound on the feedback's norm")}
+
+    @classmethod
+    def from_spec(cls, ctx, params, name):
+        return cls(ctx.model, params["frame"], params["target"], params["gain"], params["max_rate"], name=name)
+
     def __init__(self, model: RobotModel, frame: str, target=None, gain: float = 1.0, max_rate: float | None = None,
                  name: str | None = None):
         super().__init__(name or f"orientation {frame}", gain)
@@ -47,6 +60,27 @@ class OrientationTask(Task):
 
 class PoseTask(Task):
     """Position and orientation of a frame (six rows); no target holds the starting pose."""
+
+    type_name = "pose"
+    summary = "a frame's position and orientation (six rows)"
+    keys = {"frame": Key("string", meaning="a frame of the robot description, or a link"),
+            "position": Key("vec3", None, "m", "world frame", absent="held at the start"),
+            "orientation": Key("vec3", None, "rad", "roll, pitch, yaw (R = Rz Ry Rx)", absent="held at the start"),
+            "gain": Key("gain", unit="1/s", meaning="lambda")}
+    _target_key = "position"
+
+    @classmethod
+    def from_spec(cls, ctx, params, name):
+        return cls(ctx.model, params["frame"], params["position"], params["orientation"], params["gain"], name=name)
+
+    @classmethod
+    def scene_items(cls, params, name, camera):
+        items = super().scene_items(params, name, camera)
+        point = params.get(cls._target_key)
+        if point is not None:  # the viewer draws it
+            items["targets"] = [{"task": name, "type": cls.type_name, "frame": params["frame"],
+                                 "position": [float(v) for v in point]}]
+        return items
 
     def __init__(self, model: RobotModel, frame: str, position=None, orientation=None, gain: float = 1.0,
                  name: str | None = None):

@@ -7,6 +7,7 @@ import numpy as np
 from ..exceptions import TaskError
 from ..robot import RobotModel
 from .base import Task, TaskRows, bounded
+from .keys import Key
 
 
 def as_point(name: str, value, size: int = 3) -> np.ndarray:
@@ -19,6 +20,27 @@ def as_point(name: str, value, size: int = 3) -> np.ndarray:
 class PositionTask(Task):
     """``J_p qdot = -lambda (p - p_t)``, the feedback bounded in norm by ``max_speed`` [m/s];
     with no target, p_t is where the frame is when the task is built (it holds the start)."""
+
+    type_name = "position"
+    summary = "a frame's origin to a point: p(q) - p_t = 0"
+    keys = {"frame": Key("string", meaning="a frame of the robot description, or a link"),
+            "target": Key("vec3", None, "m", "the point, world frame", absent="held at the start"),
+            "gain": Key("gain", unit="1/s", meaning="lambda"),
+            "max_speed": Key("positive", None, "m/s", "bound on the feedback's norm")}
+    _target_key = "target"
+
+    @classmethod
+    def from_spec(cls, ctx, params, name):
+        return cls(ctx.model, params["frame"], params["target"], params["gain"], params["max_speed"], name=name)
+
+    @classmethod
+    def scene_items(cls, params, name, camera):
+        items = super().scene_items(params, name, camera)
+        point = params.get(cls._target_key)
+        if point is not None:  # the viewer draws it
+            items["targets"] = [{"task": name, "type": cls.type_name, "frame": params["frame"],
+                                 "position": [float(v) for v in point]}]
+        return items
 
     def __init__(self, model: RobotModel, frame: str, target, gain: float, max_speed: float | None = None,
                  name: str | None = None):

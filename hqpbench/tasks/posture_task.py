@@ -6,9 +6,22 @@ import numpy as np
 
 from ..robot import RobotModel
 from .base import Task, TaskRows
+from .keys import Key
 
 
 class PostureTask(Task):
+    """``qdot_i = -lambda (q - q_ref)_i`` on the selected joints (every actuated one by default)."""
+
+    type_name = "posture"
+    summary = "joints to a reference posture"
+    keys = {"gain": Key("gain", unit="1/s", meaning="lambda"),
+            "reference": Key("posture", "half_sitting", "", "the posture"),
+            "joints": Key("strings", None, "", "the joints it acts on", absent="every joint")}
+
+    @classmethod
+    def from_spec(cls, ctx, params, name):
+        return cls(ctx.model, ctx.posture(params["reference"]), params["gain"], params["joints"], name=name)
+
     def __init__(self, model: RobotModel, reference: np.ndarray, gain: float, joints=None, name: str | None = None):
         super().__init__(name or "posture", gain)
         self.model = model

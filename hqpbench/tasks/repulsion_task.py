@@ -16,11 +16,24 @@ from ..exceptions import TaskError
 from ..robot import CollisionWorld
 from .base import TaskRows
 from .collision_task import CollisionTask
+from .keys import Key
 
 
 class RepulsionTask(CollisionTask):
     """Equality rows ``-w_i grad_d_i qdot = -w_i lambda (d_act - d_i)`` (A = df/dq, b = -lambda f with
     f = max(0, d_act - d), as every equality task), w_i = 1 inside d_act, else 0."""
+
+    type_name = "repulsion"
+    summary = "the potential-field baseline: repulsion inside d_act"
+    keys = {"gain": Key("gain", unit="1/s", meaning="lambda"),
+            "d_act": Key("positive", 0.1, "m", "distance where the repulsion starts"),
+            "self_pairs": Key("boolean", True, "", "the description's collision pairs"),
+            "pairs": Key("pairs", [], "", "more pairs"),
+            "obstacle_links": Key("strings", [], "", "links paired with every obstacle")}
+
+    @classmethod
+    def from_spec(cls, ctx, params, name):
+        return cls(ctx.world, cls._pairs(ctx, params), params["gain"], params["d_act"], name=name)
 
     kind = "equality"
 

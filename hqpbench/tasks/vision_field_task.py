@@ -8,6 +8,7 @@ from ..exceptions import TaskError
 from ..robot import RobotModel
 from .base import Task, TaskRows
 from .gaze_task import skew
+from .keys import Key
 
 
 class VisionFieldTask(Task):
@@ -20,6 +21,29 @@ class VisionFieldTask(Task):
     coordinate outside [0, length]) the row is kept, with a right-hand side that never binds,
     so that the level keeps its shape.
     """
+
+    type_name = "vision_field"
+    summary = "a frame kept out of the camera's field, a cone (Section VI-C)"
+    keys = {"frame": Key("string", meaning="the frame kept out"),
+            "radius": Key("positive", unit="m", meaning="of the frame's sphere"),
+            "gain": Key("gain", unit="1/s", meaning="lambda"),
+            "epsilon": Key("nonnegative", 5e-5, "m/s", "the damper's slack"),
+            "length": Key("positive", 2.0, "m", "of the drawn cone")}
+
+    @classmethod
+    def from_spec(cls, ctx, params, name):
+        p = params
+        return cls(ctx.model, p["frame"], p["radius"], p["gain"], p["epsilon"], p["length"], name=name)
+
+    @classmethod
+    def scene_items(cls, params, name, camera):
+        items = super().scene_items(params, name, camera)
+        if camera is not None:
+            items["frames"].append(camera.frame)
+            items["vision_fields"] = [{"task": name, "frame": params["frame"], "camera": camera.frame,
+                                       "axis": camera.axis.tolist(), "radius": params["radius"],
+                                       "length": params["length"]}]
+        return items
 
     kind = "inequality"
     INACTIVE = 1.0  # [m/s] right-hand side of the row outside the cylinder: never binding

@@ -68,6 +68,14 @@ class CascadeBackend(ABC):
     name: str = "abstract"
     #: the keyword options this backend reads (HierarchicalSolver refuses any other)
     OPTIONS: tuple[str, ...] = ("band",)
+    #: the version of this protocol the backend implements (docs/plugins.md); a plugin whose
+    #: PROTOCOL is not in hqpbench.hqp.backends.PROTOCOLS is left out with one line
+    PROTOCOL: int = 1
+
+    @classmethod
+    def qp_solvers(cls) -> dict[str, str | None]:
+        """The QP solvers this backend can use: name -> installed version, None if missing."""
+        return {}
 
     def __init__(self, shape: StackShape, min_norm: bool, solver: str | None, options: dict):
         self.shape = shape

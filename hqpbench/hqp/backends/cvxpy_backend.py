@@ -239,6 +239,15 @@ class CvxpyBackend(CascadeBackend):
     name = "cvxpy"
     OPTIONS = ("fallback", "accept_inaccurate", "compiled_map", "solver_settings", "band")
 
+    @classmethod
+    def qp_solvers(cls) -> dict[str, str | None]:
+        """cvxpy's QP solvers hqpbench has settings for: installed ones with their package's version."""
+        from .plugins import package_version
+
+        installed = set(_qp_solvers())
+        known = sorted({s.upper() for s in policy.SETTINGS} | set(OTHER_SETTINGS))
+        return {s: (package_version(s.lower()) or "installed") if s in installed else None for s in known}
+
     def __init__(self, shape, min_norm, solver, options):
         super().__init__(shape, min_norm, solver, options)
         self._solver = (solver or policy.DEFAULT_SOLVER).upper()

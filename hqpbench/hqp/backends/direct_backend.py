@@ -196,6 +196,12 @@ class DirectBackend(CascadeBackend):
     name = "direct"
     OPTIONS = ("warm_start", "fallback", "soft_rows", "solver_settings", "band")
 
+    @classmethod
+    def qp_solvers(cls) -> dict[str, str | None]:
+        from .plugins import package_version
+
+        return {name: package_version(name) for name in _SOLVERS}
+
     def __init__(self, shape, min_norm, solver, options):
         super().__init__(shape, min_norm, solver, options)
         name = (solver or policy.DEFAULT_SOLVER).lower()

@@ -1,0 +1,69 @@
+"""Backends that plugins add: entry points of the group ``hqpbench.backends``.
+
+A plugin names its backend class (``name = "package.module:Class"``, the entry point's name
+being the backend's name). The class subclasses ``CascadeBackend`` and implements its
+protocol version ``PROTOCOL`` (one of ``PROTOCOLS``). Read once, when first asked; a plugin
+that does not import or declares a wrong class is left out with one line (``problems()``).
+"""
+
+from __future__ import annotations
+
+import logging
+from importlib import metadata
+
+log = logging.getLogger(__name__)
+GROUP = "hqpbench.backends"
+PROTOCOLS = (1,)  # the CascadeBackend protocol versions this hqpbench calls
+
+_found: dict[str, tuple[type, str, str | None]] | None = None  # name -> (class, distribution, version)
+_problems: list[str] = []
+
+
+def package_version(name: str) -> str | None:
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def plugin_backends(builtin=()) -> dict[str, tuple[type, str, str | None]]:
+    global _found
+    if _found is not None:
+        return _found
+    from .base import CascadeBackend
+
+    _found = {}
+    for ep in metadata.entry_points(group=GROUP):
+        dist = getattr(ep.dist, "name", None) or "?"
+        where = f"backend plugin {ep.name!r} ({ep.value}, from {dist})"
+        if ep.name in builtin:
+            _problems.append(f"{where}: the backend {ep.name!r} is hqpbench's own; left out")
+            continue
+        try:
+            cls = ep.load()
+        except Exception as exc:  # noqa: BLE001 - any failure of a plugin's import is its own
+            _problems.append(f"{where} does not load: {type(exc).__name__}: {exc}")
+            continue
+        if not (isinstance(cls, type) and issubclass(cls, CascadeBackend)):
+            _problems.append(f"{where} is {cls!r}, not a subclass of hqpbench.hqp.backends.base.CascadeBackend; "
+                             "left out")
+            continue
+        if getattr(cls, "PROTOCOL", None) not in PROTOCOLS:
+            _problems.append(f"{where} implements protocol {getattr(cls, 'PROTOCOL', None)!r}; this hqpbench calls "
+                             f"{', '.join(map(str, PROTOCOLS))}; left out")
+            continue
+        _found[ep.name] = (cls, dist, getattr(ep.dist, "version", None))
+    for problem in _problems:
+        log.info("%s", problem)  # shown by hqpbench schema / solvers, and where the type is asked for
+    return _found
+
+
+def problems(builtin=()) -> list[str]:
+    plugin_backends(builtin)
+    return list(_problems)
+
+
+def reset() -> None:
+    global _found
+    _found = None
+    _problems.clear()

@@ -1,0 +1,1 @@
+"""hqpbench plugin: the keep_out task type and the qpsolvers backend."""
