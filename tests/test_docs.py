@@ -65,3 +65,31 @@ def test_the_warm_start_table_is_the_benchmark_file():
     block = text.split("<!-- warm-start:start -->")[1].split("<!-- warm-start:end -->")[0].strip()
     assert block == docs_table(result)
     assert result["machine"]["date"] and result["machine"]["cpu"]
+
+
+def _block(page: str, marker: str) -> str:
+    text = (ROOT / "docs" / page).read_text()
+    return text.split(f"<!-- {marker}:start -->")[1].split(f"<!-- {marker}:end -->")[0].strip()
+
+
+def test_the_pruning_table_is_the_benchmark_file():
+    """docs/studies.md shows what `hqpbench bench prune --json > docs/data/prune.json` wrote."""
+    import json
+
+    from hqpbench.bench.prune_bench import docs_table
+
+    result = json.loads((ROOT / "docs" / "data" / "prune.json").read_text())
+    assert _block("studies.md", "prune") == docs_table(result)
+    assert result["machine"]["date"] and result["runs"]["none"]["trials"] == result["runs"]["median"]["trials"]
+
+
+def test_the_scale_tables_are_the_benchmark_files():
+    """docs/studies.md shows what `hqpbench bench sweep ... --json` wrote into docs/data/sweep_scale_*.json."""
+    import json
+
+    from hqpbench.bench.sweep_bench import SCALE_FILES, docs_table
+
+    results = [json.loads((ROOT / "docs" / "data" / name).read_text()) for name in SCALE_FILES]
+    assert _block("studies.md", "scale") == docs_table(results)
+    for result in results:
+        assert all(r["completed"] == r["variants"] for r in result["sweeps"])

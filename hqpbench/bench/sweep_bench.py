@@ -313,6 +313,12 @@ def format_scale_report(result: dict) -> str:
     return "\n".join(lines)
 
 
+#: the files docs/studies.md shows, in its order (docs/data/)
+SCALE_FILES = ("sweep_scale_series.json", "sweep_scale_metrics.json", "sweep_scale_full.json",
+               "sweep_scale_dask.json", "sweep_scale_scenario2_full.json", "sweep_scale_scenario2_series.json",
+               "sweep_scale_scenario2_metrics.json")
+
+
 def docs_table(results: list[dict]) -> str:
     """The Markdown table docs/studies.md shows, from the files `bench sweep --json` wrote
     (docs/data/sweep_scale_*.json), and the cost of 10,000 variants recomputed from them."""
