@@ -43,18 +43,14 @@ def _interrupted_code(exc: BaseException) -> int:
 def exit_codes() -> dict[type, int]:
     """Every error class of hqpbench and its exit code (docs/exit-codes.md); a class missing
     here is a bug (tests/test_exit_codes.py), never a silent 'missing dependency'."""
-    from .can.cia402 import DriveError
-    from .paper import PaperRunError
-    from .run_folder.writer import DiskFullError
-    from .study.engine import StudyEngineError
-    from .study.tune import OptunaMissingError
+    from .exceptions import DiskFullError, DriveError, PaperRunError, StudyEngineError
 
     return {InputFileError: EXIT_BAD_INPUT, InvalidStackError: EXIT_BAD_INPUT, RobotModelError: EXIT_BAD_INPUT,
             TaskError: EXIT_BAD_INPUT, RunFolderError: EXIT_BAD_INPUT, CanConfigError: EXIT_BAD_INPUT,
             LevelSolveError: EXIT_SOLVE_FAILED, PaperRunError: EXIT_SOLVE_FAILED,
             StudyEngineError: EXIT_SOLVE_FAILED, CanProtocolError: EXIT_SOLVE_FAILED,
             SolverNotAvailableError: EXIT_UNAVAILABLE, MissingDependencyError: EXIT_UNAVAILABLE,
-            OptunaMissingError: EXIT_UNAVAILABLE, CanBusError: EXIT_CAN, DriveError: EXIT_CAN,
+            CanBusError: EXIT_CAN, DriveError: EXIT_CAN,
             DiskFullError: EXIT_SOLVE_FAILED, RunPruned: EXIT_SOLVE_FAILED}
 
 

@@ -109,3 +109,19 @@ class MissingDependencyError(HQPBenchError, ImportError):
 class RunPruned(HQPBenchError, RuntimeError):
     """Raised by a step callback to end a run early as "pruned" (a tuning's trial that cannot
     win); the message says where and why. Not an error of the run: its folder is whole."""
+
+
+class DiskFullError(RunFolderError, OSError):
+    """The run folder's disk is full: the run stops, marked failed."""
+
+
+class DriveError(CanBusError):
+    """A CiA 402 drive refused to start, faulted, or fell silent; names the node and the joint."""
+
+
+class PaperRunError(HQPBenchError, RuntimeError):
+    """An experiment that the paper's figures need did not complete."""
+
+
+class StudyEngineError(HQPBenchError, RuntimeError):
+    """A sweep's engine cannot start or lost its cluster (e.g. no scheduler at the address)."""

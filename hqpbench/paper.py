@@ -12,7 +12,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 from . import illustrations
-from .exceptions import HQPBenchError, RunFolderError
+from .exceptions import (
+    PaperRunError,  # noqa: F401 - raised here, defined with the others
+    RunFolderError,
+)
 from .experiment import ExperimentConfig, load_experiment, run_experiment
 from .experiment.manifest import package_versions, source_digest
 from .plots.figures import FOIL_EXPERIMENT, PAPER_EXPERIMENTS, plot_illustrations, plot_runs
@@ -95,7 +98,3 @@ def _motion(runs: dict[str, Path], out_dir: Path, report: Callable[[str], None])
         written.append(write_video(paths, out_dir / f"{name}.mp4"))
     written.append(write_video(scenario1, out_dir / "scenario1.gif", gif=True))
     return written
-
-
-class PaperRunError(HQPBenchError, RuntimeError):
-    """An experiment that the figures need did not complete."""

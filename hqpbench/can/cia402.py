@@ -25,7 +25,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import CanBusError, CanConfigError
+from ..exceptions import (
+    CanBusError,
+    CanConfigError,
+    DriveError,  # noqa: F401 - raised here, defined with the others
+)
 from .eds import CSP_MODE, HEARTBEAT_MS, JointDrive, maps_velocity_offset
 
 log = logging.getLogger(__name__)
@@ -80,10 +84,6 @@ def state_of(statusword: int) -> str:
         if statusword & mask == value:
             return name
     return f"unknown (statusword {statusword:#06x})"
-
-
-class DriveError(CanBusError):
-    """A drive refused to start, faulted, or fell silent; names the node and the joint."""
 
 
 @dataclass

@@ -31,7 +31,7 @@ def parse_override(text: str) -> tuple[str, object]:
     return path, value
 
 
-def _tokens(path: str) -> list[str | int]:
+def key_tokens(path: str) -> list[str | int]:
     tokens, pos = [], 0
     for match in _TOKEN.finditer(path):
         if match.start() != pos and path[pos:match.start()] != ".":
@@ -53,7 +53,7 @@ def apply_overrides(data: dict, overrides: list[tuple[str, object]], file: str, 
     section of SECTIONS the file omits. ``label`` names the overrides in messages."""
     data = copy.deepcopy(data)
     for path, value in overrides:
-        tokens = _tokens(path)
+        tokens = key_tokens(path)
         node = data
         for depth, token in enumerate(tokens[:-1]):
             where = _join(tokens[: depth + 1])

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..numtext import exact
 from ..run_folder import RunFolder
-from .snapshots import _rotation
+from .snapshots import quaternion_matrix
 
 ACQUIRED_DEG = 1.0  # the gaze counts as acquired within this angle
 
@@ -29,7 +29,7 @@ def gaze_angles(run: RunFolder) -> np.ndarray | None:
     target = np.asarray(gaze["target"], dtype=float)
     out = np.empty(len(camera))
     for k, pose in enumerate(camera):
-        axis = _rotation(pose[3:]) @ np.asarray(gaze["axis"], dtype=float)
+        axis = quaternion_matrix(pose[3:]) @ np.asarray(gaze["axis"], dtype=float)
         direction = target - pose[:3]
         out[k] = np.degrees(np.arccos(np.clip(axis @ direction / np.linalg.norm(direction), -1.0, 1.0)))
     return out

@@ -24,7 +24,7 @@ GEOMETRY = {"sphere": "GEOM_SPHERE", "capsule": "GEOM_CAPSULE", "cylinder": "GEO
             "plane": "GEOM_PLANE", "mesh": "GEOM_MESH"}
 
 
-def _rotation(quat) -> np.ndarray:
+def quaternion_matrix(quat) -> np.ndarray:
     x, y, z, w = quat
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
@@ -84,7 +84,7 @@ class RenderedScene:
         if field["camera"] not in self.frame_names:
             raise RunFolderError(f"{self.run.path}: frame {field['camera']!r} of the vision field was not recorded")
         pose = self.frame_poses[k, self.frame_names.index(field["camera"])]
-        o, rot = pose[:3], _rotation(pose[3:])
+        o, rot = pose[:3], quaternion_matrix(pose[3:])
         u = rot @ np.asarray(field["axis"], dtype=float)
         reach = max(((t - o) @ u for t in self.targets), default=1.0) + 0.15
         length = min(float(field["length"]), reach)

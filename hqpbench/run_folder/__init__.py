@@ -17,6 +17,7 @@ from .writer import (
     keep_metrics_only,
     new_run_dir,
     now,
+    replace_file,
     write_json,
     write_yaml,
 )
@@ -42,6 +43,7 @@ __all__ = [
     "stacks_spec",
     "stream_specs",
     "summarize",
+    "replace_file",
     "write_json",
     "write_yaml",
 ]

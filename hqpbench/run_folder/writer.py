@@ -24,16 +24,15 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..exceptions import RunFolderError
+from ..exceptions import (
+    DiskFullError,  # noqa: F401 - raised here, defined with the others
+    RunFolderError,
+)
 from ..numtext import exact
 from .format import CSV_EXPORTS, FLUSH_SECONDS, FLUSH_STEPS, FORMAT_VERSION, StreamSpec
 
 log = logging.getLogger(__name__)
 BALLAST_BYTES = 256 * 1024  # freed when the disk is full, so that the final manifest still fits
-
-
-class DiskFullError(RunFolderError, OSError):
-    """The run folder's disk is full: the run stops, marked failed."""
 
 
 def now() -> str:
@@ -60,7 +59,9 @@ def new_run_dir(parent: str | Path, name: str) -> Path:
     raise RunFolderError(f"{parent}: cannot create a new run folder (1000 folders named {safe}-{stamp}-*)")
 
 
-def _replace(path: Path, data: bytes) -> None:
+def replace_file(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (a temporary file, then a rename): readers see the
+    old file or the new one, never half of one."""
     tmp = path.with_name(f".{path.name}.tmp")
     try:
         with open(tmp, "wb") as f:
@@ -73,14 +74,14 @@ def _replace(path: Path, data: bytes) -> None:
 
 
 def write_json(path: Path, data: dict) -> None:
-    _replace(path, (json.dumps(data, indent=2, allow_nan=False) + "\n").encode())
+    replace_file(path, (json.dumps(data, indent=2, allow_nan=False) + "\n").encode())
 
 
 _SAFE_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's when PyYAML has it: 10x faster
 
 
 def write_yaml(path: Path, data) -> None:
-    _replace(path, yaml.dump(data, Dumper=_SAFE_DUMPER, sort_keys=False, allow_unicode=True).encode())
+    replace_file(path, yaml.dump(data, Dumper=_SAFE_DUMPER, sort_keys=False, allow_unicode=True).encode())
 
 
 def csv_bytes(header: list[str], columns: np.ndarray) -> bytes:
@@ -301,7 +302,7 @@ class RunWriter:
     def _write_exports(self, run) -> None:
         for name in CSV_EXPORTS:
             series = run.series(name)
-            _replace(self.path / f"{name}.csv", csv_bytes(series.header, series.data))
+            replace_file(self.path / f"{name}.csv", csv_bytes(series.header, series.data))
 
     def _file_table(self) -> dict:
         names = ["config.yaml", "overrides.yaml", "scene.json", "summary.json"]
@@ -345,7 +346,7 @@ def export_csv(path: str | Path) -> list[Path]:
     for name in CSV_EXPORTS:
         series = run.series(name)
         target = run.path / f"{name}.csv"
-        _replace(target, csv_bytes(series.header, series.data))
+        replace_file(target, csv_bytes(series.header, series.data))
         written.append(target)
     manifest = dict(run.manifest)
     files = dict(manifest.get("files") or {})

@@ -21,12 +21,12 @@ import logging
 import os
 import tarfile
 import tempfile
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from ..experiment.files import PATH_KEYS
+
 log = logging.getLogger(__name__)
-PATH_KEYS = ("robot", "can.dbc", "can.eds")  # experiment keys that name files
 MAX_BYTES = 2 * 2**30  # a pack larger than this is refused (a mistake, not a robot)
 
 
@@ -39,66 +39,11 @@ class Bundle:
     rewrites: tuple[tuple[str, str], ...] = ()  # (key, path relative to root): absolute paths in the file
 
 
-def _installed(path: Path) -> bool:
-    """Inside pybullet_data: every worker has it."""
-    try:
-        import pybullet_data
-
-        return path.resolve().is_relative_to(Path(pybullet_data.getDataPath()).resolve())
-    except ImportError:
-        return False
-
-
-def _robot_files(robot: str) -> list[Path]:
-    """The description, the URDF and the meshes of a robot given by path (none for a shipped name)."""
-    from ..robot.description import PYBULLET_DATA, load_description
-    from ..robot.shipped import SHIPPED_ROBOTS
-    from ..robot.urdf import mesh_path
-
-    if robot in SHIPPED_ROBOTS or robot.startswith(PYBULLET_DATA):
-        return []
-    path = Path(robot)
-    out = [path]
-    urdf = path
-    if path.suffix.lower() in (".yaml", ".yml"):
-        urdf = Path(load_description(path).urdf)
-        out.append(urdf)
-    if _installed(urdf):
-        return [p for p in out if not _installed(p)]
-    try:
-        tree = ET.parse(urdf)
-    except (OSError, ET.ParseError):
-        return out  # the run itself will say what is wrong with it
-    for mesh in tree.getroot().iter("mesh"):
-        name = mesh.get("filename", "")
-        found = Path(name) if name and Path(name).is_absolute() else (mesh_path(name, urdf.parent) if name else None)
-        if found is not None and Path(found).is_file():
-            out.append(Path(found))
-    return [p for p in out if not _installed(p)]
-
-
-def files_of(experiment: str, overrides=()) -> tuple[list[Path], list[tuple[str, Path]]]:
-    """Every local file a run of ``experiment`` with ``overrides`` reads, and the keys whose value
-    in the document is an absolute path (rewritten on the worker)."""
-    from ..experiment.config import load_experiment
-    from ..experiment.overrides import apply_overrides
-    from ..yamlio import read_yaml
-
-    config = load_experiment(experiment, list(overrides))
-    files = [Path(experiment), *_robot_files(config.robot)]
-    named = {"robot": config.robot, "can.dbc": config.can.get("dbc"), "can.eds": config.can.get("eds")}
-    files += [Path(v) for k, v in named.items() if k != "robot" and v]
-    doc = apply_overrides(read_yaml(experiment), list(overrides), experiment)
-    raw = {"robot": doc.get("robot"), "can.dbc": (doc.get("can") or {}).get("dbc"),
-           "can.eds": (doc.get("can") or {}).get("eds")}
-    absolute = [(k, Path(named[k])) for k, v in raw.items() if isinstance(v, str) and Path(v).is_absolute()
-                and named[k] and Path(named[k]).is_file() and not _installed(Path(named[k]))]
-    return [f.resolve() for f in files if f.is_file()], absolute
-
-
 def make_bundle(experiment: str, overrides=(), more=()) -> Bundle:
     """The pack of every file the experiment (and ``more`` override sets, e.g. each listed value
     of a parameter that names a file) needs, relative to their common folder."""
+    from ..experiment.files import files_of
+
     files, absolute = files_of(experiment, overrides)
     for extra in more:
         more_files, more_absolute = files_of(experiment, extra)

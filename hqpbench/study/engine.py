@@ -27,16 +27,15 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 from .._blas import THREAD_VARIABLES
-from ..exceptions import HQPBenchError, MissingDependencyError
+from ..exceptions import (
+    MissingDependencyError,
+    StudyEngineError,  # noqa: F401 - raised here, defined with the others
+)
 from .worker import VariantTask, run_variant
 
 log = logging.getLogger(__name__)
 MAX_ATTEMPTS = 3
 DRAIN_SECONDS = 0.5
-
-
-class StudyEngineError(HQPBenchError, RuntimeError):
-    """The engine cannot start or lost its cluster (e.g. no scheduler at the address)."""
 
 
 def _quiet_worker() -> None:

@@ -31,8 +31,7 @@ from ..exceptions import RunFolderError
 from ..experiment.manifest import base_manifest, package_versions, source_digest
 from ..experiment.overrides import apply_overrides
 from ..numtext import exact
-from ..run_folder import new_run_dir, now, write_json, write_yaml
-from ..run_folder.writer import _replace
+from ..run_folder import new_run_dir, now, replace_file, write_json, write_yaml
 from ..yamlio import read_yaml
 
 TABLE_SECONDS = 2.0
@@ -214,7 +213,7 @@ class StudyFolder:
                           *[_cell(values.get(p)) for p in params], *[_cell(found.get(m)) for m in metrics],
                           row.get("steps"), _cell(row.get("seconds")), row.get("run") or "",
                           error[0] if error else ""])
-        _replace(self.path / "results.csv", buf.getvalue().encode())
+        replace_file(self.path / "results.csv", buf.getvalue().encode())
         if force:  # at the end (and on an interruption): Parquet too, when pyarrow is installed
             from .tables import write_parquet
 

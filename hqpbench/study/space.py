@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import InputFileError
-from ..experiment.overrides import _tokens
+from ..experiment.overrides import key_tokens
 from ..yamlio import Node, show
 
 SAMPLES = ("grid", "zip", "random", "lhs")
@@ -69,7 +69,7 @@ class Parameter:
 def parameter(key: str, node: Node, need_num: bool) -> Parameter:
     """One parameter from its sweep-file node; ``need_num``: a range needs ``num`` (grid)."""
     try:
-        _tokens(key)
+        key_tokens(key)
     except InputFileError:
         raise node.error("not a key path of the experiment; write e.g. dt or levels[1].tasks[0].gain") from None
     if isinstance(node.value, list):  # shorthand: key: [v1, v2, ...]

@@ -290,14 +290,14 @@ def variant_document(spec: StudySpec, values: dict) -> dict:
 
 def base_values(spec: StudySpec) -> dict:
     """Each parameter's value in the base experiment (after the fixed overrides), where it has one."""
-    from ..experiment.overrides import _tokens
+    from ..experiment.overrides import key_tokens
 
     doc = apply_overrides(read_yaml(spec.experiment), list(spec.fixed), spec.experiment)
     out = {}
     for p in spec.parameters:
         node = doc
         try:
-            for token in _tokens(p.key):
+            for token in key_tokens(p.key):
                 node = node[token]
         except (KeyError, IndexError, TypeError):
             continue

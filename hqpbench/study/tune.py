@@ -27,10 +27,10 @@ from pathlib import Path
 
 import yaml
 
-from ..exceptions import HQPBenchError
+from ..exceptions import MissingDependencyError
 from ..experiment.signals import RunInterrupted, interrupt_signals
 from ..numtext import exact
-from ..run_folder.writer import _replace
+from ..run_folder import replace_file
 from .engine import Dispatcher, make_engine
 from .folder import Digests, StudyFolder
 from .pruning import PruneTask, history_of
@@ -38,10 +38,6 @@ from .runs import row_for, share_files, task_for
 from .spec import TuneSpec, base_values, variant_document
 
 log = logging.getLogger(__name__)
-
-
-class OptunaMissingError(HQPBenchError, ImportError):
-    """``hqpbench tune`` needs Optuna (pip install 'hqpbench[study]')."""
 
 
 @dataclass(frozen=True)
@@ -60,7 +56,7 @@ def _optuna():
     try:
         import optuna
     except ImportError as exc:
-        raise OptunaMissingError(f"hqpbench tune needs Optuna: pip install optuna ({exc})") from None
+        raise MissingDependencyError(f"hqpbench tune needs Optuna: pip install optuna ({exc})") from None
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     return optuna
 
@@ -281,7 +277,7 @@ def _write_best(study, spec: TuneSpec, folder) -> list[dict]:
         header = (f"# {spec.name}: trial {t.number} of the tuning {folder.path.name} ({objectives})\n"
                   f"# tuned: " + ", ".join(f"{k} = {v!r}" for k, v in t.params.items()) + "\n"
                   f"# run folder: {t.user_attrs.get('run')}\n")
-        _replace(folder.path / name, (header + yaml.safe_dump(doc, sort_keys=False, allow_unicode=True)).encode())
+        replace_file(folder.path / name, (header + yaml.safe_dump(doc, sort_keys=False, allow_unicode=True)).encode())
         out.append({"number": t.number, "params": dict(t.params), "values": list(t.values),
                     "run": t.user_attrs.get("run"), "file": name})
     return out
@@ -304,7 +300,7 @@ def _write_trials(study, spec: TuneSpec, folder) -> None:
                       *[_num(cons[i]) if i < len(cons) else "" for i in range(len(spec.constraints))],
                       *[_num(found.get(n)) for n in names], t.user_attrs.get("run") or "",
                       t.user_attrs.get("error", t.user_attrs.get("pruned", ""))])
-    _replace(folder.path / "trials.csv", buf.getvalue().encode())
+    replace_file(folder.path / "trials.csv", buf.getvalue().encode())
 
 
 def _num(v):

@@ -70,9 +70,6 @@ class VisionFieldTask(Task):
         n = radial / d if d > 1e-12 else np.cross(u, [0.0, 0.0, 1.0])
         return o, u, p, s, d, n
 
-    def inside_extent(self) -> bool:
-        return 0.0 <= self._geometry()[3] <= self.length
-
     def error(self) -> np.ndarray:
         """r - d: positive when the point is closer to the axis than the radius."""
         *_, d, _ = self._geometry()
