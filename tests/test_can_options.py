@@ -2,19 +2,17 @@
 it is refused in one line with exit 2; never silently ignored."""
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import can
 import pytest
+from run_cli import hqpbench
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "hqpbench.cli", *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=300)
+    return hqpbench(*args, cwd=cwd, timeout=300)
 
 
 @pytest.fixture(scope="module")

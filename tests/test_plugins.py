@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from run_cli import hqpbench
 
 from hqpbench.run_folder import RunFolder
 
@@ -47,8 +48,7 @@ def env(tmp_path_factory):
 
 def _cli(python, *args):
     # from /: hqpbench is found through the environment, not through the working directory
-    return subprocess.run([str(python), "-m", "hqpbench.cli", *args], capture_output=True, text=True, timeout=600,
-                          cwd="/")
+    return hqpbench(*args, python=python, cwd="/")
 
 
 def _experiment(folder: Path, backend: str, offset: float) -> Path:

@@ -2,8 +2,6 @@
 experiment conveniences that make them usable (a position held, a com polygon over named soles,
 collision names that mean the same on every robot)."""
 
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -11,6 +9,7 @@ import numpy as np
 import pybullet_data
 import pytest
 import yaml
+from run_cli import hqpbench
 
 from hqpbench.exceptions import TaskError
 from hqpbench.experiment import load_experiment, run_experiment
@@ -27,8 +26,7 @@ ROBOTS = ["xarm/xarm6_robot.urdf", "franka_panda/panda.urdf", "humanoid/humanoid
 
 
 def _cli(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "hqpbench.cli", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=600)
+    return hqpbench(*args, cwd=cwd)
 
 
 def _joined_by_a_joint(urdf: Path) -> set[frozenset]:

@@ -8,6 +8,7 @@ import textwrap
 
 import numpy as np
 import pytest
+from run_cli import ROOT, hqpbench
 
 from hqpbench.exceptions import RunFolderError
 from hqpbench.run_folder import RunFolder, RunWriter, list_runs, read_csv, stream_specs, summarize
@@ -268,9 +269,7 @@ def test_listing_names_every_folder_and_keeps_going_past_a_broken_one(tmp_path):
 
 
 def _cli(*args):
-    root = __import__("pathlib").Path(__file__).resolve().parents[1]
-    return subprocess.run([sys.executable, "-m", "hqpbench.cli", *map(str, args)], capture_output=True, text=True,
-                          cwd=root, timeout=120)
+    return hqpbench(*args, cwd=ROOT, timeout=120)
 
 
 @pytest.mark.parametrize("damage, fragment", [

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from run_cli import hqpbench
 from study_files import sweep_file
 
 pytest.importorskip("distributed")
@@ -68,8 +69,7 @@ def tls_cluster(tmp_path):
             p.kill()
 
 
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "hqpbench.cli", *args], capture_output=True, text=True, timeout=600)
+_cli = hqpbench
 
 
 def _table(folder):

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from run_cli import hqpbench
 from study_files import SCENARIO1, series_bytes, sweep_file, write
 
 from hqpbench.experiment import load_experiment, run_experiment
@@ -26,9 +27,7 @@ def _table(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def _cli(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "hqpbench.cli", *args], capture_output=True, text=True,
-                          timeout=600, **kw)
+_cli = hqpbench
 
 
 @pytest.fixture(scope="module")
