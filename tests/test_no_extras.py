@@ -138,11 +138,18 @@ COMMANDS = {
     "bench kinematics": ["bench", "kinematics", "--repeats", "3"],
     "bench scaling": ["bench", "scaling", "--repeats", "1"],
     "bench sweep": ["bench", "sweep", "--variants", "2", "--steps", "2"],
+    "bench sweep at scale": ["bench", "sweep", "--variants", "2,3", "--steps", "2", "--store", "metrics"],
+    "bench sweep dask": ["bench", "sweep", "--variants", "2", "--steps", "2", "--scheduler", "local"],
+    "bench prune": ["bench", "prune", "--trials", "2", "--set", "steps=3"],
+    "solvers": ["solvers"],
     "bench warm": ["bench", "warm", "--steps", "1", "--random", "2"],
     "bench corpus": ["bench", "corpus", "--steps", "1", "--random", "2"],
     "sweep": ["sweep", "{sweep}", "--quiet"],
     "tune": ["tune", "{tune}", "--quiet"],
 }
+
+
+EXPECTED = {"bench sweep dask": 4}  # Dask is the cluster extra's: a missing dependency, in one line
 
 
 @pytest.mark.parametrize("name", list(COMMANDS))
@@ -152,7 +159,7 @@ def test_every_command_runs_without_extras(bare, run_dir, name):
     if name in ("sweep", "tune"):
         fill[name] = str(_tiny_study(work, name))
     args = [a.format(**fill) for a in COMMANDS[name]]
-    _ok(_run(bare, *args))
+    _ok(_run(bare, *args), code=EXPECTED.get(name, 0))
 
 
 def test_paper_runs_without_extras(bare):

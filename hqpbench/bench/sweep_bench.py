@@ -199,7 +199,9 @@ class _DaskProcesses:
             time.sleep(0.1)
         if not file.is_file():
             self.close()
-            raise RuntimeError("the local Dask scheduler did not start")
+            from ..exceptions import StudyEngineError
+
+            raise StudyEngineError(f"the local Dask scheduler did not start within {timeout:g} s")
         import json
 
         self.address = json.loads(file.read_text())["address"]
@@ -232,6 +234,14 @@ def run_scale_benchmark(counts=(100, 300, 1000), steps: int = 50, workers: int =
     from ..study.engine import DaskEngine, LocalEngine
 
     experiment = str(experiment_path(experiment or "scenario1_prioritized"))
+    if scheduler is not None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError as exc:
+            from ..exceptions import MissingDependencyError
+
+            raise MissingDependencyError(f"--scheduler needs Dask distributed: pip install 'hqpbench[cluster]' "
+                                         f"({exc})") from None
     from .machine import machine
 
     out = {"benchmark": "sweep at scale", "machine": machine(), "experiment": Path(experiment).stem, "steps": steps,
