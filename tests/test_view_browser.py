@@ -250,3 +250,35 @@ def test_without_webgl_the_page_says_so_and_the_plots_still_work(browser, runs, 
         page.close()
     finally:
         no_webgl.close()
+
+
+def test_markers_of_a_plugins_task_are_drawn(browser, runs, tmp_path):
+    """scene.json markers (a plugin's task type adds them): a plane at its point nearest the
+    origin, facing along its normal, and a point; a marker of an unknown kind is skipped."""
+    import hashlib
+    import json
+
+    folder = tmp_path / "with-markers"
+    shutil.copytree(runs["prioritized"], folder)
+    scene = json.loads((folder / "scene.json").read_text())
+    scene["markers"] = [{"task": "floor", "kind": "plane", "normal": [0.0, 0.0, -2.0], "offset": -1.0},
+                        {"task": "spot", "kind": "point", "position": [0.3, -0.2, 1.1]},
+                        {"task": "odd", "kind": "blob"}]
+    data = json.dumps(scene).encode()
+    (folder / "scene.json").write_bytes(data)
+    manifest = json.loads((folder / "manifest.json").read_text())  # the folder's checksums follow the edit
+    manifest["files"]["scene.json"] = {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    page = Page(browser, write_view([folder], tmp_path / "markers.html"))
+    try:
+        page.ready()
+        drawn = page.page.evaluate("""() => window.hqpView.views[0].markerMeshes.map((m) => ({
+            name: m.userData.name, position: m.position.toArray(),
+            facing: new THREE.Vector3(0, 0, 1).applyQuaternion(m.quaternion).toArray()}))""")
+        assert [d["name"] for d in drawn] == ["floor (plane)", "spot (point)"]
+        # n . p = offset with n = (0, 0, -2): the plane z = 0.5, its point nearest the origin (0, 0, 0.5)
+        assert np.allclose(drawn[0]["position"], [0.0, 0.0, 0.5]) and np.allclose(drawn[0]["facing"], [0, 0, -1])
+        assert np.allclose(drawn[1]["position"], [0.3, -0.2, 1.1])
+        assert page.errors == [] and page.refused == []
+    finally:
+        page.close()

@@ -159,7 +159,7 @@ def run_payload(run: RunFolder, label: str | None = None, max_frames: int = MAX_
         "t": pack(t[keep].astype(np.float64)),  # exact: the scrubber picks states by time
         "grid": grid.as_dict(),
         "scene": {**{k: scene.get(k) for k in ("robot", "obstacles", "targets", "gaze", "vision_fields", "frames")},
-                  "shapes": shapes_out, "pairs": scene.get("pairs", [])},
+                  "shapes": shapes_out, "pairs": scene.get("pairs", []), "markers": scene.get("markers", [])},
         "shape_names": shape_names,
         "frame_names": frame_names,
         "shapes": _poses(grid, shapes[keep]),

@@ -137,6 +137,27 @@ class RunView {
       scene.add(ring);
       (this.rings = this.rings || []).push(ring);
     }
+    // markers a plugin's task type put in scene.json: planes (n . p = offset) and points
+    this.markerMeshes = (sc.markers || []).map((mk) => {
+      let m = null;
+      if (mk.kind === "plane" && mk.normal && typeof mk.offset === "number") {
+        const n = new THREE.Vector3().fromArray(mk.normal);
+        const len = n.length();
+        if (!(len > 0)) return null;
+        n.divideScalar(len);
+        m = new THREE.Mesh(new THREE.PlaneGeometry(0.8, 0.8), new THREE.MeshBasicMaterial({ color: 0x8e44ad,
+          transparent: true, opacity: 0.18, side: THREE.DoubleSide, depthWrite: false }));
+        m.quaternion.setFromUnitVectors(new THREE.Vector3(0, 0, 1), n);
+        m.position.copy(n.clone().multiplyScalar(mk.offset / len));  // the plane's point nearest the origin
+      } else if (mk.kind === "point" && mk.position) {
+        m = new THREE.Mesh(new THREE.SphereGeometry(0.02, 12, 8), new THREE.MeshBasicMaterial({ color: 0x8e44ad }));
+        m.position.fromArray(mk.position);
+      }
+      if (!m) return null;
+      m.userData = { kind: "marker", name: `${mk.task} (${mk.kind})` };
+      scene.add(m);
+      return m;
+    }).filter((m) => m);
     // gaze: the camera's optical axis, and its target
     this.gazeLines = sc.gaze.map((gz) => {
       const geom = new THREE.BufferGeometry().setFromPoints([new THREE.Vector3(), new THREE.Vector3()]);
