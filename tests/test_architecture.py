@@ -25,6 +25,11 @@ FORBIDDEN = {
     # sweeps and tuning: variants through run_experiment only, results through run_folder only
     "hqpbench.study": ("hqpbench.robot", "hqpbench.hqp", "hqpbench.tasks", "hqpbench.can", "hqpbench.cli",
                        "hqpbench.paper", "pybullet", "cvxpy", "daqp", "osqp"),
+    # the command line parses and prints: no robot, solver, bus or arrays of its own
+    "hqpbench.cli": ("pybullet", "cvxpy", "daqp", "osqp", "can", "numpy", "yaml"),
+    # the paper's figures: experiments through the library, never the command line
+    "hqpbench.paper": ("hqpbench.cli", "pybullet", "cvxpy", "daqp", "osqp", "can"),
+    "hqpbench.bench": ("hqpbench.cli",),
     # the contract itself: nothing of hqpbench but its exceptions
     "hqpbench.run_folder": ("hqpbench.experiment", "hqpbench.robot", "hqpbench.hqp", "hqpbench.tasks",
                             "hqpbench.plots", "hqpbench.can", "hqpbench.cli", "hqpbench.paper", "pybullet", "cvxpy"),
