@@ -27,8 +27,8 @@ class GazeTask(Task):
     summary = "the camera's axis through a point"
     keys = {"target": Key("vec3", unit="m", meaning="the point looked at, world frame"),
             "gain": Key("gain", unit="1/s", meaning="lambda"),
-            "max_rate": Key("positive", None, "rad/s", "bound on the feedback's norm"),
-            "axis_length": Key("positive", 1.0, "m", "length of the drawn camera axis")}
+            "max_rate": Key("positive", None, "m^2/s", "bound on the feedback's norm (the paper's 4e-4)"),
+            "axis_length": Key("positive", 1.0, "m", "length of the optical axis ov; the error ov x op_t is in m^2")}
 
     @classmethod
     def from_spec(cls, ctx, params, name):
