@@ -37,14 +37,14 @@ class AttractorTask(Task):
     """
 
     type_name = "attractor"
-    summary = "the paper's reaching potential, an inequality P(q) <= P_max (Section VI-B)"
+    summary = "the paper's attractor field P_a = K/2 ||p_t - p_h||^2 = 0, its feedback clipped (eq. 53-54)"
     keys = {"frame": Key("string", meaning="a frame of the robot description, or a link"),
             "target": Key("vec3", unit="m", meaning="the object, world frame"),
             "gain": Key("gain", unit="1/s", meaning="lambda"),
-            "stiffness": Key("positive", 2e-2, "", "of the potential"),
-            "lower": Key("nonnegative", None, "m^2", "the potential's lower bound"),
-            "upper": Key("positive", None, "m^2", "the potential's upper bound"),
-            "normalize": Key("boolean", False, "", "the gradient normalised"),
+            "stiffness": Key("positive", 2e-2, "", "K of the potential"),
+            "lower": Key("nonnegative", None, "m^2/s", "least feedback (the paper's 2.5e-5)"),
+            "upper": Key("positive", None, "m^2/s", "greatest feedback (the paper's 1e-3)"),
+            "normalize": Key("boolean", False, "", "the row divided by K |p_h - p_t|"),
             "max_speed": Key("positive", None, "m/s", "bound on the feedback's norm")}
     _target_key = "target"
 

@@ -23,12 +23,12 @@ class VisionFieldTask(Task):
     """
 
     type_name = "vision_field"
-    summary = "a frame kept out of the camera's field, a cone (Section VI-C)"
+    summary = "a frame kept out of a cylinder around the camera's optical axis (Section VI-C)"
     keys = {"frame": Key("string", meaning="the frame kept out"),
-            "radius": Key("positive", unit="m", meaning="of the frame's sphere"),
+            "radius": Key("positive", unit="m", meaning="of the cylinder around the optical axis"),
             "gain": Key("gain", unit="1/s", meaning="lambda"),
-            "epsilon": Key("nonnegative", 5e-5, "m/s", "the damper's slack"),
-            "length": Key("positive", 2.0, "m", "of the drawn cone")}
+            "epsilon": Key("nonnegative", 5e-5, "m/s", "inside the field, the least speed it is pushed out at"),
+            "length": Key("positive", 2.0, "m", "of the cylinder along the axis")}
 
     @classmethod
     def from_spec(cls, ctx, params, name):
