@@ -346,7 +346,7 @@ def docs_table(results: list[dict]) -> str:
             sched = f"{r['scheduler_rss_mb']:.0f}" if "scheduler_rss_mb" in r else ""
             same = "" if "same_table_as_pool" not in r else ("yes" if r["same_table_as_pool"] else "no")
             lines.append(f"| {result.get('experiment', 'scenario1_prioritized')} x {result['steps']} | "
-                         f"{result['store']} | {result['engine']} | {r['variants']} | {r['variants_per_s']:.1f} | "
+                         f"{result['store']} | {result['engine']} | {r['variants']} | {r['variants_per_s']:.3g} | "
                          f"{r['client_peak_rss_mb']:.0f} | {sched} | {r['folder_mb']:.1f} | "
                          f"{r['per_variant_kb']:.1f} | {r['in_flight_peak']} ({r['in_flight_limit']}) | {same} |")
     lines += ["", "10,000 variants, recomputed from the largest sweep of each row above (time on this "
