@@ -18,6 +18,7 @@ from ..tasks.keys import KIND_FORMS, POSTURE_FORMS, REQUIRED  # noqa: F401 - the
 from ..tasks.registry import problems as plugin_problems
 from ..tasks.registry import task_types
 from ..yamlio import Node, read_yaml, show
+from .files import resolve_file
 from .overrides import apply_overrides
 
 WORKSPACE = 1e3  # [m] |coordinate| of a target, position or obstacle beyond this is refused
@@ -244,8 +245,8 @@ def can_section(node: Node) -> dict:
                 entry["offset"] = spec["offset"].number(-1e3, 1e3)
             out["drives"][joint] = entry
     for key in ("dbc", "eds"):
-        if key in out and not Path(out[key]).is_absolute():
-            out[key] = str((Path(node.file).parent / out[key]).resolve())
+        if key in out:
+            out[key] = resolve_file(f"can.{key}", out[key], Path(node.file).parent)
     return out
 
 
@@ -270,10 +271,7 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
             raise root.error(f"duration / dt = {planned:.3g} steps; at most {MAX_STEPS} (duration <= "
                              f"{MAX_STEPS * dt:g} s at dt = {dt:g} s)", "duration")
         steps = max(1, int(math.ceil(planned - 1e-9)))
-    robot = root["robot"].string()
-    if robot.endswith((".yaml", ".yml", ".urdf")) and not Path(robot).is_absolute() \
-            and not robot.startswith("pybullet_data:"):
-        robot = str((path.parent / robot).resolve())
+    robot = resolve_file("robot", root["robot"].string(), path.parent)
     posture = _posture(root.get("initial_posture", DEFAULTS["initial_posture"]))
     obstacles = tuple(_obstacle(n) for n in root.get("obstacles", []).items())
     names = [o["name"] for o in obstacles]

@@ -9,6 +9,32 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 PATH_KEYS = ("robot", "can.dbc", "can.eds")  # experiment keys that name files
+ROBOT_FILES = (".yaml", ".yml", ".urdf")  # a robot: ... ending so is a path; otherwise a shipped name
+PYBULLET_DATA = "pybullet_data:"
+
+
+def resolve_file(key: str, text: str, base: Path) -> str:
+    """The file ``text`` that key ``key`` names, absolute (relative paths start at ``base``, the
+    experiment's folder); a shipped robot's name and ``pybullet_data:REL`` stay as they are."""
+    if text.startswith(PYBULLET_DATA) or Path(text).is_absolute():
+        return text
+    if key == "robot" and not text.endswith(ROBOT_FILES):
+        return text
+    return str((Path(base) / text).resolve())
+
+
+def absolute_paths(doc: dict, base: Path) -> dict:
+    """``doc`` (an experiment document) with every file it names absolute: the one place where
+    paths are rewritten, for the loader's resolved document and for files written elsewhere
+    (a tuning's best.yaml)."""
+    doc = dict(doc)
+    if isinstance(doc.get("robot"), str):
+        doc["robot"] = resolve_file("robot", doc["robot"], base)
+    can = doc.get("can")
+    if isinstance(can, dict):
+        doc["can"] = {k: resolve_file(f"can.{k}", v, base) if k in ("dbc", "eds") and isinstance(v, str) else v
+                      for k, v in can.items()}
+    return doc
 
 
 def _installed(path: Path) -> bool:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ..exceptions import InputFileError
 from ..experiment.config import load_experiment
+from ..experiment.files import absolute_paths
 from ..experiment.overrides import apply_overrides
 from ..experiment.shipped import experiment_path
 from ..yamlio import Node, read_yaml, show
@@ -279,12 +280,7 @@ def variant_document(spec: StudySpec, values: dict) -> dict:
     raw = read_yaml(spec.experiment)
     doc = apply_overrides(raw, [*spec.fixed, *values.items()], spec.experiment)
     # files the experiment names relative to itself, named absolutely: the file may be run from anywhere
-    robot = doc.get("robot")
-    if isinstance(robot, str) and robot.endswith((".yaml", ".yml", ".urdf")) and not Path(robot).is_absolute():
-        doc["robot"] = str((Path(spec.experiment).parent / robot).resolve())
-    can = doc.get("can")
-    if isinstance(can, dict) and isinstance(can.get("dbc"), str) and not Path(can["dbc"]).is_absolute():
-        doc["can"] = {**can, "dbc": str((Path(spec.experiment).parent / can["dbc"]).resolve())}
+    doc = absolute_paths(doc, Path(spec.experiment).parent)
     return doc
 
 
