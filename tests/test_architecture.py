@@ -93,3 +93,13 @@ def test_the_checker_sees_imports_inside_functions(tmp_path):
         fake.unlink()
     assert "hqpbench/plots/_probe_for_test.py imports hqpbench.robot" in found
     assert "hqpbench/plots/_probe_for_test.py imports cvxpy" in found
+
+
+def test_docs_architecture_states_these_rules():
+    """docs/architecture.md's table of what never imports what is this file's FORBIDDEN."""
+    import re
+
+    text = (PACKAGE.parent / "docs" / "architecture.md").read_text()
+    block = text.split("<!-- forbidden:start -->")[1].split("<!-- forbidden:end -->")[0]
+    rows = dict(re.findall(r"^\| `([\w.]+)` \| (.*) \|$", block, re.M))
+    assert {k: tuple(re.findall(r"`([\w.]+)`", v)) for k, v in rows.items()} == FORBIDDEN
