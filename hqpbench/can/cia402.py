@@ -11,7 +11,8 @@ the node, the joint and the state it is stuck in.
 Each control step: one RPDO per joint with its target in increments (``eds.JointDrive``), then
 one SYNC. The drives answer every SYNC with a TPDO; the master records SYNC-to-last-TPDO
 latency, and stops the stream (``DriveError``, exit 5) when a drive reports a fault (statusword
-bit 3, or an EMCY) or its heartbeat stops for HEARTBEAT_LOSS periods.
+bit 3, or an EMCY) or its heartbeat stops for HEARTBEAT_LOSS periods (every drive at once: a stalled
+bus, after ALL_SILENT_S).
 """
 
 from __future__ import annotations
@@ -36,6 +37,9 @@ log = logging.getLogger(__name__)
 _TARGET = struct.Struct("<i")
 _TARGET_AND_VELOCITY = struct.Struct("<ii")
 HEARTBEAT_LOSS = 3  # heartbeat periods of silence that count as a lost drive
+# [s] when every drive is silent at once, the bus or the process sending for them stalled (a
+# loaded machine deschedules a software bus for hundreds of ms): lost only after this long
+ALL_SILENT_S = 2.0
 STATE_TIMEOUT = 1.0  # [s] for one state-machine transition
 STATES = {  # (mask, value) of the statusword, CiA 402 Table 30
     "not ready to switch on": (0x4F, 0x00), "switch on disabled": (0x4F, 0x40), "ready to switch on": (0x6F, 0x21),
@@ -254,10 +258,16 @@ class Cia402Master(CanopenPeer):
         if self._problem is not None:
             raise DriveError(self._problem)
         now = time.monotonic()
+        freshest = min(now - t for t in self._heartbeat.values()) if self._heartbeat else 0.0
         for drive in self.drives:
             period = self.heartbeat_ms[drive.node_id]
             silent = now - self._heartbeat[drive.node_id]
-            if silent > HEARTBEAT_LOSS * period / 1000.0:
+            # one drive silent while another was heard within a period: that drive is lost;
+            # all silent together: a stalled bus, lost only once ALL_SILENT_S has passed too
+            others_alive = freshest < period / 1000.0 and len(self.drives) > 1
+            limit = HEARTBEAT_LOSS * period / 1000.0 if others_alive else max(HEARTBEAT_LOSS * period / 1000.0,
+                                                                              ALL_SILENT_S)
+            if silent > limit:
                 raise DriveError(f"node {drive.node_id} (joint {drive.joint}): no heartbeat for {silent:.2f} s "
                                  f"(producer time {period} ms)")
 

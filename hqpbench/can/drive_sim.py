@@ -133,5 +133,13 @@ class DriveEmulator(CanopenPeer):
                                                                                else 0), drive.actual))
 
     def _leave(self) -> None:
+        # python-can's cyclic task only sets a flag when stopped: a send already past its check
+        # would meet the shut bus and log a traceback, so each task's thread is joined first
+        # (canopen keeps the task in NmtSlave._send_task; getattr: no guarantee it stays so)
+        tasks = [getattr(drive.node.nmt, "_send_task", None) for drive in self.drives.values()]
         for drive in self.drives.values():
             drive.node.nmt.stop_heartbeat()
+        for task in tasks:
+            thread = getattr(task, "thread", None)
+            if thread is not None and thread is not threading.current_thread():
+                thread.join(timeout=1.0)
