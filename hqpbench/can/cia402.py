@@ -11,8 +11,8 @@ the node, the joint and the state it is stuck in.
 Each control step: one RPDO per joint with its target in increments (``eds.JointDrive``), then
 one SYNC. The drives answer every SYNC with a TPDO; the master records SYNC-to-last-TPDO
 latency, and stops the stream (``DriveError``, exit 5) when a drive reports a fault (statusword
-bit 3, or an EMCY) or its heartbeat stops for HEARTBEAT_LOSS periods (every drive at once: a stalled
-bus, after ALL_SILENT_S).
+bit 3, or an EMCY) or it falls silent, neither heartbeat nor TPDO, for HEARTBEAT_LOSS heartbeat periods
+(every drive at once: a stalled bus, after ALL_SILENT_S).
 """
 
 from __future__ import annotations
@@ -241,6 +241,9 @@ class Cia402Master(CanopenPeer):
 
     def _on_tpdo(self, pdo) -> None:
         node_id = pdo.pdo_node.node.id
+        # a drive answering the SYNCs is alive: its TPDO counts as a life sign beside its
+        # heartbeat (an emulator's heartbeat threads can be starved while its TPDOs flow)
+        self._heartbeat[node_id] = time.monotonic()
         index = self._index[node_id]
         statusword = pdo["Statusword"].raw
         self.position[index] = self.drives[index].radians(pdo["Position actual value"].raw)
