@@ -7,10 +7,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..experiment.signals import RunInterrupted, interrupt_signals
-from .engine import Dispatcher, make_engine
-from .folder import Digests, StudyFolder
+from ..experiment.signals import interrupt_signals
+from .engine import Dispatcher
+from .folder import Digests
 from .runs import row_for, share_files, task_for
+from .session import run_batch, study_session
 from .spec import SweepSpec
 
 log = logging.getLogger(__name__)
@@ -36,18 +37,10 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
     running variants end as interrupted, the folder is whole (status interrupted), and
     ``RunInterrupted`` is raised once it is.
     """
-    workers = workers if workers is not None else spec.engine.workers
-    scheduler = scheduler if scheduler is not None else spec.engine.scheduler
-    tls = tls if tls is not None else spec.engine.tls
     digests = Digests(spec)
     variants = [(i, values, digests(values)) for i, values in enumerate(spec.variants)]
-    own_engine = engine is None  # an engine given by the caller stays open (a benchmark reuses its pool)
-    if own_engine:
-        engine = make_engine(workers, scheduler, tls)
-    folder = None
-    try:
-        folder = StudyFolder.reopen(resume, spec, engine.describe(), command) if resume is not None else \
-            StudyFolder.create(spec, engine.describe(), command, len(variants), parent)
+    session = study_session(spec, len(variants), parent, resume, workers, scheduler, tls, command, engine)
+    with session as (engine, folder):
         todo = [(i, v, d) for i, v, d in variants if folder.completed(d) is None]
         skipped = len(variants) - len(todo)
         by_index = {i: (v, d) for i, v, d in todo}
@@ -71,16 +64,9 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
 
         with interrupt_signals() as signals:
             try:
-                for outcome in dispatcher:
-                    row = take(outcome)
-                    if row["status"] == "interrupted":  # a signal reached the variant first
-                        raise RunInterrupted(2)
-                    signals.check()
+                run_batch(dispatcher, signals, take)
             except KeyboardInterrupt as exc:
                 status, interrupt = "interrupted", exc
-                signals.hold()
-                for outcome in dispatcher.drain():
-                    take(outcome)
             except BaseException as exc:  # the engine itself broke: the folder says so, then it is raised
                 folder.write_table(params, names, force=True)
                 folder.finish("failed", {"error": f"{type(exc).__name__}: {exc}"})
@@ -97,8 +83,3 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
             interrupt.folder = folder.path  # the CLI names it, for --resume
             raise interrupt
         return SweepResult(folder.path, status, folder.counts(), skipped, made, dispatcher.peak)
-    finally:
-        if folder is not None:
-            folder.release()
-        if own_engine:
-            engine.close()

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import io
 import logging
 import math
@@ -28,13 +29,14 @@ from pathlib import Path
 import yaml
 
 from ..exceptions import MissingDependencyError
-from ..experiment.signals import RunInterrupted, interrupt_signals
+from ..experiment.signals import interrupt_signals
 from ..numtext import exact
 from ..run_folder import replace_file
-from .engine import Dispatcher, make_engine
-from .folder import Digests, StudyFolder
+from .engine import Dispatcher
+from .folder import Digests
 from .pruning import PruneTask, history_of
 from .runs import row_for, share_files, task_for
+from .session import run_batch, study_session
 from .spec import TuneSpec, base_values, variant_document
 
 log = logging.getLogger(__name__)
@@ -112,17 +114,9 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
              tls=None,
              on_progress: Callable[[dict], None] | None = None, figures: bool = True, engine=None) -> TuneResult:
     optuna = _optuna()
-    workers = workers if workers is not None else spec.engine.workers
-    scheduler = scheduler if scheduler is not None else spec.engine.scheduler
-    tls = tls if tls is not None else spec.engine.tls
     digests = Digests(spec)
-    own_engine = engine is None  # an engine given by the caller stays open (a benchmark reuses its pool)
-    if own_engine:
-        engine = make_engine(workers, scheduler, tls)
-    folder = None
-    try:
-        folder = StudyFolder.reopen(resume, spec, engine.describe(), command) if resume is not None else \
-            StudyFolder.create(spec, engine.describe(), command, spec.trials, parent)
+    session = study_session(spec, spec.trials, parent, resume, workers, scheduler, tls, command, engine)
+    with session as (engine, folder):
         storage = f"sqlite:///{(folder.path / 'study.db').resolve()}"
         study = optuna.create_study(storage=storage, study_name=spec.name, load_if_exists=True,
                                     directions=[o.direction for o in spec.objectives],
@@ -134,6 +128,7 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
             start = _start(spec)
             if start is not None:
                 study.enqueue_trial(start, user_attrs={"start": "the experiment's own values"})
+
         def finished() -> int:
             """The budget spent: trials that ran to an answer. A FAIL without an error is a trial
             stopped by a signal or left running by a killed session, and is not counted."""
@@ -160,19 +155,9 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
                             spec.pruner, spec.name, t.index, spec.objectives[0].direction,
                             next(m for m in spec.metrics if m.name == spec.objectives[0].metric), spec.steps,
                             history)) for t in tasks]
-                    dispatcher = Dispatcher(engine, tasks)
-                    outcomes = {}
+                    outcomes: dict[int, dict] = {}
                     try:
-                        for outcome in dispatcher:
-                            outcomes[outcome["index"]] = outcome
-                            if outcome["status"] == "interrupted":
-                                raise RunInterrupted(2)
-                            signals.check()
-                    except KeyboardInterrupt:
-                        signals.hold()
-                        for outcome in dispatcher.drain():
-                            outcomes[outcome["index"]] = outcome
-                        raise
+                        run_batch(Dispatcher(engine, tasks), signals, functools.partial(_keep, outcomes))
                     finally:
                         _tell(study, spec, folder, asked, outcomes, progress, on_progress)
                         folder.write_table(params, names)
@@ -190,11 +175,10 @@ def run_tune(spec: TuneSpec, parent: str | Path | None = None, resume: str | Pat
         met = sum(1 for t in study.get_trials(deepcopy=False, states=(states.COMPLETE,)) if feasible(t))
         pruned = len(study.get_trials(deepcopy=False, states=(states.PRUNED,)))
         return TuneResult(folder.path, status, finished(), best, made, feasible=met, kept=kept, pruned=pruned)
-    finally:
-        if folder is not None:
-            folder.release()
-        if own_engine:
-            engine.close()
+
+
+def _keep(outcomes: dict, outcome: dict) -> None:
+    outcomes[outcome["index"]] = outcome
 
 
 def _tell(study, spec: TuneSpec, folder, asked: dict, outcomes: dict, progress, on_progress) -> None:
