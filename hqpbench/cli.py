@@ -241,8 +241,8 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
         stream_can: bool, record_stacks: bool, profile, eds, interface, channel, bitrate, fd, dbc, log_file) -> None:
     """Run EXPERIMENT (a YAML file, or a shipped experiment by name) and write a new run folder."""
     from .experiment import load_experiment, run_experiment
+    from .experiment.interrupts import exit_guard
     from .experiment.shipped import experiment_path
-    from .experiment.signals import exit_guard
 
     config = load_experiment(experiment_path(experiment), _overrides(sets))
     live = _live_stream(config, profile=profile, eds=eds, interface=interface, channel=channel, bitrate=bitrate,
@@ -339,7 +339,7 @@ def plot(run_dirs: tuple[str, ...], out_dir: str | None, fmt: str, illustrations
     else:
         written = plot_runs(run_dirs, out_dir, formats, report=report)
     if illustrations:
-        from .illustrations import compute
+        from .illustration_sets import compute
 
         written += plot_illustrations(compute(), out_dir, formats)
     for path in written:
@@ -789,8 +789,8 @@ def _progress_text(item) -> str:
 
 def _run_study(kind: str, file: str, parent, resume, workers, scheduler, quiet: bool, sets=(), count=None,
                store=None, pruner=None, tls=None):
+    from .experiment.interrupts import exit_guard
     from .experiment.shipped import experiment_path
-    from .experiment.signals import exit_guard
     from .study import load_sweep, load_tune, run_sweep
     from .study.tune import run_tune
 

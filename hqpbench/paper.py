@@ -11,7 +11,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from . import illustrations
+from . import illustration_sets
 from .exceptions import (
     PaperRunError,  # noqa: F401 - raised here, defined with the others
     RunFolderError,
@@ -64,7 +64,7 @@ def make_paper(experiments_dir: str | Path = "experiments", runs_dir: str | Path
     others = [path for _, path in named]
     foil = [path for name, path in named if name == FOIL_EXPERIMENT]
     written = plot_runs(runs + foil, out_dir, formats, report, overviews=runs)
-    written += plot_illustrations(illustrations.compute(), out_dir, formats)
+    written += plot_illustrations(illustration_sets.compute(), out_dir, formats)
     written += write_outcomes(runs + others, Path(out_dir))
     if videos:
         written += _motion(dict(zip(PAPER_EXPERIMENTS, runs)), Path(out_dir), report)

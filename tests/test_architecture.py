@@ -9,7 +9,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "hqpbench"
 READERS_MUST_NOT = ("hqpbench.experiment", "hqpbench.robot", "hqpbench.hqp", "hqpbench.tasks", "hqpbench.paper",
-                    "hqpbench.illustrations", "cvxpy", "daqp", "osqp")
+                    "hqpbench.illustration_sets", "cvxpy", "daqp", "osqp")
 FORBIDDEN = {
     # a numerical library: matrices in, solutions out
     "hqpbench.hqp": ("pybullet", "yaml", "click", "hqpbench.robot", "hqpbench.tasks", "hqpbench.experiment",

@@ -12,7 +12,7 @@ import pytest
 
 from hqpbench.exceptions import RunFolderError
 from hqpbench.experiment import load_experiment, run_experiment
-from hqpbench.illustrations import FIG1, compute, optimal_set
+from hqpbench.illustration_sets import FIG1, compute, optimal_set
 from hqpbench.paper import reusable_run
 from hqpbench.plots import plot_illustrations, plot_runs
 from hqpbench.run_folder import RunFolder

@@ -33,9 +33,9 @@ from ..tasks import build_levels
 from .builder import Experiment, build_experiment
 from .cache import RunCache
 from .config import ExperimentConfig
+from .interrupts import RunInterrupted, interrupt_signals, signal_name
 from .manifest import base_manifest
 from .scene import Scene, build_scene
-from .signals import RunInterrupted, interrupt_signals, signal_name
 
 log = logging.getLogger(__name__)
 

@@ -65,7 +65,7 @@ def plot_runs(run_dirs, out_dir: str | Path, formats=("pdf", "png"),
 
 
 def plot_illustrations(data, out_dir: str | Path, formats=("pdf", "png")) -> list[Path]:
-    """Fig. 1, 3 and 4 from computed optimal sets (``hqpbench.illustrations.compute``)."""
+    """Fig. 1, 3 and 4 from computed optimal sets (``hqpbench.illustration_sets.compute``)."""
     out_dir = Path(out_dir)
     return (illustrations.fig1(data, out_dir, formats) + illustrations.fig3(data, out_dir, formats)
             + illustrations.fig4(data, out_dir, formats))

@@ -1,4 +1,4 @@
-"""The paper's 2-D illustrations (Fig. 1, 3, 4), drawn from the sets ``hqpbench.illustrations``
+"""The paper's 2-D illustrations (Fig. 1, 3, 4), drawn from the sets ``hqpbench.illustration_sets``
 computed (this module never solves)."""
 
 from __future__ import annotations

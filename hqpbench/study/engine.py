@@ -1,6 +1,6 @@
 """Where variants run: in this process, a local process pool, or a Dask distributed cluster.
 
-All three take a ``VariantTask`` and give its outcome dict; ``run_tasks`` feeds them with a
+All three take a ``VariantJob`` and give its outcome dict; ``run_tasks`` feeds them with a
 bounded number of tasks in flight (so 10,000 variants cost no more memory than a few) and
 yields outcomes as they complete.
 
@@ -31,7 +31,7 @@ from ..exceptions import (
     MissingDependencyError,
     StudyEngineError,  # noqa: F401 - raised here, defined with the others
 )
-from .worker import VariantTask, run_variant
+from .worker import VariantJob, run_variant
 
 log = logging.getLogger(__name__)
 MAX_ATTEMPTS = 3
@@ -40,7 +40,7 @@ DRAIN_SECONDS = 0.5
 
 def _quiet_worker() -> None:
     # Idle workers ignore Ctrl-C and SIGTERM; during a run, the runner's own handler ends the
-    # run as "interrupted" with its folder whole (hqpbench.experiment.signals).
+    # run as "interrupted" with its folder whole (hqpbench.experiment.interrupts).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     logging.getLogger("hqpbench").setLevel(logging.WARNING)
@@ -90,7 +90,7 @@ class InlineEngine:
     def describe(self) -> dict:
         return {"kind": self.kind, "workers": 1}
 
-    def submit(self, task: VariantTask):
+    def submit(self, task: VariantJob):
         return _Done(run_variant(task))
 
     def wait(self, pending, timeout: float | None = None):
@@ -125,7 +125,7 @@ class LocalEngine:
     def describe(self) -> dict:
         return {"kind": self.kind, "workers": self.slots}
 
-    def submit(self, task: VariantTask):
+    def submit(self, task: VariantJob):
         try:
             return self._pool.submit(run_variant, task)
         except cf.BrokenExecutor:  # broken before any of its futures said so
@@ -221,7 +221,7 @@ class DaskEngine:
             self._shared[bundle.digest] = self.client.scatter(bundle.data, broadcast=True, hash=False)
         return (bundle.digest, bundle.root, bundle.rewrites)
 
-    def submit(self, task: VariantTask):
+    def submit(self, task: VariantJob):
         # pure=False: a rerun of a variant (resume) is a new computation, not a cached result
         data = self._shared.get(task.bundle[0]) if task.bundle is not None else None
         return self.client.submit(run_variant, task, data, key=f"hqpbench-{task.vid}-{os.urandom(4).hex()}",
@@ -263,13 +263,13 @@ class Dispatcher:
     signal, ``drain`` stops the running variants and collects what they leave.
     """
 
-    def __init__(self, engine, tasks: Iterable[VariantTask]):
+    def __init__(self, engine, tasks: Iterable[VariantJob]):
         self.engine, self._queue = engine, iter(tasks)
         self.pending: dict = {}  # future -> (task, attempt, pool generation)
         self.stopped = False
         self.peak = 0  # the most tasks in flight at once (the scale benchmark reports it)
 
-    def _submit(self, task: VariantTask, attempt: int) -> None:
+    def _submit(self, task: VariantJob, attempt: int) -> None:
         self.pending[self.engine.submit(task)] = (task, attempt, getattr(self.engine, "generation", 0))
         self.peak = max(self.peak, len(self.pending))
 
@@ -320,5 +320,5 @@ class Dispatcher:
         return out
 
 
-def _failed(task: VariantTask, error: str, status: str = "failed") -> dict:
+def _failed(task: VariantJob, error: str, status: str = "failed") -> dict:
     return {"index": task.index, "vid": task.vid, "status": status, "error": error, "run": None, "archive": None}

@@ -7,15 +7,15 @@ import shutil
 import tarfile
 from pathlib import Path
 
-from .worker import VariantTask, unpack
+from .worker import VariantJob, unpack
 
 log = logging.getLogger(__name__)
 
 
 def task_for(spec, index: int, values: dict, digest: str, folder, pack: bool, label: str = "v",
-             bundle: tuple | None = None) -> VariantTask:
+             bundle: tuple | None = None) -> VariantJob:
     vid = f"{label}{index:04d}-{digest[:8]}"
-    return VariantTask(index, vid, spec.experiment, (*spec.fixed, *values.items()), str(folder.path / "runs"), pack,
+    return VariantJob(index, vid, spec.experiment, (*spec.fixed, *values.items()), str(folder.path / "runs"), pack,
                        ("hqpbench", spec.kind, str(spec.path), vid), spec.metrics, spec.store, bundle=bundle)
 
 

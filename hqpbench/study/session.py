@@ -8,7 +8,7 @@ import contextlib
 import signal
 from collections.abc import Callable, Iterator
 
-from ..experiment.signals import RunInterrupted
+from ..experiment.interrupts import RunInterrupted
 from .engine import Dispatcher, make_engine
 from .folder import StudyFolder
 

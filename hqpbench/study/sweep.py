@@ -7,7 +7,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..experiment.signals import interrupt_signals
+from ..experiment.interrupts import interrupt_signals
 from .engine import Dispatcher
 from .folder import Digests
 from .runs import row_for, share_files, task_for

@@ -29,7 +29,7 @@ from pathlib import Path
 import yaml
 
 from ..exceptions import MissingDependencyError
-from ..experiment.signals import interrupt_signals
+from ..experiment.interrupts import interrupt_signals
 from ..numtext import exact
 from ..run_folder import replace_file
 from .engine import Dispatcher

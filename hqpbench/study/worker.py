@@ -24,7 +24,7 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class VariantTask:
+class VariantJob:
     index: int  # the variant's (or trial's) number
     vid: str  # v0007-1a2b3c4d: number and digest, the run folder's parent
     experiment: str  # the base experiment file
@@ -52,7 +52,7 @@ def worker_cache():
     return cache
 
 
-def run_variant(task: VariantTask, bundle_data: bytes | None = None) -> dict:
+def run_variant(task: VariantJob, bundle_data: bytes | None = None) -> dict:
     """Run one variant; returns its status, error, run folder (path, or packed bytes) and timing.
     ``bundle_data``: the pack of the files ``task.bundle`` names (a Dask worker's copy)."""
     from ..exceptions import HQPBenchError
