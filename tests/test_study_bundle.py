@@ -15,6 +15,7 @@ from pathlib import Path
 import pybullet_data
 import pytest
 import yaml
+from run_cli import stop_processes
 
 from hqpbench.study.bundle import make_bundle, materialize
 
@@ -122,10 +123,4 @@ def test_workers_that_see_none_of_the_files_run_the_sweep(tmp_path):
         cached = list((tmp_path / "worker-cache" / "hqpbench" / "bundles").iterdir())
         assert len(cached) == 1  # one pack, unpacked once on this machine
     finally:
-        for p in procs[::-1]:
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_processes(procs)

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from run_cli import hqpbench
+from run_cli import hqpbench, stop_processes
 from study_files import sweep_file
 
 pytest.importorskip("distributed")
@@ -60,13 +60,7 @@ def tls_cluster(tmp_path):
             files["cert"]), tls_client_key=str(files["key"]), require_encryption=True)) as client:
         client.wait_for_workers(2, timeout=60)
     yield address, files
-    for p in procs[::-1]:
-        p.terminate()
-    for p in procs:
-        try:
-            p.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            p.kill()
+    stop_processes(procs)
 
 
 _cli = hqpbench

@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import optuna
 import pytest
+from run_cli import hqpbench, one_line_refusal
 from study_files import SCENARIO1, write
 
 from hqpbench.run_folder import RunFolder
@@ -121,8 +122,4 @@ def test_the_command_line_pruner_replaces_the_files(tmp_path):
 ])
 def test_a_bad_pruner_is_one_line_and_exit_2(tmp_path, extra, key, message):
     path = _tune_file(tmp_path, "bad", **extra)
-    out = subprocess.run([sys.executable, "-m", "hqpbench.cli", "tune", str(path), "--quiet"], capture_output=True,
-                         text=True, timeout=120)
-    lines = out.stderr.strip().splitlines()
-    assert out.returncode == 2 and len(lines) == 1, out.stderr
-    assert str(path) in lines[0] and key in lines[0] and message in lines[0], lines[0]
+    one_line_refusal(hqpbench("tune", path, "--quiet", timeout=120), str(path), key, message)

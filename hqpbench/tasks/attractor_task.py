@@ -46,7 +46,7 @@ class AttractorTask(Task):
             "upper": Key("positive", None, "m^2/s", "greatest feedback (the paper's 1e-3)"),
             "normalize": Key("boolean", False, "", "the row divided by K |p_h - p_t|"),
             "max_speed": Key("positive", None, "m/s", "bound on the feedback's norm")}
-    _target_key = "target"
+    target_key = "target"
 
     @classmethod
     def from_spec(cls, ctx, params, name):
@@ -59,13 +59,6 @@ class AttractorTask(Task):
         if params["lower"] is not None and params["upper"] is not None and params["lower"] > params["upper"]:
             return "lower", f"lower ({params['lower']}) must not exceed upper ({params['upper']})"
         return None
-
-    @classmethod
-    def scene_items(cls, params, name, camera):
-        items = super().scene_items(params, name, camera)
-        items["targets"] = [{"task": name, "type": cls.type_name, "frame": params["frame"],
-                             "position": [float(v) for v in params["target"]]}]
-        return items
 
     def __init__(self, model: RobotModel, frame: str, target, gain: float, stiffness: float = 2e-2,
                  lower: float | None = None, upper: float | None = None, name: str | None = None,

@@ -66,6 +66,7 @@ class Task(ABC):
     type_name: ClassVar[str | None] = None  # None: not an experiment-file task type
     keys: ClassVar[dict[str, Key]] = {}
     summary: ClassVar[str] = ""  # one line for hqpbench schema
+    target_key: ClassVar[str | None] = None  # the key holding a point the viewer draws as the target
 
     @classmethod
     def from_spec(cls, ctx: BuildContext, params: dict, name: str) -> Task:
@@ -87,8 +88,14 @@ class Task(ABC):
     def scene_items(cls, params: dict, name: str, camera) -> dict[str, list]:
         """What the task adds to scene.json (merged over the tasks): ``frames`` (names whose
         poses are recorded), ``targets``, ``gaze``, ``vision_fields``, ``markers``. ``camera``:
-        the robot description's camera, or None."""
-        return {"frames": [params["frame"]]} if isinstance(params.get("frame"), str) else {}
+        the robot description's camera, or None. By default: its ``frame`` key, and the point
+        under ``target_key`` as a target."""
+        items: dict[str, list] = {"frames": [params["frame"]]} if isinstance(params.get("frame"), str) else {}
+        point = params.get(cls.target_key) if cls.target_key is not None else None
+        if point is not None:
+            items["targets"] = [{"task": name, "type": cls.type_name, "frame": params.get("frame"),
+                                 "position": [float(v) for v in point]}]
+        return items
 
     def __init__(self, name: str, gain: float):
         self.name = name

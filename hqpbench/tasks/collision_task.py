@@ -9,6 +9,11 @@ from ..robot import CollisionWorld
 from .base import Task, TaskRows
 from .keys import Key
 
+#: which pairs a collision-like task watches (collision, repulsion)
+PAIR_KEYS = {"self_pairs": Key("boolean", True, "", "the description's collision pairs"),
+             "pairs": Key("pairs", [], "", "more pairs"),
+             "obstacle_links": Key("strings", [], "", "links paired with every obstacle")}
+
 
 class CollisionTask(Task):
     """``-grad_d qdot <= lambda (d - d_min)`` per pair, grad_d = n^T (J_A - J_B) (eq. 20).
@@ -20,9 +25,7 @@ class CollisionTask(Task):
     summary = "distance dampers between pairs of links and obstacles: d >= d_min"
     keys = {"gain": Key("gain", unit="1/s", meaning="lambda"),
             "d_min": Key("nonnegative", 0.02, "m", "the distance kept"),
-            "self_pairs": Key("boolean", True, "", "the description's collision pairs"),
-            "pairs": Key("pairs", [], "", "more pairs"),
-            "obstacle_links": Key("strings", [], "", "links paired with every obstacle")}
+            **PAIR_KEYS}
 
     @classmethod
     def from_spec(cls, ctx, params, name):

@@ -67,20 +67,11 @@ class PoseTask(Task):
             "position": Key("vec3", None, "m", "world frame", absent="held at the start"),
             "orientation": Key("vec3", None, "rad", "roll, pitch, yaw (R = Rz Ry Rx)", absent="held at the start"),
             "gain": Key("gain", unit="1/s", meaning="lambda")}
-    _target_key = "position"
+    target_key = "position"
 
     @classmethod
     def from_spec(cls, ctx, params, name):
         return cls(ctx.model, params["frame"], params["position"], params["orientation"], params["gain"], name=name)
-
-    @classmethod
-    def scene_items(cls, params, name, camera):
-        items = super().scene_items(params, name, camera)
-        point = params.get(cls._target_key)
-        if point is not None:  # the viewer draws it
-            items["targets"] = [{"task": name, "type": cls.type_name, "frame": params["frame"],
-                                 "position": [float(v) for v in point]}]
-        return items
 
     def __init__(self, model: RobotModel, frame: str, position=None, orientation=None, gain: float = 1.0,
                  name: str | None = None):

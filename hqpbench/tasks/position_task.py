@@ -27,20 +27,11 @@ class PositionTask(Task):
             "target": Key("vec3", None, "m", "the point, world frame", absent="held at the start"),
             "gain": Key("gain", unit="1/s", meaning="lambda"),
             "max_speed": Key("positive", None, "m/s", "bound on the feedback's norm")}
-    _target_key = "target"
+    target_key = "target"
 
     @classmethod
     def from_spec(cls, ctx, params, name):
         return cls(ctx.model, params["frame"], params["target"], params["gain"], params["max_speed"], name=name)
-
-    @classmethod
-    def scene_items(cls, params, name, camera):
-        items = super().scene_items(params, name, camera)
-        point = params.get(cls._target_key)
-        if point is not None:  # the viewer draws it
-            items["targets"] = [{"task": name, "type": cls.type_name, "frame": params["frame"],
-                                 "position": [float(v) for v in point]}]
-        return items
 
     def __init__(self, model: RobotModel, frame: str, target, gain: float, max_speed: float | None = None,
                  name: str | None = None):

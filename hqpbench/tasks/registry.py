@@ -13,8 +13,8 @@ import importlib
 import logging
 import re
 from dataclasses import dataclass
-from importlib import metadata
 
+from ..entry_points import load_group
 from .base import Task
 from .keys import KIND_FORMS, Key
 
@@ -75,23 +75,10 @@ def _load() -> dict[str, TaskType]:
         module, attr = target.split(":")
         cls = getattr(importlib.import_module(f"{__package__}.{module}"), attr)
         types[name] = TaskType(name, cls, "hqpbench", None)
-    for ep in metadata.entry_points(group=GROUP):
-        dist = getattr(ep.dist, "name", None) or "?"
-        version = getattr(ep.dist, "version", None)
-        where = f"task type plugin {ep.name!r} ({ep.value}, from {dist})"
-        if ep.name in types:
-            _problems.append(f"{where}: the type {ep.name!r} exists already ({types[ep.name].source}); left out")
-            continue
-        try:
-            cls = ep.load()
-        except Exception as exc:  # noqa: BLE001 - any failure of a plugin's import is its own
-            _problems.append(f"{where} does not load: {type(exc).__name__}: {exc}")
-            continue
-        problem = declaration_problem(cls, ep.name)
-        if problem is not None:
-            _problems.append(f"{where} {problem}; left out")
-            continue
-        types[ep.name] = TaskType(ep.name, cls, dist, version)
+    found, problems = load_group(GROUP, "task type", types, declaration_problem)
+    _problems.extend(problems)
+    for name, (cls, dist, version) in found.items():
+        types[name] = TaskType(name, cls, dist, version)
     for problem in _problems:
         log.info("%s", problem)  # shown by hqpbench schema / solvers, and where the type is asked for
     return types

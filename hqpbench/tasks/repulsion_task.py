@@ -15,7 +15,7 @@ import numpy as np
 from ..exceptions import TaskError
 from ..robot import CollisionWorld
 from .base import TaskRows
-from .collision_task import CollisionTask
+from .collision_task import PAIR_KEYS, CollisionTask
 from .keys import Key
 
 
@@ -27,9 +27,7 @@ class RepulsionTask(CollisionTask):
     summary = "the potential-field baseline: repulsion inside d_act"
     keys = {"gain": Key("gain", unit="1/s", meaning="lambda"),
             "d_act": Key("positive", 0.1, "m", "distance where the repulsion starts"),
-            "self_pairs": Key("boolean", True, "", "the description's collision pairs"),
-            "pairs": Key("pairs", [], "", "more pairs"),
-            "obstacle_links": Key("strings", [], "", "links paired with every obstacle")}
+            **PAIR_KEYS}
 
     @classmethod
     def from_spec(cls, ctx, params, name):

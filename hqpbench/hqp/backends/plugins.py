@@ -11,6 +11,8 @@ from __future__ import annotations
 import logging
 from importlib import metadata
 
+from ...entry_points import load_group
+
 log = logging.getLogger(__name__)
 GROUP = "hqpbench.backends"
 PROTOCOLS = (1,)  # the CascadeBackend protocol versions this hqpbench calls
@@ -32,27 +34,16 @@ def plugin_backends(builtin=()) -> dict[str, tuple[type, str, str | None]]:
         return _found
     from .base import CascadeBackend
 
-    _found = {}
-    for ep in metadata.entry_points(group=GROUP):
-        dist = getattr(ep.dist, "name", None) or "?"
-        where = f"backend plugin {ep.name!r} ({ep.value}, from {dist})"
-        if ep.name in builtin:
-            _problems.append(f"{where}: the backend {ep.name!r} is hqpbench's own; left out")
-            continue
-        try:
-            cls = ep.load()
-        except Exception as exc:  # noqa: BLE001 - any failure of a plugin's import is its own
-            _problems.append(f"{where} does not load: {type(exc).__name__}: {exc}")
-            continue
+    def check(cls, name):
         if not (isinstance(cls, type) and issubclass(cls, CascadeBackend)):
-            _problems.append(f"{where} is {cls!r}, not a subclass of hqpbench.hqp.backends.base.CascadeBackend; "
-                             "left out")
-            continue
+            return f"is {cls!r}, not a subclass of hqpbench.hqp.backends.base.CascadeBackend"
         if getattr(cls, "PROTOCOL", None) not in PROTOCOLS:
-            _problems.append(f"{where} implements protocol {getattr(cls, 'PROTOCOL', None)!r}; this hqpbench calls "
-                             f"{', '.join(map(str, PROTOCOLS))}; left out")
-            continue
-        _found[ep.name] = (cls, dist, getattr(ep.dist, "version", None))
+            return (f"implements protocol {getattr(cls, 'PROTOCOL', None)!r}; this hqpbench calls "
+                    f"{', '.join(map(str, PROTOCOLS))}")
+        return None
+
+    _found, problems = load_group(GROUP, "backend", builtin, check)
+    _problems.extend(problems)
     for problem in _problems:
         log.info("%s", problem)  # shown by hqpbench schema / solvers, and where the type is asked for
     return _found
