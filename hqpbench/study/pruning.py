@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import RunPruned
+from ..run_folder import Series
 from ..yamlio import Node, show
 
 KINDS = ("none", "median", "successive_halving", "hyperband")
@@ -127,15 +128,6 @@ def history_of(study) -> tuple:
     return tuple(out)
 
 
-class _Series:
-    def __init__(self, header, rows):
-        self.header = header
-        self.data = np.asarray(rows, dtype=float).reshape(len(rows), len(header))
-
-    def __getitem__(self, name):
-        return self.data[:, self.header.index(name)]
-
-
 class _PartialRun:
     """The series a step callback has seen, shaped as ``RunFolder`` gives them to metrics."""
 
@@ -158,7 +150,9 @@ class _PartialRun:
         self.steps = k + 1
 
     def series(self, name):
-        return _Series(["t", *self._names.get(name, [])], self._rows[name])
+        header = ["t", *self._names.get(name, [])]
+        rows = self._rows[name]
+        return Series(header, np.asarray(rows, dtype=float).reshape(len(rows), len(header)))
 
 
 class Pruning:
