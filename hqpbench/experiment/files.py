@@ -10,7 +10,7 @@ from pathlib import Path
 
 PATH_KEYS = ("robot", "can.dbc", "can.eds")  # experiment keys that name files
 ROBOT_FILES = (".yaml", ".yml", ".urdf")  # a robot: ... ending so is a path; otherwise a shipped name
-PYBULLET_DATA = "pybullet_data:"
+PYBULLET_DATA = "pybullet_data:"  # robot.description.PYBULLET_DATA; not imported: the robot package loads PyBullet
 
 
 def resolve_file(key: str, text: str, base: Path) -> str:
@@ -49,7 +49,7 @@ def _installed(path: Path) -> bool:
 
 def _robot_files(robot: str) -> list[Path]:
     """The description, the URDF and the meshes of a robot given by path (none for a shipped name)."""
-    from ..robot.description import PYBULLET_DATA, load_description
+    from ..robot.description import load_description
     from ..robot.shipped import SHIPPED_ROBOTS
     from ..robot.urdf import mesh_path
 
