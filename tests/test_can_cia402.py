@@ -12,23 +12,27 @@ import can
 import numpy as np
 import pytest
 
-from hqpbench.can import (
-    BusConfig,
-    CanSettings,
-    JointTrajectory,
-    LiveStream,
-    drive_sim,
-    drives_beside,
-    open_bus,
-    open_cia402,
-)
-from hqpbench.can.cia402 import DriveError
+from hqpbench.can import BusConfig, CanSettings, Joints, JointTrajectory, LiveStream, drive_sim, get_profile, open_bus
 from hqpbench.can.eds import COUNTS_PER_RADIAN, default_drives, eds_text
-from hqpbench.exceptions import CanConfigError
+from hqpbench.exceptions import CanConfigError, DriveError
 from hqpbench.experiment import load_experiment, run_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "experiments" / "scenario1_prioritized.yaml"
+
+
+def _side(joints, settings, dt):
+    """The cia402 profile for these joints (the drives need no limits)."""
+    nan = np.full(len(joints), np.nan)
+    return get_profile("cia402")(Joints(list(joints), nan, nan, nan), settings, dt)
+
+
+def drives_beside(joints, settings, dt, fault=None):
+    return _side(joints, settings, dt).emulator(fault=fault)
+
+
+def open_cia402(joints, settings, dt, rate=None):
+    return _side(joints, settings, dt).open(rate)
 
 
 def assert_rpdo_stream(messages, positions, steps: int) -> None:
@@ -70,7 +74,7 @@ def test_every_rpdo_carries_the_runs_position_and_the_drives_follow(trajectory, 
     try:
         with drives_beside(trajectory.joints, settings, trajectory.dt) as drives:
             with open_cia402(trajectory.joints, settings, trajectory.dt) as master:
-                assert all(d.state == drive_sim.ENABLED for d in drives.drives.values())
+                assert all(d.state == drive_sim.ENABLED_WORD for d in drives.drives.values())
                 master.replay(trajectory, speed=4.0)
                 master.wait_for_answers()
         stats = master.stats.summary()
@@ -126,7 +130,7 @@ def test_a_silent_drive_stops_the_stream_after_three_heartbeats(trajectory, sett
 
 def test_a_drive_stuck_in_its_state_machine_is_named_with_its_state(trajectory, settings, monkeypatch):
     stuck = dict(drive_sim.TRANSITIONS)
-    del stuck[(drive_sim.READY, 0x07)]  # "switch on" ignored: the drive stays ready to switch on
+    del stuck[(drive_sim.READY_WORD, 0x07)]  # "switch on" ignored: the drive stays ready to switch on
     monkeypatch.setattr(drive_sim, "TRANSITIONS", stuck)
     with drives_beside(trajectory.joints, settings, trajectory.dt):
         with pytest.raises(DriveError, match=r"node 1 \(joint .*\): stuck in 'ready to switch on', waiting for "
@@ -140,7 +144,7 @@ def test_a_live_run_to_a_faulting_drive_fails_with_its_folder_naming_the_node(tm
 
     joints, lower, upper, velocity, first = actuated_joints(config.robot)
     with drives_beside(joints, settings, config.dt, fault=(7, 20, "fault")):
-        live = LiveStream.open(joints, lower, upper, velocity, first, settings, config.dt)
+        live = LiveStream.open(Joints(list(joints), lower, upper, velocity), first, settings, config.dt)
         try:
             with pytest.raises(DriveError, match="node 7"):
                 run_experiment(config, out_dir=tmp_path, on_step=live)
@@ -211,21 +215,24 @@ def _classic_bits(n: int) -> int:
 
 
 def test_the_cia402_budget_is_the_worst_case_bits_of_its_frames():
-    from hqpbench.can.bus import BusConfig
-    from hqpbench.can.cia402 import bus_budget
-
     can0 = BusConfig("socketcan", "can0")
+    joints = [f"j{i}" for i in range(28)]
+
+    def bus_budget(rate, bus, check=True):
+        return _side(joints, CanSettings(bus=bus, profile="cia402"), 0.01).budget(rate, check)
+
     bits = 28 * _classic_bits(4) + _classic_bits(0) + 28 * _classic_bits(6)  # RPDOs, SYNC, TPDOs
-    result = bus_budget(28, 100.0, can0)
+    result = bus_budget(100.0, can0)
     assert result["bits_nominal"] == bits
     assert result["load"] == pytest.approx(bits * 100 / 1e6)
     assert result["max_rate"] == pytest.approx(0.7 * 1e6 / bits)
     # at 1 kHz a bus within 70 % carries k drives with k (bits of RPDO + TPDO) + SYNC <= 700 bits
     per_bus = max(k for k in range(1, 29) if k * (_classic_bits(4) + _classic_bits(6)) + _classic_bits(0) <= 700)
-    assert bus_budget(28, 1000.0, can0, check=False)["buses"] == -(-28 // per_bus)
-    with pytest.raises(CanConfigError, match=r"28 drives at 1000 Hz .* load the 1 Mbit/s bus \d+ %.*up to \d+ Hz"):
-        bus_budget(28, 1000.0, can0)
-    assert bus_budget(28, 1000.0, BusConfig("udp_multicast", "239.74.163.2"))["load"] > 1  # reported, not refused
+    assert bus_budget(1000.0, can0, check=False)["buses"] == -(-28 // per_bus)
+    with pytest.raises(CanConfigError, match=r"cia402: 28 drives at 1000 Hz: .*1 Mbit/s.* load the bus \d+ %.*"
+                                             rf"up to \d+ Hz.*over {-(-28 // per_bus)} buses$"):
+        bus_budget(1000.0, can0)
+    assert bus_budget(1000.0, BusConfig("udp_multicast", "239.74.163.2"))["load"] > 1  # reported, not refused
 
 
 def test_a_cia402_stream_the_bus_cannot_carry_is_refused_before_the_bus_opens(run):
@@ -335,8 +342,6 @@ def test_a_drive_whose_eds_maps_the_velocity_offset_receives_qdot_beside_each_ta
 
 
 def test_the_velocity_offset_is_counted_in_the_budget(tmp_path):
-    from hqpbench.can.bus import BusConfig
-    from hqpbench.can.cia402 import bus_budget
     from hqpbench.can.eds import maps_velocity_offset
 
     plain, offset = tmp_path / "plain.eds", tmp_path / "offset.eds"
@@ -345,7 +350,8 @@ def test_the_velocity_offset_is_counted_in_the_budget(tmp_path):
     offset.write_text(eds_text("robot", drives, 0.01, velocity_offset=True))
     assert not maps_velocity_offset(str(plain)) and maps_velocity_offset(str(offset))
     bits = 28 * _classic_bits(8) + _classic_bits(0) + 28 * _classic_bits(6)
-    assert bus_budget(28, 100.0, BusConfig("socketcan", "can0"), check=False, rpdo_bytes=8)["bits_nominal"] == bits
+    settings = CanSettings(bus=BusConfig("socketcan", "can0"), profile="cia402", eds=str(offset))
+    assert _side([d.joint for d in drives], settings, 0.01).budget(100.0, check=False)["bits_nominal"] == bits
 
 
 @pytest.mark.parametrize("text", ["garbage\n[x", "[FileInfo]\nFileName=x.eds\n"])

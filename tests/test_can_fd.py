@@ -11,9 +11,9 @@ import can
 import numpy as np
 import pytest
 
-from hqpbench.can import BusConfig, CanSettings, JointTrajectory, LiveStream, emulator_beside, protocol_for
-from hqpbench.can.fd import MAX_LOAD, frame_bits
-from hqpbench.can.session import bus_budget, open_streamer
+from hqpbench.can import BusConfig, CanSettings, Joints, JointTrajectory, LiveStream, get_profile
+from hqpbench.can.dbc_profile import protocol_for
+from hqpbench.can.timing import MAX_LOAD, frame_bits
 from hqpbench.exceptions import CanConfigError
 from hqpbench.experiment import load_experiment, run_experiment
 
@@ -64,8 +64,7 @@ def _settings(channel, **kw):
 
 
 def test_twenty_eight_joints_take_three_fd_frames_and_the_sync(trajectory):
-    protocol = protocol_for(trajectory.joints, trajectory.lower, trajectory.upper, trajectory.velocity_limit,
-                            _settings("x"))
+    protocol = protocol_for(Joints.of_trajectory(trajectory), _settings("x"))
     frames = protocol.encode_step(7, trajectory.positions[7], trajectory.velocities[7])
     assert [fid for fid, _ in frames] == [0x100, 0x101, 0x102, 0x080]
     assert [len(p) for p, in [(p,) for _, p in frames]][:3] == [64, 64, 64]
@@ -83,11 +82,10 @@ def test_end_to_end_on_the_virtual_bus_every_frame_is_the_runs_trajectory(trajec
     log = tmp_path / "fd.log"
     channel = "fd-e2e"
     settings = _settings(channel, log=str(log), reply_every=1)
-    protocol = protocol_for(trajectory.joints, trajectory.lower, trajectory.upper, trajectory.velocity_limit,
-                            settings)
-    with emulator_beside(protocol, settings.bus, reply_every=1) as sim, open_streamer(protocol, settings) as streamer:
+    side = get_profile("fd")(Joints.of_trajectory(trajectory), settings, trajectory.dt)
+    with side.emulator() as sim, side.open() as streamer:
         streamer.replay(trajectory, speed=5.0)
-        streamer.wait_for_replies(timeout=5.0)
+        streamer.wait_for_answers(timeout=5.0)
     n = trajectory.steps
     assert sim.stats.summary()["cycles"] == n and sim.stats.summary()["incomplete_cycles"] == 0
     np.testing.assert_allclose(sim.position, trajectory.positions[-1], atol=0.5e-6 + 1e-12)
@@ -106,19 +104,19 @@ def test_a_classic_frame_costs_the_known_worst_case_and_fd_carries_more_per_bit(
 
 def test_a_load_above_the_bound_is_refused_on_a_real_bus_and_reported_on_the_virtual_one(trajectory):
     classic = CanSettings(bus=BusConfig("socketcan", "vcan0"))
-    protocol = protocol_for(trajectory.joints, trajectory.lower, trajectory.upper, trajectory.velocity_limit, classic)
-    load = bus_budget(protocol, classic, 100.0)  # 100 Hz: 28 x 135 bits + a 6-byte SYNC (115) = 39 %
+    dbc = get_profile("dbc")(Joints.of_trajectory(trajectory), classic, 0.01)
+    load = dbc.budget(100.0)  # 100 Hz: 28 x 135 bits + a 6-byte SYNC (115) = 39 %
     assert load["load"] == pytest.approx((28 * 135 + 115) * 100 / 1e6) and load["load"] < MAX_LOAD
-    with pytest.raises(CanConfigError, match=r"29 frames a cycle at 1000 Hz load the bus 39\d %.*above the 70 % bound"):
-        bus_budget(protocol, classic, 1000.0)
+    with pytest.raises(CanConfigError, match=r"dbc: 28 joints at 1000 Hz: 29 frames .*load the bus 39\d %.*above"):
+        dbc.budget(1000.0)
     with pytest.raises(CanConfigError, match="above the 70 % bound"):
-        LiveStream.open(trajectory.joints, trajectory.lower, trajectory.upper, trajectory.velocity_limit, 6,
-                        classic, dt=0.001)
+        LiveStream.open(Joints.of_trajectory(trajectory), 6, classic, dt=0.001)
     fd = CanSettings(bus=BusConfig("socketcan", "vcan0", fd=True, data_bitrate=5_000_000))
-    packed = protocol_for(trajectory.joints, trajectory.lower, trajectory.upper, trajectory.velocity_limit, fd)
-    assert bus_budget(packed, fd, 1000.0)["load"] < MAX_LOAD  # 28 joints at 1 kHz fit one FD bus
+    packed = get_profile("fd")(Joints.of_trajectory(trajectory), fd, 0.001)
+    assert packed.budget(1000.0)["load"] < MAX_LOAD  # 28 joints at 1 kHz fit one FD bus
     virtual = CanSettings(bus=BusConfig("virtual", "x"))
-    assert bus_budget(protocol, virtual, 1000.0)["load"] > 1  # reported, not refused
+    unbounded = get_profile("dbc")(Joints.of_trajectory(trajectory), virtual, 0.001)
+    assert unbounded.budget(1000.0)["load"] > 1  # reported, not refused
 
 
 def test_the_cli_streams_fd_and_writes_the_fd_dbc(trajectory, tmp_path):

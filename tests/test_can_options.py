@@ -34,17 +34,17 @@ def _frames(path: Path) -> list[can.Message]:
 
 # option -> (arguments, the profiles that read it)
 STREAM = {
-    "log": (["--log", "sent.log"], {"dbc", "cia402"}),
-    "fd": (["--fd"], {"dbc"}),
-    "dbc": (["--dbc", "robot.dbc"], {"dbc"}),
+    "log": (["--log", "sent.log"], {"dbc", "fd", "cia402"}),
+    "fd": (["--fd"], {"dbc", "fd"}),
+    "dbc": (["--dbc", "robot.dbc"], {"dbc", "fd"}),
     "eds": (["--eds", "robot.eds"], {"cia402"}),
-    "reply-every": (["--reply-every", "2"], {"dbc"}),
-    "bitrate": (["--bitrate", "1000000"], {"dbc", "cia402"}),
-    "channel": (["--channel", "options-test"], {"dbc", "cia402"}),
+    "reply-every": (["--reply-every", "2"], {"dbc", "fd"}),
+    "bitrate": (["--bitrate", "1000000"], {"dbc", "fd", "cia402"}),
+    "channel": (["--channel", "options-test"], {"dbc", "fd", "cia402"}),
 }
 
 
-@pytest.mark.parametrize("profile", ["dbc", "cia402"])
+@pytest.mark.parametrize("profile", ["dbc", "fd", "cia402"])
 @pytest.mark.parametrize("option", list(STREAM))
 def test_stream_options_work_or_are_refused(files, profile, option):
     tmp, run = files
@@ -57,7 +57,7 @@ def test_stream_options_work_or_are_refused(files, profile, option):
     if profile not in readers:
         assert out.returncode == 2, out.stdout + out.stderr
         assert len(out.stderr.strip().splitlines()) == 1, out.stderr
-        assert "not read by" in out.stderr or "read by the cia402 profile only" in out.stderr, out.stderr
+        assert "not read by" in out.stderr, out.stderr
         return
     assert out.returncode == 0, out.stdout + out.stderr
     if option == "log":
@@ -73,31 +73,31 @@ def test_stream_options_work_or_are_refused(files, profile, option):
 
 
 JOINT_SIM = {
-    "log": (["--log", "sent.log", "--eds", "heartbeat.eds"], {"dbc", "cia402"}),
-    "fd": (["--fd"], {"dbc"}),
-    "dbc": (["--dbc", "robot.dbc"], {"dbc"}),
+    "log": (["--log", "sent.log", "--eds", "heartbeat.eds"], {"dbc", "fd", "cia402"}),
+    "fd": (["--fd"], {"dbc", "fd"}),
+    "dbc": (["--dbc", "robot.dbc"], {"dbc", "fd"}),
     "eds": (["--eds", "robot.eds"], {"cia402"}),
-    "reply-every": (["--reply-every", "2"], {"dbc"}),
+    "reply-every": (["--reply-every", "2"], {"dbc", "fd"}),
     "dt": (["--dt", "0.01"], {"cia402"}),
     "fault": (["--fault", "3:100"], {"cia402"}),
-    "bitrate": (["--bitrate", "1000000"], {"dbc", "cia402"}),
+    "bitrate": (["--bitrate", "1000000"], {"dbc", "fd", "cia402"}),
 }
 
 
-@pytest.mark.parametrize("profile", ["dbc", "cia402"])
+@pytest.mark.parametrize("profile", ["dbc", "fd", "cia402"])
 @pytest.mark.parametrize("option", list(JOINT_SIM))
 def test_joint_sim_options_work_or_are_refused(files, profile, option):
     tmp, _ = files
     args, readers = JOINT_SIM[option]
     log = tmp / f"sim_{profile}_{option}.log"
     args = [str(log) if a == "sent.log" else a for a in args]
-    if option == "log" and profile == "dbc":
+    if option == "log" and profile != "cia402":
         args = args[:2]  # the EDS (drives with a heartbeat) is the cia402 side's
     out = _cli("joint-sim", "--profile", profile, "--interface", "virtual", "--duration", "0.3", *args, cwd=tmp)
     assert "Traceback" not in out.stderr
     if profile not in readers:
         assert out.returncode == 2, out.stdout + out.stderr
-        assert "not read by" in out.stderr or "read by the cia402 profile only" in out.stderr, out.stderr
+        assert "not read by" in out.stderr, out.stderr
         assert len([line for line in out.stderr.splitlines() if line.strip() and not line.startswith("note:")]) == 1
         return
     assert out.returncode == 0, out.stdout + out.stderr

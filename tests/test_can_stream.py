@@ -18,10 +18,10 @@ from hqpbench.can import (
     JointSimulator,
     JointTrajectory,
     Streamer,
-    emulator_beside,
     open_bus,
 )
-from hqpbench.can.session import CanSettings, open_streamer
+from hqpbench.can.dbc_profile import ServingSimulator
+from hqpbench.can.session import CanSettings, recorder
 from hqpbench.exceptions import CanBusError
 from hqpbench.experiment import load_experiment, run_experiment
 
@@ -55,7 +55,7 @@ def test_recorded_frames_read_back_equal_what_was_sent(tmp_path, trajectory, suf
     path = tmp_path / f"frames{suffix}"
     protocol = _protocol(trajectory)
     settings = CanSettings(bus=BusConfig("virtual", channel), log=str(path))
-    with open_streamer(protocol, settings) as streamer:  # its bus is its own: closed with it
+    with Streamer(open_bus(settings.bus), protocol, recorders=recorder(settings.log), owns_bus=True) as streamer:
         bus = streamer.bus
         streamer.replay(trajectory, speed=None)
     assert streamer.bus is None
@@ -69,12 +69,12 @@ def test_recorded_frames_read_back_equal_what_was_sent(tmp_path, trajectory, suf
 
 def test_end_to_end_with_the_joint_emulator(trajectory, channel):
     protocol = _protocol(trajectory)
-    with emulator_beside(protocol, BusConfig("virtual", channel), reply_every=1) as sim, \
+    with ServingSimulator(JointSimulator(open_bus(BusConfig("virtual", channel)), protocol, reply_every=1)) as sim, \
             Streamer(open_bus(BusConfig("virtual", channel)), protocol, reply_every=1, owns_bus=True) as streamer:
         started = time.perf_counter()
         streamer.replay(trajectory, speed=4.0)  # dt = 10 ms / 4
         elapsed = time.perf_counter() - started
-        streamer.wait_for_replies(timeout=5.0)
+        streamer.wait_for_answers(timeout=5.0)
     assert not any(t.name == "hqpbench-joint-sim" for t in threading.enumerate())  # the emulator stopped
     sent, seen = streamer.stats.summary(), sim.stats.summary()
     n = trajectory.steps
@@ -246,7 +246,7 @@ def test_answers_lagging_more_than_256_cycles_are_matched_to_their_cycle(traject
             streamer.send_step(k, trajectory.positions[row], trajectory.velocities[row])
             time.sleep(0.0002)  # let the joint side keep its lag of whole cycles
         server.join(timeout=60)
-        streamer.wait_for_replies(timeout=5.0)
+        streamer.wait_for_answers(timeout=5.0)
         joints.bus.shutdown()
     summary = streamer.stats.summary()
     assert joints.answered == list(range(cycles))  # the joint side's own count

@@ -91,7 +91,7 @@ def test_the_cli_runs_blas_single_threaded_unless_the_user_chose(user):
     if user is not None:
         env["OPENBLAS_NUM_THREADS"] = user
     script = ("import os, sys; import hqpbench.cli as cli; loaded = 'numpy' in sys.modules; "
-              "cli.single_threaded_unless_set(); import numpy; "
+              "cli.app.single_threaded_unless_set(); import numpy; "
               "from hqpbench._blas import THREAD_VARIABLES as names; print(loaded, [os.environ.get(k) for k in names])")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, env=env,
                          timeout=60)

@@ -11,8 +11,7 @@ import time
 import uuid
 from pathlib import Path
 
-from ..can import BusConfig, JointTrajectory, Streamer, emulator_beside, open_bus
-from ..can.session import CanSettings, bus_budget, protocol_for
+from ..can import BusConfig, CanSettings, Joints, JointTrajectory, get_profile
 from ..exceptions import RunFolderError
 
 
@@ -31,20 +30,27 @@ def _scenario1_trajectory(tmp: str) -> tuple[Path, JointTrajectory]:
     return path, JointTrajectory.from_run(path)
 
 
+def run_benchmark(run_dir: str | None, rate: float, duration: float, reply_every: int | None = 1,
+                  reply_joints: int | None = 1, profile: str = "dbc") -> dict:
+    """Any profile: its emulator in this process (a thread) or, where the profile asks for it
+    (CANopen stacks), in a second process over udp_multicast."""
+    if not get_profile(profile).emulator_in_process:
+        return run_process_benchmark(run_dir, rate, duration, profile)
+    return run_can_benchmark(run_dir, rate, duration, reply_every, reply_joints, profile)
+
+
 def run_can_benchmark(run_dir: str | None, rate: float, duration: float, reply_every: int | None,
                       reply_joints: int | None = 1, profile: str = "dbc") -> dict:
     with tempfile.TemporaryDirectory(prefix="hqpbench-can-") as tmp:
         path, traj = (Path(run_dir), JointTrajectory.from_run(run_dir)) if run_dir else _scenario1_trajectory(tmp)
-    bus = BusConfig("virtual", f"bench-{uuid.uuid4().hex[:8]}", fd=profile == "fd")
-    settings = CanSettings(bus=bus, reply_every=reply_every)
-    protocol = protocol_for(traj.joints, traj.lower, traj.upper, traj.velocity_limit, settings)
-    load = bus_budget(protocol, settings, rate, reply_joints, check=False)  # a real bus of 1 / 5 Mbit/s
+    settings = CanSettings(bus=BusConfig("virtual", f"bench-{uuid.uuid4().hex[:8]}"), reply_every=reply_every,
+                           reply_joints=reply_joints, profile=profile).check_profile()
+    side = get_profile(profile)(Joints.of_trajectory(traj), settings, 1.0 / rate)
+    load = side.budget(rate, check=False)  # what a real bus of 1 / 5 Mbit/s would carry
     cycles = int(round(rate * duration))
-    with emulator_beside(protocol, bus, reply_every, reply_joints) as sim, \
-            Streamer(open_bus(bus), protocol, channel=bus.channel, reply_every=reply_every, reply_joints=reply_joints,
-                     owns_bus=True) as streamer:
+    with side.emulator() as sim, side.open() as streamer:
         streamer.replay(traj, speed=1.0, cycles=cycles, period=1.0 / rate)
-        streamer.wait_for_replies(timeout=5.0)
+        streamer.wait_for_answers(timeout=5.0)
         for _ in range(100):  # let the emulator drain its queue (5 s at most)
             if sim.stats.frames >= streamer.stats.frames:
                 break
@@ -53,8 +59,8 @@ def run_can_benchmark(run_dir: str | None, rate: float, duration: float, reply_e
     received = sim.stats.summary()
     period_ms = 1e3 / rate
     busy = sent["busy_ms"]  # sending a cycle's frames, pacing excluded (the emulator shares the process)
-    return {"run": str(path), "profile": profile, "budget": load, "rate": rate, "reply_joints": reply_joints,
-            "duration": duration,
+    return {"run": str(path), "profile": profile, "in_process": True, "budget": load, "rate": rate,
+            "reply_joints": reply_joints, "duration": duration,
             "joints": len(traj.joints), "sent": sent, "period_ms": period_ms,
             "headroom": 1.0 - busy["p99"] / period_ms,
             "sustainable": sent["jitter_ms"]["p99"] < 1.0 and busy["p99"] < period_ms,
@@ -91,26 +97,26 @@ def format_report(result: dict) -> str:
     return "\n".join(lines)
 
 
-def run_cia402_benchmark(run_dir: str | None, rate: float, duration: float) -> dict:
-    """28 CiA 402 drives emulated in a second process (python-can's udp_multicast bus joins the two
-    processes without kernel CAN), the master here streaming RPDOs and SYNC at ``rate``."""
+def run_process_benchmark(run_dir: str | None, rate: float, duration: float, profile: str = "cia402") -> dict:
+    """The profile's emulator (28 CiA 402 drives) in a second process (python-can's udp_multicast
+    bus joins the two processes without kernel CAN), the master here streaming at ``rate``."""
     import signal
     import subprocess
     import sys
 
     from can.interfaces.udp_multicast import UdpMulticastBus
 
-    from ..can import open_cia402
-    from ..can.cia402 import DriveError
+    from ..exceptions import DriveError
 
     with tempfile.TemporaryDirectory(prefix="hqpbench-can-") as tmp:
         path, traj = (Path(run_dir), JointTrajectory.from_run(run_dir)) if run_dir else _scenario1_trajectory(tmp)
         period = 1.0 / rate
         cycles = int(round(rate * duration))
         bus = BusConfig("udp_multicast", UdpMulticastBus.DEFAULT_GROUP_IPv4)
-        settings = CanSettings(bus=bus, profile="cia402")
+        settings = CanSettings(bus=bus, profile=profile)
+        side = get_profile(profile)(Joints.of_trajectory(traj), settings, period)
         drives = subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "joint-sim", "--robot", "hrp2_standin",
-                                   "--profile", "cia402", "--interface", bus.interface, "--channel", bus.channel,
+                                   "--profile", profile, "--interface", bus.interface, "--channel", bus.channel,
                                    "--dt", str(period), "--cycles", str(cycles), "--duration", str(duration + 60)],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
@@ -118,7 +124,7 @@ def run_cia402_benchmark(run_dir: str | None, rate: float, duration: float) -> d
             if "drive emulator" not in ready:
                 raise RuntimeError(f"the drive emulator did not start: {ready}{drives.stderr.read()}")
             stopped = None
-            with open_cia402(traj.joints, settings, period) as master:
+            with side.open() as master:
                 try:
                     master.replay(traj, speed=1.0, cycles=cycles, period=period)
                     master.wait_for_answers(timeout=5.0)
@@ -132,11 +138,10 @@ def run_cia402_benchmark(run_dir: str | None, rate: float, duration: float) -> d
                 drives.kill()
     emulated = {line.split()[0]: int(line.split()[-1]) for line in out.splitlines() if line.startswith("  ")}
     sent = master.stats.summary()
-    from ..can.cia402 import bus_budget
-
-    wire = bus_budget(len(traj.joints), rate, None, check=False)  # what a real 1 Mbit/s bus would carry
+    wire = side.budget(rate, check=False)  # what a real 1 Mbit/s bus would carry
     busy = sent["busy_ms"]
-    return {"run": str(path), "profile": "cia402", "rate": rate, "duration": duration, "joints": len(traj.joints),
+    return {"run": str(path), "profile": profile, "in_process": False, "rate": rate, "duration": duration,
+            "joints": len(traj.joints),
             "sent": sent, "received": emulated, "period_ms": period * 1e3, "stopped": stopped, "bus": wire,
             "headroom": 1.0 - busy["p99"] / (period * 1e3),
             "lost_rpdos": sent["cycles"] * len(traj.joints) - emulated.get("rpdos", 0) if not stopped else None,
@@ -170,3 +175,7 @@ def format_cia402_report(result: dict) -> str:
         lines.append(f"  NOT SUSTAINABLE at {result['rate']:.0f} Hz on this machine: a cycle takes {b['p99']:.3f} ms "
                      f"at p99 (p99 jitter {j['p99']:.3f} ms)")
     return "\n".join(lines)
+
+
+def format_any(result: dict) -> str:
+    return format_report(result) if result["in_process"] else format_cia402_report(result)

@@ -22,16 +22,32 @@ import logging
 import struct
 import threading
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..exceptions import (
     CanBusError,
-    CanConfigError,
     DriveError,  # noqa: F401 - raised here, defined with the others
 )
-from .eds import CSP_MODE, HEARTBEAT_MS, JointDrive, maps_velocity_offset
+from .cia402_objects import (
+    CONTROLWORD,
+    CSP_MODE,
+    ENABLE_OPERATION,
+    FAULT_BIT,
+    INTERPOLATION_PERIOD,
+    MODES_OF_OPERATION,
+    MODES_OF_OPERATION_DISPLAY,
+    POSITION_ACTUAL,
+    PRODUCER_HEARTBEAT,
+    SHUTDOWN,
+    STATUSWORD,
+    SWITCH_ON,
+    TARGET_POSITION,
+    VELOCITY_OFFSET,
+    state_of,
+)
+from .eds import HEARTBEAT_MS, JointDrive, maps_velocity_offset
+from .stats import StreamStats
 
 log = logging.getLogger(__name__)
 _TARGET = struct.Struct("<i")
@@ -41,73 +57,13 @@ HEARTBEAT_LOSS = 3  # heartbeat periods of silence that count as a lost drive
 # loaded machine deschedules a software bus for hundreds of ms): lost only after this long
 ALL_SILENT_S = 2.0
 STATE_TIMEOUT = 1.0  # [s] for one state-machine transition
-STATES = {  # (mask, value) of the statusword, CiA 402 Table 30
-    "not ready to switch on": (0x4F, 0x00), "switch on disabled": (0x4F, 0x40), "ready to switch on": (0x6F, 0x21),
-    "switched on": (0x6F, 0x23), "operation enabled": (0x6F, 0x27), "quick stop active": (0x6F, 0x07),
-    "fault reaction active": (0x4F, 0x0F), "fault": (0x4F, 0x08),
-}
-WALK = ((0x06, "ready to switch on"), (0x07, "switched on"), (0x0F, "operation enabled"))
-FAULT_BIT = 0x0008
+WALK = ((SHUTDOWN, "ready to switch on"), (SWITCH_ON, "switched on"), (ENABLE_OPERATION, "operation enabled"))
 RPDO_BYTES, TPDO_BYTES, SYNC_BYTES = 4, 6, 0  # target 0x607A; statusword 0x6041 + position 0x6064; SYNC
 
 
 def cycle_frames(drives: int, rpdo_bytes: int = RPDO_BYTES) -> list[tuple[int, bool]]:
     """(payload bytes, fd) of one CSP cycle: an RPDO per drive, the SYNC, a TPDO per drive."""
     return [(rpdo_bytes, False)] * drives + [(SYNC_BYTES, False)] + [(TPDO_BYTES, False)] * drives
-
-
-def bus_budget(drives: int, rate: float, bus=None, check: bool = True, rpdo_bytes: int = RPDO_BYTES) -> dict:
-    """Worst-case load of the CSP stream at ``rate`` cycles a second on ``bus`` (1 Mbit/s when it
-    names no bit rate); ``max_rate`` is the highest rate within ``fd.MAX_LOAD``, ``buses`` how many
-    buses the drives need at ``rate``. Refused above the bound on a bus with a bit rate."""
-    import math
-
-    from . import fd
-
-    bitrate = (getattr(bus, "bitrate", None) or fd.NOMINAL_BITRATE)
-    result = fd.budget(cycle_frames(drives, rpdo_bytes), rate, bitrate)
-    sync_us = fd.frame_bits(SYNC_BYTES, False)[0] / bitrate * 1e6
-    per_drive = fd.budget(cycle_frames(1, rpdo_bytes), rate, bitrate)["cycle_us"] - sync_us
-    result["max_rate"] = fd.MAX_LOAD / (result["cycle_us"] * 1e-6)
-    # drives per bus within the bound (each bus has its own SYNC), and the buses that makes
-    fit = int((fd.MAX_LOAD / rate * 1e6 - sync_us) // per_drive) if rate > 0 else drives
-    result["buses"] = math.ceil(drives / fit) if fit >= 1 else None
-    if check and bus is not None and bus.interface not in fd.UNTIMED_INTERFACES and result["load"] > fd.MAX_LOAD:
-        more = (f"split the drives over {result['buses']} buses" if result["buses"]
-                else "no split fits: lower the rate")
-        raise CanConfigError(
-            f"cia402: {drives} drives at {rate:g} Hz (an RPDO of {rpdo_bytes} bytes and a TPDO of {TPDO_BYTES} bytes "
-            f"per drive, and a SYNC: {result['bits_nominal']} bits a cycle with worst-case stuffing) load the "
-            f"{bitrate / 1e6:g} Mbit/s bus {100 * result['load']:.0f} %, above the {100 * fd.MAX_LOAD:.0f} % bound; "
-            f"this bus carries these drives up to {result['max_rate']:.0f} Hz; lower the rate or {more}")
-    return result
-
-
-def state_of(statusword: int) -> str:
-    for name, (mask, value) in STATES.items():
-        if statusword & mask == value:
-            return name
-    return f"unknown (statusword {statusword:#06x})"
-
-
-@dataclass
-class Cia402Stats:
-    cycles: int = 0
-    frames: int = 0
-    jitter: list[float] = field(default_factory=list)
-    busy: list[float] = field(default_factory=list)
-    latency: list[float] = field(default_factory=list)  # [s] SYNC -> last drive's TPDO
-    answered: int = 0
-
-    def summary(self) -> dict:
-        def stats(values):
-            values = np.asarray(values) * 1e3
-            return None if not len(values) else {"median": float(np.median(values)),
-                                                 "p99": float(np.percentile(values, 99)),
-                                                 "max": float(np.max(values))}
-
-        return {"cycles": self.cycles, "frames": self.frames, "jitter_ms": stats(np.abs(self.jitter)),
-                "busy_ms": stats(self.busy), "latency_ms": stats(self.latency), "answered_cycles": self.answered}
 
 
 class CanopenPeer:
@@ -144,7 +100,7 @@ class CanopenPeer:
 def _heartbeat_of(node) -> int:
     """[ms] the producer heartbeat time of a node's object dictionary (0x1017), else the default."""
     try:
-        value = int(node.object_dictionary[0x1017].default or 0)
+        value = int(node.object_dictionary[PRODUCER_HEARTBEAT].default or 0)
     except (KeyError, TypeError, ValueError):
         value = 0
     return value if value > 0 else HEARTBEAT_MS
@@ -161,12 +117,13 @@ class Cia402Master(CanopenPeer):
         self.nodes = [self.network.add_node(d.node_id, eds) for d in drives]
         # the producer heartbeat time each drive is given and supervised with: the EDS's 0x1017
         self.heartbeat_ms = {d.node_id: _heartbeat_of(node) for d, node in zip(drives, self.nodes)}
-        self.stats = Cia402Stats()
+        self.stats = StreamStats(expected_replies=len(drives))  # every drive answers every SYNC
         self._lock = threading.Lock()
         # a cycle is answered once every drive has sent as many TPDOs as SYNCs up to it: counted so,
         # a TPDO that arrives after the next SYNC is late (its latency says so), not lost
         self._tpdos = {d.node_id: 0 for d in drives}
         self._unanswered: collections.deque[float] = collections.deque()  # send times of those SYNCs
+        self._answered = 0  # cycles every drive has answered
         self._problem: str | None = None
         self._heartbeat = {d.node_id: time.monotonic() for d in drives}
         self.position = np.zeros(len(drives))  # [rad] the drives' position actual values
@@ -182,32 +139,33 @@ class Cia402Master(CanopenPeer):
             where = f"node {drive.node_id} (joint {drive.joint})"
             try:
                 node.nmt.state = "PRE-OPERATIONAL"
-                node.sdo[0x6060].raw = CSP_MODE
+                node.sdo[MODES_OF_OPERATION].raw = CSP_MODE
                 exponent = -3 if self.dt >= 1e-3 else -6
-                node.sdo[0x60C2][1].raw = int(round(self.dt / 10**exponent))
-                node.sdo[0x60C2][2].raw = exponent
-                node.sdo[0x1017].raw = self.heartbeat_ms[drive.node_id]
+                node.sdo[INTERPOLATION_PERIOD][1].raw = int(round(self.dt / 10**exponent))
+                node.sdo[INTERPOLATION_PERIOD][2].raw = exponent
+                node.sdo[PRODUCER_HEARTBEAT].raw = self.heartbeat_ms[drive.node_id]
                 node.rpdo.read(from_od=True)
                 offset = maps_velocity_offset(node.object_dictionary)  # the EDS's own RPDO1 map says
                 node.rpdo[1].clear()
-                node.rpdo[1].add_variable(0x607A)
+                node.rpdo[1].add_variable(TARGET_POSITION)
                 if offset:
-                    node.rpdo[1].add_variable(0x60B1)
+                    node.rpdo[1].add_variable(VELOCITY_OFFSET)
                 node.rpdo[1].trans_type = 1
                 node.rpdo[1].enabled = True
                 node.tpdo.read(from_od=True)
                 node.tpdo[1].clear()
-                node.tpdo[1].add_variable(0x6041)
-                node.tpdo[1].add_variable(0x6064)
+                node.tpdo[1].add_variable(STATUSWORD)
+                node.tpdo[1].add_variable(POSITION_ACTUAL)
                 node.tpdo[1].trans_type = 1
                 node.tpdo[1].enabled = True
                 node.rpdo.save()
                 node.tpdo.save()
-                if node.sdo[0x6061].raw != CSP_MODE:
-                    raise DriveError(f"{where}: mode of operation display {node.sdo[0x6061].raw}, not 8 (CSP)")
+                if node.sdo[MODES_OF_OPERATION_DISPLAY].raw != CSP_MODE:
+                    raise DriveError(f"{where}: mode of operation display {node.sdo[MODES_OF_OPERATION_DISPLAY].raw}, "
+                                     f"not {CSP_MODE} (CSP)")
                 node.nmt.state = "OPERATIONAL"
                 for command, wanted in WALK:
-                    node.sdo[0x6040].raw = command
+                    node.sdo[CONTROLWORD].raw = command
                     self._wait_state(node, drive, wanted)
             except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
                 raise DriveError(f"{where}: no answer to the start-up SDO ({exc})") from None
@@ -223,7 +181,7 @@ class Cia402Master(CanopenPeer):
         deadline = time.monotonic() + self.state_timeout
         state = "no statusword"
         while time.monotonic() < deadline:
-            state = state_of(node.sdo[0x6041].raw)
+            state = state_of(node.sdo[STATUSWORD].raw)
             if state == wanted:
                 return
             time.sleep(0.002)
@@ -252,9 +210,10 @@ class Cia402Master(CanopenPeer):
         now = time.perf_counter()
         with self._lock:
             self._tpdos[node_id] += 1
-            while self._unanswered and self.stats.answered < min(self._tpdos.values()):
+            while self._unanswered and self._answered < min(self._tpdos.values()):
                 self.stats.latency.append(now - self._unanswered.popleft())
-                self.stats.answered += 1
+                self.stats.replies[self._answered] = len(self.drives)
+                self._answered += 1
 
     def check(self) -> None:
         """Raise DriveError if a drive faulted or its heartbeat stopped."""
@@ -317,7 +276,7 @@ class Cia402Master(CanopenPeer):
 
     def wait_for_answers(self, timeout: float = 2.0) -> None:
         deadline = time.perf_counter() + timeout
-        while time.perf_counter() < deadline and self.stats.answered < self.stats.cycles:
+        while time.perf_counter() < deadline and self._answered < self.stats.cycles:
             time.sleep(0.01)
 
     def _leave(self) -> None:

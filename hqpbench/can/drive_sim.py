@@ -18,13 +18,40 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from .cia402 import FAULT_BIT, CanopenPeer
+from .cia402 import CanopenPeer
+from .cia402_objects import (
+    COMMAND_MASK,
+    CONTROLWORD,
+    EMCY_DEVICE_HARDWARE,
+    ENABLE_OPERATION,
+    ENABLED_WORD,
+    FAULT_BIT,
+    FAULT_RESET,
+    FAULT_WORD,
+    MODES_OF_OPERATION,
+    MODES_OF_OPERATION_DISPLAY,
+    POSITION_ACTUAL,
+    PRODUCER_HEARTBEAT,
+    READY_WORD,
+    RPDO1_BASE,
+    SHUTDOWN,
+    STATUSWORD,
+    SWITCH_ON,
+    SWITCH_ON_DISABLED_WORD,
+    SWITCHED_ON_WORD,
+    SYNC_COB,
+    VELOCITY_OFFSET,
+)
 
 _TPDO = struct.Struct("<Hi")
-SWITCH_ON_DISABLED, READY, SWITCHED_ON, ENABLED, FAULT = 0x0040, 0x0021, 0x0023, 0x0027, 0x0008
 TRANSITIONS = {  # (state, controlword command) -> state
-    (SWITCH_ON_DISABLED, 0x06): READY, (READY, 0x07): SWITCHED_ON, (SWITCHED_ON, 0x0F): ENABLED,
-    (READY, 0x0F): ENABLED, (ENABLED, 0x07): SWITCHED_ON, (ENABLED, 0x06): READY, (SWITCHED_ON, 0x06): READY,
+    (SWITCH_ON_DISABLED_WORD, SHUTDOWN): READY_WORD,
+    (READY_WORD, SWITCH_ON): SWITCHED_ON_WORD,
+    (SWITCHED_ON_WORD, ENABLE_OPERATION): ENABLED_WORD,
+    (READY_WORD, ENABLE_OPERATION): ENABLED_WORD,
+    (ENABLED_WORD, SWITCH_ON): SWITCHED_ON_WORD,
+    (ENABLED_WORD, SHUTDOWN): READY_WORD,
+    (SWITCHED_ON_WORD, SHUTDOWN): READY_WORD,
 }
 
 
@@ -43,29 +70,29 @@ class DriveSimStats:
 class _Drive:
     def __init__(self, node, max_step: int):
         self.node, self.max_step = node, max_step
-        self.state = SWITCH_ON_DISABLED
+        self.state = SWITCH_ON_DISABLED_WORD
         self.target = self.actual = self.velocity_offset = 0
         self.fresh = False
         self._publish()
         node.add_write_callback(self._on_write)
 
     def _publish(self) -> None:
-        self.node.data_store.setdefault(0x6041, {})[0] = struct.pack("<H", self.state)
-        self.node.data_store.setdefault(0x6064, {})[0] = struct.pack("<i", self.actual)
+        self.node.data_store.setdefault(STATUSWORD, {})[0] = struct.pack("<H", self.state)
+        self.node.data_store.setdefault(POSITION_ACTUAL, {})[0] = struct.pack("<i", self.actual)
 
     def _on_write(self, index, subindex, od, data) -> None:
-        if index == 0x6040:
-            command = struct.unpack("<H", data)[0] & 0x8F
-            if self.state == FAULT and command & 0x80:
-                self.state = SWITCH_ON_DISABLED  # fault reset
+        if index == CONTROLWORD:
+            command = struct.unpack("<H", data)[0] & COMMAND_MASK
+            if self.state == FAULT_WORD and command & FAULT_RESET:
+                self.state = SWITCH_ON_DISABLED_WORD  # fault reset
             else:
                 self.state = TRANSITIONS.get((self.state, command), self.state)
             self._publish()
-        elif index == 0x6060:
-            self.node.data_store.setdefault(0x6061, {})[0] = bytes(data)
+        elif index == MODES_OF_OPERATION:
+            self.node.data_store.setdefault(MODES_OF_OPERATION_DISPLAY, {})[0] = bytes(data)
 
     def follow(self) -> None:
-        if self.state == ENABLED:
+        if self.state == ENABLED_WORD:
             delta = max(-self.max_step, min(self.max_step, self.target - self.actual))
             self.actual += delta
         self._publish()
@@ -91,17 +118,17 @@ class DriveEmulator(CanopenPeer):
             max_step = max(1, int(max_speed * d.counts_per_rad * dt))  # [increments per SYNC]
             self.drives[d.node_id] = _Drive(node, max_step)
             self.drives[d.node_id].tpdo_cob = node.tpdo[1].cob_id
-            self.network.subscribe(0x200 + d.node_id, self._on_rpdo)
-            node.nmt.start_heartbeat(int(node.sdo[0x1017].raw))
-        self.network.subscribe(0x80, self._on_sync)
+            self.network.subscribe(RPDO1_BASE + d.node_id, self._on_rpdo)
+            node.nmt.start_heartbeat(int(node.sdo[PRODUCER_HEARTBEAT].raw))
+        self.network.subscribe(SYNC_COB, self._on_sync)
 
     def _on_rpdo(self, can_id, data, timestamp) -> None:
-        drive = self.drives[can_id - 0x200]
+        drive = self.drives[can_id - RPDO1_BASE]
         if drive.node.nmt.state == "OPERATIONAL" and len(data) >= 4:
             drive.target = struct.unpack_from("<i", data)[0]
             if len(data) >= 8:  # RPDO1 maps the velocity offset 0x60B1 after the target
                 drive.velocity_offset = struct.unpack_from("<i", data, 4)[0]
-                drive.node.data_store.setdefault(0x60B1, {})[0] = bytes(data[4:8])
+                drive.node.data_store.setdefault(VELOCITY_OFFSET, {})[0] = bytes(data[4:8])
             drive.fresh = True
             self.stats.rpdos += 1
 
@@ -119,17 +146,17 @@ class DriveEmulator(CanopenPeer):
                 if self.fault[2] == "heartbeat":
                     drive.node.nmt.stop_heartbeat()
                     continue
-                if drive.state != FAULT:
-                    drive.state = FAULT
-                    drive.node.emcy.send(0x5530, 0x01)  # device hardware: EEPROM (any code would do)
+                if drive.state != FAULT_WORD:
+                    drive.state = FAULT_WORD
+                    drive.node.emcy.send(EMCY_DEVICE_HARDWARE, 0x01)  # any code would do
             if drive.node.nmt.state != "OPERATIONAL":
                 continue
-            if drive.state == ENABLED and not drive.fresh:
+            if drive.state == ENABLED_WORD and not drive.fresh:
                 self.stats.missing += 1
             drive.fresh = False
             drive.follow()
             # TPDO1 maps the statusword (U16) and the position actual value (I32), little endian
-            self.network.send_message(drive.tpdo_cob, _TPDO.pack(drive.state | (FAULT_BIT if drive.state == FAULT
+            self.network.send_message(drive.tpdo_cob, _TPDO.pack(drive.state | (FAULT_BIT if drive.state == FAULT_WORD
                                                                                else 0), drive.actual))
 
     def _leave(self) -> None:

@@ -22,10 +22,33 @@ import math
 import os
 from dataclasses import dataclass
 
+from .cia402_objects import (
+    CONTROLWORD,
+    DEVICE_TYPE,
+    ENCODER_RESOLUTION,
+    ERROR_REGISTER,
+    IDENTITY,
+    INTERPOLATION_PERIOD,
+    MODES_OF_OPERATION,
+    MODES_OF_OPERATION_DISPLAY,
+    POSITION_ACTUAL,
+    PRODUCER_HEARTBEAT,
+    REQUIRED,
+    RPDO1_BASE,
+    RPDO1_COMMUNICATION,
+    RPDO1_MAPPING,
+    SERVO_DRIVE_TYPE,
+    STATUSWORD,
+    TARGET_POSITION,
+    TPDO1_BASE,
+    TPDO1_COMMUNICATION,
+    TPDO1_MAPPING,
+    VELOCITY_OFFSET,
+)
+
 COUNTS_PER_REVOLUTION = 2**19  # a 19-bit single-turn encoder, common on servo drives
 COUNTS_PER_RADIAN = COUNTS_PER_REVOLUTION / (2 * math.pi)  # 83443.0: 1.2e-5 rad a count
 HEARTBEAT_MS = 100  # producer heartbeat of each drive; the consumer allows 3 periods of silence
-CSP_MODE = 8
 
 
 @dataclass(frozen=True)
@@ -69,7 +92,12 @@ def _record(index: int, name: str, members: list[tuple[str, int, str, object]]):
     return lines
 
 
-U8, U16, U32, I8, I32 = 0x0005, 0x0006, 0x0007, 0x0002, 0x0004
+U8, U16, U32, I8, I32 = 0x0005, 0x0006, 0x0007, 0x0002, 0x0004  # CiA 301 data types
+
+
+def _mapped(index: int, bits: int) -> str:
+    """A PDO mapping entry: index, sub-index 0, length in bits (CiA 301)."""
+    return f"0x{index:04X}00{bits:02X}"
 
 
 def eds_text(robot: str, drives: list[JointDrive], dt: float, velocity_offset: bool = False,
@@ -93,39 +121,44 @@ def eds_text(robot: str, drives: list[JointDrive], dt: float, velocity_offset: b
     table = [f"joint {d.joint}: node {d.node_id}, {d.counts_per_rad:.6g} counts/rad, direction {d.direction:+d}, "
              f"offset {d.offset:g} rad" for d in drives]
     lines += [f"Lines={len(table)}"] + [f"Line{i + 1}={text}" for i, text in enumerate(table)] + [""]
-    mandatory = [0x1000, 0x1001, 0x1018]
-    optional = [0x1017, 0x1400, 0x1600, 0x1800, 0x1A00]
-    manufacturer = [0x6040, 0x6041, 0x6060, 0x6061, 0x607A, 0x6064, 0x608F, 0x60B1, 0x60C2]
+    mandatory = [DEVICE_TYPE, ERROR_REGISTER, IDENTITY]
+    optional = [PRODUCER_HEARTBEAT, RPDO1_COMMUNICATION, RPDO1_MAPPING, TPDO1_COMMUNICATION, TPDO1_MAPPING]
+    manufacturer = [CONTROLWORD, STATUSWORD, MODES_OF_OPERATION, MODES_OF_OPERATION_DISPLAY, TARGET_POSITION,
+                    POSITION_ACTUAL, ENCODER_RESOLUTION, VELOCITY_OFFSET, INTERPOLATION_PERIOD]
     for title, indices in (("MandatoryObjects", mandatory), ("OptionalObjects", optional),
                            ("ManufacturerObjects", manufacturer)):
         lines += [f"[{title}]", f"SupportedObjects={len(indices)}"]
         lines += [f"{i + 1}=0x{index:04X}" for i, index in enumerate(indices)] + [""]
-    lines += _var(0x1000, "Device type", U32, "ro", "0x00020192")  # CiA 402, servo drive
-    lines += _var(0x1001, "Error register", U8, "ro", 0)
-    lines += _record(0x1018, "Identity object", [("Vendor-ID", U32, "ro", 0), ("Product code", U32, "ro", 402),
+    lines += _var(DEVICE_TYPE, "Device type", U32, "ro", f"{SERVO_DRIVE_TYPE:#010x}")
+    lines += _var(ERROR_REGISTER, "Error register", U8, "ro", 0)
+    lines += _record(IDENTITY, "Identity object", [("Vendor-ID", U32, "ro", 0), ("Product code", U32, "ro", 402),
                                                   ("Revision number", U32, "ro", 1), ("Serial number", U32, "ro", 0)])
-    lines += _var(0x1017, "Producer heartbeat time", U16, "rw", int(heartbeat_ms))
-    lines += _record(0x1400, "RPDO1 communication parameter", [("COB-ID used by RPDO", U32, "rw", "$NODEID+0x200"),
+    lines += _var(PRODUCER_HEARTBEAT, "Producer heartbeat time", U16, "rw", int(heartbeat_ms))
+    lines += _record(RPDO1_COMMUNICATION, "RPDO1 communication parameter", [("COB-ID used by RPDO", U32, "rw",
+                                                                            f"$NODEID+{RPDO1_BASE:#x}"),
                                                                ("Transmission type", U8, "rw", 1)])
-    rpdo = [("Mapped object 1", U32, "rw", "0x607A0020")]
+    rpdo = [("Mapped object 1", U32, "rw", _mapped(TARGET_POSITION, 32))]
     if velocity_offset:
-        rpdo.append(("Mapped object 2", U32, "rw", "0x60B10020"))
-    lines += _record(0x1600, "RPDO1 mapping parameter", rpdo)
-    lines += _record(0x1800, "TPDO1 communication parameter", [("COB-ID used by TPDO", U32, "rw", "$NODEID+0x180"),
+        rpdo.append(("Mapped object 2", U32, "rw", _mapped(VELOCITY_OFFSET, 32)))
+    lines += _record(RPDO1_MAPPING, "RPDO1 mapping parameter", rpdo)
+    lines += _record(TPDO1_COMMUNICATION, "TPDO1 communication parameter", [("COB-ID used by TPDO", U32, "rw",
+                                                                            f"$NODEID+{TPDO1_BASE:#x}"),
                                                                ("Transmission type", U8, "rw", 1)])
-    lines += _record(0x1A00, "TPDO1 mapping parameter", [("Mapped object 1", U32, "rw", "0x60410010"),
-                                                         ("Mapped object 2", U32, "rw", "0x60640020")])
-    lines += _var(0x6040, "Controlword", U16, "rw", 0, pdo=True)
-    lines += _var(0x6041, "Statusword", U16, "ro", 0, pdo=True)
-    lines += _var(0x6060, "Modes of operation", I8, "rw", 0, pdo=True)
-    lines += _var(0x6061, "Modes of operation display", I8, "ro", 0, pdo=True)
-    lines += _var(0x607A, "Target position", I32, "rw", 0, pdo=True)
-    lines += _var(0x6064, "Position actual value", I32, "ro", 0, pdo=True)
-    lines += _record(0x608F, "Position encoder resolution", [("Encoder increments", U32, "rw", COUNTS_PER_REVOLUTION),
-                                                             ("Motor revolutions", U32, "rw", 1)])
-    lines += _var(0x60B1, "Velocity offset", I32, "rw", 0, pdo=True)
-    lines += _record(0x60C2, "Interpolation time period", [("Interpolation time period value", U8, "rw", value),
-                                                           ("Interpolation time index", I8, "rw", exponent)])
+    lines += _record(TPDO1_MAPPING, "TPDO1 mapping parameter", [("Mapped object 1", U32, "rw", _mapped(STATUSWORD, 16)),
+                                                               ("Mapped object 2", U32, "rw",
+                                                                _mapped(POSITION_ACTUAL, 32))])
+    lines += _var(CONTROLWORD, "Controlword", U16, "rw", 0, pdo=True)
+    lines += _var(STATUSWORD, "Statusword", U16, "ro", 0, pdo=True)
+    lines += _var(MODES_OF_OPERATION, "Modes of operation", I8, "rw", 0, pdo=True)
+    lines += _var(MODES_OF_OPERATION_DISPLAY, "Modes of operation display", I8, "ro", 0, pdo=True)
+    lines += _var(TARGET_POSITION, "Target position", I32, "rw", 0, pdo=True)
+    lines += _var(POSITION_ACTUAL, "Position actual value", I32, "ro", 0, pdo=True)
+    lines += _record(ENCODER_RESOLUTION, "Position encoder resolution",
+                     [("Encoder increments", U32, "rw", COUNTS_PER_REVOLUTION), ("Motor revolutions", U32, "rw", 1)])
+    lines += _var(VELOCITY_OFFSET, "Velocity offset", I32, "rw", 0, pdo=True)
+    lines += _record(INTERPOLATION_PERIOD, "Interpolation time period",
+                     [("Interpolation time period value", U8, "rw", value),
+                      ("Interpolation time index", I8, "rw", exponent)])
     return "\n".join(lines) + "\n"
 
 
@@ -133,10 +166,10 @@ def maps_velocity_offset(eds) -> bool:
     """Whether RPDO1's mapping (0x1600) carries the velocity offset 0x60B1; ``eds`` is an EDS
     file, or an object dictionary already read from one (a node's, for the master)."""
     od = read_eds(eds) if isinstance(eds, (str, os.PathLike)) else eds
-    if 0x1600 not in od:
+    if RPDO1_MAPPING not in od:
         return False
-    record = od[0x1600]
-    return any(sub and (int(record[sub].default or 0) >> 16) == 0x60B1 for sub in record.subindices)
+    record = od[RPDO1_MAPPING]
+    return any(sub and (int(record[sub].default or 0) >> 16) == VELOCITY_OFFSET for sub in record.subindices)
 
 
 def read_eds(eds: str):
@@ -155,7 +188,7 @@ def read_eds(eds: str):
         raise CanConfigError(f"{eds}: not an EDS file canopen can read ({first})") from None
     finally:
         quiet.setLevel(level)
-    for index in (0x6040, 0x6041, 0x607A, 0x6064):
+    for index in REQUIRED:
         if index not in od:
             raise CanConfigError(f"{eds}: no object {index:#06x}; a CiA 402 CSP drive needs 0x6040, 0x6041, "
                                  "0x607A and 0x6064 (hqpbench eds writes one)")

@@ -9,14 +9,8 @@
     SYNC            id 0x080, as in the classic profile
     JOINT_STATE_<j> id 0x200 + i, as in the classic profile (answers stay one frame per joint)
 
-28 joints take 3 command frames and the SYNC: 4 frames a cycle instead of 29.
-
-The budget counts worst-case bits (every stuff bit a frame can need) in both phases of each
-frame: the arbitration and end of frame at the nominal bit rate, the data phase at the data
-bit rate. MAX_LOAD = 0.7: above it, a 1 kHz cycle leaves too little room for the joints'
-answers, heartbeats and an error frame's retransmission inside the period, and low-priority
-frames' latency grows without bound as the load nears 1 (the usual engineering margin for
-periodic CAN traffic is 20-30 %).
+28 joints take 3 command frames and the SYNC: 4 frames a cycle instead of 29 (the bus budget
+of both is ``timing.bus_budget``).
 """
 
 from __future__ import annotations
@@ -36,10 +30,6 @@ from .protocol import (
 
 FD_JOINTS_PER_FRAME = 10  # 1 + 10 x 6 = 61 of 64 bytes
 FD_FRAME_BYTES = 64
-MAX_LOAD = 0.7
-UNTIMED_INTERFACES = ("virtual", "udp_multicast")  # python-can buses without a bit rate: load reported only
-NOMINAL_BITRATE = 1_000_000  # [bit/s] defaults when the bus settings give none
-DATA_BITRATE = 5_000_000
 
 
 # Vector's attributes that mark a DBC's bus and frames as CAN FD (what CANdb++, cantools and
@@ -167,66 +157,3 @@ class PackedProtocol(CommandProtocol):
         if frame_id in self._groups:
             return "command"
         return super().kind(frame_id)
-
-
-def frame_bits(payload_bytes: int, fd: bool, brs: bool = True) -> tuple[int, int]:
-    """Worst-case bits of one data frame with an 11-bit id: (at the nominal rate, at the data rate).
-
-    Classic: 44 + 8 n framing and data bits, plus a stuff bit every 4 bits of the 34 + 8 n
-    stuffed ones, plus 3 bits of interframe space. FD: arbitration (SOF, id, RRS, IDE, FDF, res,
-    BRS: 17 bits, stuffed) and the tail (CRC delimiter, ACK, delimiter, EOF, IFS: 13 bits) at the
-    nominal rate; ESI, DLC, data, stuff count and CRC (17 bits up to 16 bytes, 21 above) with
-    their stuff bits (dynamic in ESI to data, fixed every 4 bits in the CRC field) at the data
-    rate, or everything at the nominal rate without bit-rate switching.
-    """
-    if not fd:
-        return 44 + 8 * payload_bytes + (34 + 8 * payload_bytes - 1) // 4 + 3, 0
-    arbitration = 17 + (17 - 1) // 4
-    tail = 13
-    crc = 17 if payload_bytes <= 16 else 21
-    data = 1 + 4 + 8 * payload_bytes
-    data += data // 4  # dynamic stuffing, worst case
-    data += 4 + crc + math.ceil((4 + crc) / 4)  # stuff count, CRC and their fixed stuff bits
-    return (arbitration + tail, data) if brs else (arbitration + tail + data, 0)
-
-
-def budget(frames: list[tuple[int, bool]], rate: float, nominal: float = NOMINAL_BITRATE,
-           data_rate: float = DATA_BITRATE) -> dict:
-    """Load of a cycle's frames [(payload bytes, fd)] sent ``rate`` times a second."""
-    bits_nominal = bits_data = 0
-    for size, fd in frames:
-        a, b = frame_bits(size, fd)
-        bits_nominal += a
-        bits_data += b
-    seconds = bits_nominal / nominal + bits_data / data_rate
-    return {"frames_per_cycle": len(frames), "bits_nominal": bits_nominal, "bits_data": bits_data,
-            "cycle_us": seconds * 1e6, "load": seconds * rate, "nominal_bitrate": nominal, "data_bitrate": data_rate,
-            "rate": rate, "max_load": MAX_LOAD}
-
-
-def cycle_frames(protocol: CommandProtocol, reply_joints: int | None) -> list[tuple[int, bool]]:
-    """(payload bytes, fd) of one cycle's frames: commands and SYNC, and the answers expected."""
-    out = [(len(payload), protocol.fd) for _, payload in
-           protocol.encode_step(0, _mid(protocol), np.zeros(len(protocol.joints)))]
-    answers = len(protocol.joints) if reply_joints is None else min(reply_joints, len(protocol.joints))
-    out += [(8, False)] * answers
-    return out
-
-
-def _mid(protocol):
-    # a value every position signal accepts: the middle of its range, or 0
-    values = []
-    for i, joint in enumerate(protocol.joints):
-        signal = protocol._command[i].get_signal_by_name(protocol.signals[joint].position)
-        lo, hi = signal.minimum, signal.maximum
-        values.append(0.5 * (lo + hi) if lo is not None and hi is not None else 0.0)
-    return np.array(values)
-
-
-def check_budget(result: dict) -> None:
-    if result["load"] > MAX_LOAD:
-        raise CanConfigError(
-            f"{result['frames_per_cycle']} frames a cycle at {result['rate']:g} Hz load the bus "
-            f"{100 * result['load']:.0f} % (worst-case stuffing, {result['nominal_bitrate'] / 1e6:g} / "
-            f"{result['data_bitrate'] / 1e6:g} Mbit/s), above the {100 * MAX_LOAD:.0f} % bound; use fd: true, "
-            "fewer answers per cycle (reply_joints), a lower rate or a second bus")

@@ -257,3 +257,13 @@ class CommandProtocol:
         pos = message.get_signal_by_name(spec.position).scale
         vel = message.get_signal_by_name(spec.velocity).scale if spec.velocity else np.nan
         return float(pos), float(vel)
+
+    def mid_positions(self) -> np.ndarray:
+        """A position every command signal accepts: the middle of its range, or 0 (what the bus
+        budget encodes to count a cycle's bytes)."""
+        values = []
+        for i, joint in enumerate(self.joints):
+            signal = self._command[i].get_signal_by_name(self.signals[joint].position)
+            lo, hi = signal.minimum, signal.maximum
+            values.append(0.5 * (lo + hi) if lo is not None and hi is not None else 0.0)
+        return np.array(values)

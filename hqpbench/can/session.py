@@ -1,16 +1,12 @@
-"""CAN settings (the experiment's ``can:`` section or the command line) -> protocol, bus, recorders."""
+"""CAN settings (the experiment's ``can:`` section or the command line), and the recorders of ``--log``."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-import numpy as np
-
-from ..exceptions import CanBusError, CanConfigError
+from ..exceptions import CanBusError
 from .bus import DEFAULT_CHANNELS, BusConfig, RecordingBus, open_bus
-from .protocol import CommandProtocol
-from .streamer import Streamer
 
 LOG_SUFFIXES = (".log", ".asc", ".blf")
 
@@ -22,9 +18,10 @@ class CanSettings:
     mapping: dict = field(default_factory=dict)  # joint -> {command, state, position, velocity, counter}
     log: str | None = None  # record the frames sent: .log (candump), .asc, .blf
     speed: float | None = 1.0  # real time x speed; None: as fast as possible
-    reply_every: int | None = None  # expect joint-state answers every n-th step (latency)
+    reply_every: int | None = None  # the joint side answers every n-th step (the streamer measures latency)
+    reply_joints: int | None = None  # joint states per answer, taken in turn (None: all)
     allow_coarse: bool = False  # accept a position step coarser than protocol.COARSEST_POSITION_STEP
-    profile: str = "dbc"  # dbc: hqpbench's DBC protocol (classic, or packed with fd); cia402: CANopen drives
+    profile: str = "dbc"  # a profile's name (hqpbench.can.profiles): dbc, fd, cia402 or a plugin's
     eds: str | None = None  # cia402: the drives' EDS; None: generated from the joints (hqpbench eds)
     drives: dict = field(default_factory=dict)  # cia402: joint -> {node, counts_per_rad, direction, offset}
 
@@ -42,20 +39,10 @@ class CanSettings:
 
     def check_profile(self) -> CanSettings:
         """Refuse the options the profile does not read (one CanConfigError, exit 2) rather
-        than ignore them: a user's DBC, FD and --reply-every belong to the dbc profile, an EDS and
-        drives to cia402 (whose drives answer on every SYNC, over classic CAN)."""
-        if self.profile == "cia402":
-            given = [name for name, value in (("--dbc / can.dbc", self.dbc), ("--fd / can.fd", self.bus.fd),
-                                              ("can.mapping", self.mapping),
-                                              ("--reply-every / can.reply_every", self.reply_every not in (None, 1)))
-                     if value]
-            if given:
-                raise CanConfigError(f"{', '.join(given)}: not read by the cia402 profile (its drives answer every "
-                                     "SYNC over classic CAN, mapped by the EDS); drop it or use --profile dbc")
-        else:
-            given = [name for name, value in (("--eds / can.eds", self.eds), ("can.drives", self.drives)) if value]
-            if given:
-                raise CanConfigError(f"{', '.join(given)}: read by the cia402 profile only; add --profile cia402")
+        than ignore them; an unknown profile is one line listing the valid ones."""
+        from .profiles import get_profile
+
+        get_profile(self.profile).check_settings(self)
         return self
 
     def overridden(self, **values) -> CanSettings:
@@ -66,38 +53,6 @@ class CanSettings:
                 and self.bus.channel == DEFAULT_CHANNELS.get(self.bus.interface):
             bus["channel"] = None  # the old interface's default channel means nothing on the new one
         return replace(self, bus=replace(self.bus, **bus), **values)
-
-
-def protocol_for(joints, lower, upper, velocity, settings: CanSettings) -> CommandProtocol:
-    """The protocol of the settings, checked against the joints' ranges before anything is sent:
-    a user's DBC, else the default classic protocol, or with ``fd`` the packed FD one."""
-    if settings.bus.fd and not settings.dbc:
-        from .fd import PackedProtocol
-
-        return PackedProtocol.default(joints, np.asarray(lower, float), np.asarray(upper, float),
-                                      np.asarray(velocity, float))
-    if settings.dbc:
-        protocol = CommandProtocol.from_dbc(settings.dbc, joints, settings.mapping)
-        protocol.check_commands(lower, upper, settings.allow_coarse)
-        return protocol
-    return CommandProtocol.default(joints, np.asarray(lower, float), np.asarray(upper, float),
-                                   np.asarray(velocity, float))
-
-
-def bus_budget(protocol: CommandProtocol, settings: CanSettings, rate: float, reply_joints: int | None = None,
-               check: bool = True) -> dict:
-    """The worst-case load of the stream at ``rate`` cycles a second (answers included when the
-    joint side answers every cycle); refused above ``fd.MAX_LOAD`` when ``check`` and the bus is
-    a real one (python-can's virtual bus has no bit rate: there the budget is only reported)."""
-    from . import fd
-
-    answers = reply_joints if settings.reply_every else 0
-    frames = fd.cycle_frames(protocol, answers if answers else 0)
-    result = fd.budget(frames, rate, settings.bus.bitrate or fd.NOMINAL_BITRATE,
-                       settings.bus.data_bitrate or fd.DATA_BITRATE)
-    if check and settings.bus.interface not in fd.UNTIMED_INTERFACES:
-        fd.check_budget(result)
-    return result
 
 
 def recorder(path: str | None):
@@ -139,14 +94,3 @@ def open_recorded(settings: CanSettings):
     recorders = recorder(settings.log)  # a bad file name is refused before the bus opens
     bus = open_bus(settings.bus)
     return RecordingBus(bus, recorders) if recorders else bus
-
-
-def open_streamer(protocol: CommandProtocol, settings: CanSettings) -> Streamer:
-    """A streamer on a bus of its own: ``Streamer.close`` shuts the bus down."""
-    bus = open_bus(settings.bus)
-    try:
-        return Streamer(bus, protocol, channel=settings.bus.channel, recorders=recorder(settings.log),
-                        reply_every=settings.reply_every, owns_bus=True)
-    except BaseException:
-        bus.shutdown()
-        raise

@@ -198,7 +198,9 @@ def can_section(node: Node) -> dict:
         if node.has(key):
             out[key] = node[key].string()
     if node.has("profile"):
-        out["profile"] = node["profile"].string(("dbc", "cia402"))
+        from ..can.profiles import profile_names  # names only: no CAN package is imported
+
+        out["profile"] = node["profile"].string(tuple(profile_names()))
     for key in ("bitrate", "data_bitrate"):
         if node.has(key):
             out[key] = int(node[key].number(1, 20_000_000, integer=True))

@@ -1,0 +1,5 @@
+"""``python -m hqpbench.cli``."""
+
+from . import main
+
+main()
