@@ -131,7 +131,7 @@ def test_broken_plugins_are_one_line_each_and_the_rest_works(env):
     schema = _cli(python, "schema")
     assert schema.returncode == 0 and "| `keep_out` |" in schema.stdout and "| `position` |" in schema.stdout
     warnings = [line for line in schema.stderr.splitlines() if line.startswith("warning:")]
-    assert len(warnings) == 2, schema.stderr
+    assert len(warnings) == 2, schema.stderr  # the task types' only (profiles: hqpbench profiles)
     assert any("'missing_module'" in w and "hqpbench-broken" in w and "does not load" in w for w in warnings)
     assert any("'not_a_task'" in w and "not a subclass of hqpbench.tasks.Task" in w for w in warnings)
     solvers = _cli(python, "solvers")
@@ -140,3 +140,48 @@ def test_broken_plugins_are_one_line_each_and_the_rest_works(env):
     bad = _cli(python, "run", str(_experiment(tmp, "future", -FLOOR)))
     lines = bad.stderr.strip().splitlines()
     assert bad.returncode == 2 and len(lines) == 1 and "solver.backend" in lines[0], bad.stderr
+
+
+def test_a_plugins_can_profile_streams_live_and_replays_from_yaml(env, tmp_path):
+    """The pairs profile (two joints per frame, tests/plugins): chosen in the experiment's can:
+    section it streams the run live, then replays it to its emulator; every command frame in
+    the recorded log, decoded here with struct, is the run's trajectory."""
+    import struct
+
+    import can as python_can
+
+    from hqpbench.can import JointTrajectory
+
+    _, python = env
+    listed = json.loads(_cli(python, "profiles", "--json").stdout)
+    rows = {r["profile"]: r for r in listed["profiles"]}
+    assert rows["pairs"]["from"] == "hqpbench-keepout 0.2.0" and {"dbc", "fd", "cia402"} <= set(rows)
+    assert any("'missing'" in line and "does not load" in line for line in listed["left_out"])
+    assert any("'dbc'" in line and "taken" in line for line in listed["left_out"])
+
+    path = _experiment(tmp_path, "direct", -FLOOR)
+    doc = yaml.safe_load(path.read_text())
+    doc["can"] = {"profile": "pairs", "interface": "virtual", "channel": "pairs-test", "speed": None}
+    path.write_text(yaml.safe_dump(doc))
+    live = _cli(python, "run", str(path), "--can", "--quiet")
+    assert live.returncode == 0, live.stderr
+    assert "CAN stream" in live.stdout and "cycles               60" in live.stdout, live.stdout
+    folder = next(line.split(": ", 1)[1] for line in live.stdout.splitlines() if line.startswith("run folder: "))
+
+    log = tmp_path / "pairs.log"
+    out = _cli(python, "stream", folder, "--fast", "--with-joint-sim", "--log", str(log))
+    assert out.returncode == 0, out.stderr
+    assert "(profile pairs)" in out.stdout and "pairs emulator" in out.stdout
+    assert "answered_cycles      60" in out.stdout and "missing_replies      0" in out.stdout, out.stdout
+    traj = JointTrajectory.from_run(folder)
+    sent = [m for m in python_can.LogReader(str(log))]
+    pairs = [m for m in sent if 0x300 <= m.arbitration_id < 0x380]
+    per_step = (len(traj.joints) + 1) // 2
+    assert len(pairs) == per_step * traj.steps
+    for k in range(traj.steps):
+        got = []
+        for m in pairs[k * per_step:(k + 1) * per_step]:
+            got += [v * 1e-6 for v in struct.unpack("<ii", bytes(m.data))]
+        assert np.allclose(got[:len(traj.joints)], traj.positions[k], atol=0.5e-6 + 1e-12)
+    refused = _cli(python, "stream", folder, "--fast", "--eds", "x.eds")
+    assert refused.returncode == 2 and "not read by the pairs profile" in refused.stderr
