@@ -36,14 +36,14 @@ def reusable_run(runs_dir: Path, config: ExperimentConfig) -> Path | None:
     """
     if not runs_dir.is_dir():
         return None
-    software = {"source_digest": source_digest(), "packages": package_versions()}
+    digest, packages = source_digest(), package_versions()
     for path in sorted(runs_dir.glob(f"{config.name}-*"), reverse=True):
         try:
             run = RunFolder.open(path)
         except RunFolderError:
             continue
         if (run.status == "completed" and run.config == config.data
-                and all(run.manifest.get(key) == value for key, value in software.items())):
+                and run.record.source_digest == digest and run.record.packages == packages):
             return path
     return None
 

@@ -208,10 +208,10 @@ def test_outcomes_are_what_the_robot_model_says_of_the_stored_configurations(run
     try:
         q = run.q.data[:, 1:]
         robot.update(q[-1], check_limits=False)
-        target = np.asarray(run.scene["targets"][0]["position"])
+        target = np.asarray(run.scene.targets[0]["position"])
         assert row["reaching: final distance [m]"] == pytest.approx(
             np.linalg.norm(robot.frame_position("r_hand") - target), abs=1e-6)  # float32 poses
-        gaze = run.scene["gaze"][0]
+        gaze = run.scene.gaze[0]
         angles = gaze_angles(run)
         for k in (0, len(q) // 2, len(q) - 1):
             robot.update(q[k], check_limits=False)

@@ -11,7 +11,7 @@ import pytest
 from run_cli import ROOT, hqpbench
 
 from hqpbench.exceptions import RunFolderError
-from hqpbench.run_folder import RunFolder, RunWriter, list_runs, read_csv, stream_specs, summarize
+from hqpbench.run_folder import RunFacts, RunFolder, RunWriter, Scene, list_runs, read_csv, stream_specs, summarize
 
 JOINTS = ("j0", "j1", "j2")
 TASKS = ("reach", "limits")
@@ -34,8 +34,7 @@ def _rows(k):
 
 
 def _write(tmp_path, steps, status="completed", finish=True):
-    writer = RunWriter.create(tmp_path, "unit", {"name": "unit", "dt": 0.01, "steps_completed": 0}, {"robot": "x"},
-                              [], _specs(), {"shapes": [], "obstacles": []})
+    writer = RunWriter.create(tmp_path, "unit", {}, RunFacts("unit", 0.01), {"robot": "x"}, [], _specs(), Scene())
     for k in range(steps):
         writer.state(**_rows(k)["state"])
         writer.step(**_rows(k)["step"])

@@ -340,7 +340,7 @@ def test_the_pairs_stream_holds_each_pairs_closest_points_and_their_distance(tmp
     result = run_experiment(_short(40), out_dir=tmp_path)
     run = RunFolder.open(result.path)
     names, pairs = run.pairs()
-    scene_pairs = run.scene["pairs"]
+    scene_pairs = run.scene.pairs
     assert names == [p["name"] for p in scene_pairs] and len(names) == 33
     assert pairs.shape == (41, 33, 7)
     d, a, b = pairs[..., 0], pairs[..., 1:4], pairs[..., 4:7]

@@ -51,7 +51,7 @@ def gaze_angle(path) -> np.ndarray:
     """[deg] per state, between the camera's optical axis and the direction of the gaze target,
     from the recorded camera pose (not the gaze task's own residual)."""
     run = RunFolder.open(path)
-    gaze = run.scene["gaze"][0]
+    gaze = run.scene.gaze[0]
     names, frames = run.poses("frames")
     camera = frames[:, names.index(gaze["camera"])]
     target = np.asarray(gaze["target"])
@@ -173,7 +173,7 @@ def test_scenario2_vision_field_holds_until_the_conflict_then_yields(scenario2):
     assert vision[-1] > 0.1  # the hand is deep inside the field at the end (on its axis: 0.14)
     # level 1 converges while the hand is inside the field: to the object itself
     run = RunFolder.open(result.path)
-    target = np.asarray(run.scene["targets"][0]["position"])
+    target = np.asarray(run.scene.targets[0]["position"])
     names, frames = run.poses("frames")
     hand = frames[:, names.index("r_hand"), :3]
     assert np.linalg.norm(hand[-1] - target) < 1e-3  # [m] measured: 0.01 mm
@@ -191,7 +191,7 @@ def test_scenario2_enters_the_field_only_with_both_the_gaze_and_the_attractor(sc
     assert run.tasks["vision field"].max() <= 1e-6
     assert scenario2[1]["vision field"].max() > 0.1
     if ablation == "scenario2_no_gaze":
-        target = np.asarray(run.scene["targets"][0]["position"])
+        target = np.asarray(run.scene.targets[0]["position"])
         names, frames = run.poses("frames")
         assert np.linalg.norm(frames[-1, names.index("r_hand"), :3] - target) < 1e-3
 

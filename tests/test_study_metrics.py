@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hqpbench.exceptions import InputFileError
-from hqpbench.run_folder import RunFolder, RunWriter, stream_specs, summarize
+from hqpbench.run_folder import RunFacts, RunFolder, RunWriter, Scene, stream_specs, summarize
 from hqpbench.study.metrics import check_columns, evaluate, metrics
 from hqpbench.yamlio import Node
 
@@ -17,8 +17,7 @@ def _run(tmp_path, status="completed"):
     """tasks: reach = 1 - t (a ramp), wave = sin(2 pi t); margins: m = 0.5 - t, nan for t < 0.1;
     qdot: (t, 2t) for j0, j1; timing total 1 ms, solve 0.4 ms."""
     specs = stream_specs(("j0", "j1"), ("reach", "wave"), ["m"], ("constraints",), [], [])
-    writer = RunWriter.create(tmp_path, "unit", {"name": "unit", "dt": DT, "steps_completed": 0}, {"robot": "x"},
-                              [], specs, {"shapes": [], "obstacles": []})
+    writer = RunWriter.create(tmp_path, "unit", {}, RunFacts("unit", DT), {"robot": "x"}, [], specs, Scene())
     for k in range(STEPS + 1):
         t = k * DT
         writer.state(q=[t, t], tasks=[1 - t, math.sin(2 * math.pi * t)], margins=[np.nan if t < 0.1 else 0.5 - t],

@@ -145,7 +145,7 @@ def test_a_panda_page_embeds_its_collision_meshes_triangle_for_triangle(tmp_path
                              [("steps", 3)])
     run = RunFolder.open(run_experiment(config, out_dir=tmp_path, backend="direct").path)
     data = page_data(write_view([run.path], tmp_path / "panda.html"))["runs"][0]
-    meshes = [(s, e) for s, e in zip(run.scene["shapes"], data["scene"]["shapes"]) if s["type"] == "mesh"]
+    meshes = [(s, e) for s, e in zip(run.scene.shapes, data["scene"]["shapes"]) if s["type"] == "mesh"]
     assert len(meshes) >= 8
     for recorded, embedded in meshes:
         faces = [line.split()[1:] for line in Path(recorded["mesh"]).read_text().splitlines()

@@ -161,7 +161,7 @@ def test_hovering_a_link_shows_its_closest_pair_distance(opened, runs):
     opened.scrub(12.0)
     k = state_at(run.q.data[:, 0], 12.0)
     names, pairs = run.pairs()
-    link = run.scene["pairs"][0]["a"]  # the right hand's link in Scenario 1
+    link = run.scene.pairs[0]["a"]  # the right hand's link in Scenario 1
     # the link's screen position, projected with the page's own camera
     xy = opened.page.evaluate("""(link) => {
         const v = window.hqpView, mesh = v.views[0].shapeMeshes.find((m) => m.userData.link === link);
@@ -176,9 +176,9 @@ def test_hovering_a_link_shows_its_closest_pair_distance(opened, runs):
     text = tip.inner_text()
     found = re.search(r"closest pair: (\S+), d = ([0-9.]+) mm", text)
     assert found, text
-    involved = [i for i, p in enumerate(run.scene["pairs"]) if link in (p["a"], p["b"])]
+    involved = [i for i, p in enumerate(run.scene.pairs) if link in (p["a"], p["b"])]
     best = min(involved, key=lambda i: pairs[k, i, 0])
-    pair = run.scene["pairs"][best]
+    pair = run.scene.pairs[best]
     assert found.group(1) == (pair["b"] if pair["a"] == link else pair["a"])
     assert float(found.group(2)) == pytest.approx(1000 * pairs[k, best, 0], abs=0.02)
 

@@ -16,9 +16,10 @@ import numpy as np
 
 from ..experiment import load_experiment, run_experiment
 from ..run_folder import RunFolder
+from ..run_folder.records import TIMING_COLUMNS
 from .timed_calls import calls_timed
 
-PARTS = ("kinematics", "build", "solve", "residuals", "record", "total")
+PARTS = TIMING_COLUMNS  # the timing stream's columns, from the run folder's own record
 
 
 def run_step_benchmark(experiment: str | Path, steps: int, backends=("direct", "cvxpy")) -> dict[str, dict]:

@@ -41,18 +41,8 @@ class JointTrajectory:
         if note is not None:
             (report or log.warning)(note)
         where = run.path / "manifest.json"
-        actuated = run.manifest.get("actuated_joints")
-        if not isinstance(actuated, dict):
-            raise RunFolderError(f"{where}: no actuated_joints (made by an older hqpbench); rerun the experiment")
-        try:
-            k, names = int(actuated["first_column"]), [str(n) for n in actuated["names"]]
-            limits = {key: np.array([np.nan if v is None else float(v) for v in actuated[key]])
-                      for key in ("lower", "upper", "velocity")}
-        except (KeyError, TypeError, ValueError):
-            raise RunFolderError(f"{where}: actuated_joints needs first_column, names, lower, upper and velocity "
-                                 "lists; the manifest is damaged") from None
-        if not names or k < 0 or any(len(v) != len(names) for v in limits.values()):
-            raise RunFolderError(f"{where}: actuated_joints lists {len(names)} names and limits of other lengths")
+        actuated = run.record.actuated_joints  # checked by the run folder's own record
+        k, names = actuated.first_column, list(actuated.names)
         q, qdot = run.q, run.qdot
         if k + len(names) > len(q.header) - 1:
             raise RunFolderError(f"{where}: actuated_joints columns {k}..{k + len(names) - 1} are beyond the "
@@ -65,7 +55,5 @@ class JointTrajectory:
         for label, values in (("q", positions), ("qdot", velocities)):
             if not np.all(np.isfinite(values)):
                 raise RunFolderError(f"{run.path}: {label} holds non-finite values; nothing is streamed")
-        fill = {"lower": -np.inf, "upper": np.inf, "velocity": np.inf}
-        lower, upper, velocity = (np.where(np.isnan(limits[key]), fill[key], limits[key])
-                                  for key in ("lower", "upper", "velocity"))
+        lower, upper, velocity = actuated.lower, actuated.upper, actuated.velocity
         return cls(names, run.dt, positions, velocities, lower, upper, velocity)

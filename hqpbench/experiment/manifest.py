@@ -12,7 +12,6 @@ from pathlib import Path
 
 from .. import __version__
 from ..robot.shipped import robots_dir
-from ..run_folder import FORMAT_VERSION, now
 
 KEY_PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "osqp", "daqp", "pybullet", "python-can", "cantools",
                 "pyyaml", "matplotlib", "click")
@@ -76,9 +75,10 @@ def source_digest() -> str:
     return digest.hexdigest()
 
 
-def base_manifest(command: list[str] | None) -> dict:
+def software(command: list[str] | None) -> dict:
+    """The software and machine a run or a study was made with, and its command (the run
+    folder's writer adds the format version, the status and the times)."""
     return {
-        "format_version": FORMAT_VERSION,
         "hqpbench_version": __version__,
         "packages": package_versions(),
         "git": git_state(),
@@ -87,8 +87,4 @@ def base_manifest(command: list[str] | None) -> dict:
         "platform": platform.platform(),
         "machine": platform.machine(),
         "command": command if command is not None else sys.argv,
-        "started": now(),
-        "ended": None,
-        "status": "running",
-        "error": None,
     }

@@ -34,8 +34,8 @@ from .builder import Experiment, build_experiment
 from .cache import RunCache
 from .config import ExperimentConfig
 from .interrupts import RunInterrupted, interrupt_signals, signal_name
-from .manifest import base_manifest
-from .scene import Scene, build_scene
+from .manifest import software
+from .scene import SceneRecorder, build_scene
 
 log = logging.getLogger(__name__)
 
@@ -65,7 +65,7 @@ class StepInfo:
 class _Recorder:
     """Appends each state and step to the run folder's streams as it is computed."""
 
-    def __init__(self, exp: Experiment, writer: rf.RunWriter, scene: Scene, record_stacks: bool = False):
+    def __init__(self, exp: Experiment, writer: rf.RunWriter, scene: SceneRecorder, record_stacks: bool = False):
         self.exp, self.writer, self.scene, self.record_stacks = exp, writer, scene, record_stacks
         self.tasks = [task for _, task in exp.tasks]
         self.inequalities = [i for i, task in enumerate(self.tasks) if task.kind == "inequality"]
@@ -95,15 +95,16 @@ class _Recorder:
         saturated = [int(np.count_nonzero(active_rows(c, lv.d))) for lv, c in zip(levels, Cq)]
         worst = [float(r.min()) if r.size else float("nan") for r in room]
         record = self.record_time + (time.perf_counter() - t0)
-        parts = (*timing, self.residual_time, record)  # kinematics, build, solve, residuals, record
+        kinematics, build, solve = timing
         extra = {"stacks": np.concatenate([a.ravel() for lv in levels for a in (lv.A, lv.b, lv.C, lv.d)])} \
             if self.record_stacks else {}
-        self.writer.step(qdot=qdot, levels=[*values, *saturated, sum(saturated), *worst, *fallbacks],
-                         timing=(*parts, sum(parts)), **extra)
+        rows = rf.LevelRows(tuple(values), tuple(saturated), tuple(worst), tuple(fallbacks))
+        self.writer.step(qdot=qdot, levels=rows,
+                         timing=rf.TimingRow(kinematics, build, solve, self.residual_time, record), **extra)
         self.done += 1
 
 
-def _streams(exp: Experiment, scene: Scene, record_stacks: bool) -> dict:
+def _streams(exp: Experiment, scene: SceneRecorder, record_stacks: bool) -> dict:
     tasks = [task for _, task in exp.tasks]
     specs = rf.stream_specs(exp.model.joint_names, [t.name for t in tasks],
                             [t.name for t in tasks if t.kind == "inequality"], [lv.name for lv in exp.levels],
@@ -156,15 +157,14 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
         except SolverNotAvailableError as exc:
             raise InputFileError(config.path, "solver", str(exc)) from None
         scene = build_scene(exp)
-        manifest = base_manifest(command)
-        manifest.update(experiment=str(Path(config.path).resolve()), name=config.name, dt=config.dt,
-                        steps_planned=config.steps, steps_completed=0, solver=solver_opts,
-                        joints=list(exp.model.joint_names), tasks=_task_table(exp),
-                        plugins=_plugins(exp, solver_opts["backend"]),
-                        actuated_joints=_actuated(exp.model))
+        facts = rf.RunFacts(experiment=str(Path(config.path).resolve()), name=config.name, dt=config.dt,
+                            steps_planned=config.steps, solver=solver_opts, joints=tuple(exp.model.joint_names),
+                            tasks=_task_table(exp), plugins=tuple(_plugins(exp, solver_opts["backend"])),
+                            actuated_joints=_actuated(exp.model))
         writer = rf.RunWriter.create(out_dir if out_dir is not None else config.output["dir"], config.name,
-                                     manifest, config.data, [f"{k}={v!r}" for k, v in config.overrides],
-                                     _streams(exp, scene, record_stacks), scene.data, store=store)
+                                     software(command), facts, config.data,
+                                     [f"{k}={v!r}" for k, v in config.overrides], _streams(exp, scene, record_stacks),
+                                     scene.record, store=store)
         log.info("run folder %s", writer.path)
         rec = _Recorder(exp, writer, scene, record_stacks)
         status, error, interrupt = "completed", None, None
@@ -226,18 +226,14 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
     rec.state()
 
 
-def _actuated(model) -> dict:
+def _actuated(model) -> rf.ActuatedJoints:
     """Names and limits of the joints a robot really has (the free-flyer excluded), for CAN."""
     names, lower, upper, velocity = model.actuated()
-
-    def finite(values):
-        return [float(v) if np.isfinite(v) else None for v in values]
-
-    return {"names": names, "first_column": model.n_virtual, "lower": finite(lower), "upper": finite(upper),
-            "velocity": finite(velocity)}
+    return rf.ActuatedJoints(tuple(names), model.n_virtual, np.asarray(lower, float), np.asarray(upper, float),
+                             np.asarray(velocity, float))
 
 
-def _task_table(exp: Experiment) -> list[dict]:
+def _task_table(exp: Experiment) -> tuple[rf.TaskRecord, ...]:
     from ..tasks.registry import task_types
 
     types = task_types()
@@ -246,12 +242,10 @@ def _task_table(exp: Experiment) -> list[dict]:
     for (level, task), spec in zip(exp.tasks, specs):
         rows = task.compute()
         info = types[spec.type]
-        entry = {"level": level, "task": task.name, "type": type(task).__name__, "task_type": spec.type,
-                 "kind": task.kind, "equality_rows": int(rows.A.shape[0]), "inequality_rows": int(rows.C.shape[0])}
-        if info.source != "hqpbench":  # a plugin's task: which package and version made it
-            entry["plugin"] = {"distribution": info.source, "version": info.version}
-        table.append(entry)
-    return table
+        plugin = None if info.source == "hqpbench" else {"distribution": info.source, "version": info.version}
+        table.append(rf.TaskRecord(level, task.name, type(task).__name__, spec.type, task.kind,
+                                   int(rows.A.shape[0]), int(rows.C.shape[0]), plugin))
+    return tuple(table)
 
 
 def _plugins(exp: Experiment, backend: str) -> list[dict]:

@@ -14,14 +14,17 @@ import numpy as np
 
 from ..robot.description import rpy_matrix
 from ..robot.poses import PoseRecorder, matrix_to_quaternion
+from ..run_folder import Scene
 from ..tasks.collision_task import CollisionTask
 from ..tasks.registry import task_types
 from .builder import Experiment
 
 
 @dataclass
-class Scene:
-    data: dict  # scene.json
+class SceneRecorder:
+    """scene.json's record and what records the poses it names at every state."""
+
+    record: Scene  # scene.json
     shape_names: list[str]
     frame_names: list[str]
     recorder: PoseRecorder  # the shapes, then the frames: one vectorised pass a step
@@ -55,7 +58,7 @@ def _obstacle(o: dict) -> dict:
     return out
 
 
-def build_scene(exp: Experiment) -> Scene:
+def build_scene(exp: Experiment) -> SceneRecorder:
     model, config = exp.model, exp.config
     camera = model.description.camera
     frames: list[str] = []
@@ -74,16 +77,11 @@ def build_scene(exp: Experiment) -> Scene:
     collision = [task for _, task in exp.tasks if isinstance(task, CollisionTask)]
     pairs = [{"name": f"{task.name}:{a}|{b}", "task": task.name, "a": a, "b": b, "d_min": task.d_min}
              for task in collision for a, b in task.pairs]
-    data = {
-        "robot": config.robot,
-        "floating": model.description.floating,
-        "shapes": [s.as_dict() for s in shapes],
-        "obstacles": [_obstacle(o) for o in config.obstacles],
-        "frames": frames,
-        **items,
-        "camera": None if camera is None else {"frame": camera.frame, "axis": camera.axis.tolist()},
-        "pairs": pairs,
-    }
-    return Scene(data, [s.name for s in shapes], frames,
+    known = {key: tuple(items.pop(key, ())) for key in ("targets", "gaze", "vision_fields", "markers")}
+    record = Scene(robot=config.robot, floating=model.description.floating, shapes=tuple(s.as_dict() for s in shapes),
+                   obstacles=tuple(_obstacle(o) for o in config.obstacles), frames=tuple(frames),
+                   camera=None if camera is None else {"frame": camera.frame, "axis": camera.axis.tolist()},
+                   pairs=tuple(pairs), extra=items, **known)
+    return SceneRecorder(record, [s.name for s in shapes], frames,
                  PoseRecorder.for_shapes(model, shapes).joined(PoseRecorder.for_frames(model, frames)),
                  tuple(collision), tuple(pair["name"] for pair in pairs))

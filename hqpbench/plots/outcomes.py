@@ -21,9 +21,9 @@ ACQUIRED_DEG = 1.0  # the gaze counts as acquired within this angle
 def gaze_angles(run: RunFolder) -> np.ndarray | None:
     """[deg] per state between the optical axis and the direction of the first gaze target."""
     scene = run.scene
-    if not scene or not scene.get("gaze"):
+    if scene is None or not scene.gaze:
         return None
-    gaze = scene["gaze"][0]
+    gaze = scene.gaze[0]
     names, frames = run.poses("frames")
     camera = frames[:, names.index(gaze["camera"])]
     target = np.asarray(gaze["target"], dtype=float)
@@ -38,10 +38,10 @@ def gaze_angles(run: RunFolder) -> np.ndarray | None:
 def outcomes(run: RunFolder) -> dict:
     """One row: the run's outcome in the paper's terms."""
     t = run.q.data[:, 0]
-    row = {"experiment": run.manifest.get("name") or run.name, "status": run.status, "duration_s": float(t[-1])}
-    scene = run.scene or {}
-    names, frames = run.poses("frames") if scene else ([], None)
-    for target in scene.get("targets", []):
+    row = {"experiment": run.name, "status": run.status, "duration_s": float(t[-1])}
+    scene = run.scene
+    names, frames = run.poses("frames") if scene is not None else ([], None)
+    for target in scene.targets if scene is not None else ():
         if target["frame"] in names:
             hand = frames[:, names.index(target["frame"]), :3]
             row[f"{target['task']}: final distance [m]"] = float(np.linalg.norm(hand[-1] - target["position"]))
@@ -51,7 +51,7 @@ def outcomes(run: RunFolder) -> dict:
         row["gaze: final [deg]"] = float(angles[-1])
         within = np.flatnonzero(angles < ACQUIRED_DEG)
         row["gaze: acquired at [s]"] = float(t[within[0]]) if within.size else None
-    for field in scene.get("vision_fields", []):
+    for field in scene.vision_fields if scene is not None else ():
         residual = run.tasks[field["task"]]
         inside = np.flatnonzero(residual > 1e-6)
         row["vision field: entered at [s]"] = float(t[inside[0]]) if inside.size else None

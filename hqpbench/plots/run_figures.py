@@ -106,7 +106,7 @@ def fig7(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     if level is None:
         raise RunFolderError(f"{run.path}: levels.csv has no saturated:<level> column")
     saturated = run.levels[level]
-    rows = {t["task"]: t["inequality_rows"] for t in run.manifest.get("tasks", [])}
+    rows = run.record.task_rows("inequality_rows")
     n_collision, n_limits = rows.get("collision", 0), rows.get("joint_limits", 0)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH, 3.4), sharex=True)
     top.plot(step, prepare, label="prepare (kinematics, distances, rows)")
@@ -153,7 +153,7 @@ def overview(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     fig, axes = plt.subplots(3, 1, figsize=(COLUMN_WIDTH, 4.6), sharex=True)
     t = run.tasks["t"]
     columns = {"t": t}
-    types = {row.get("task"): row.get("type") for row in run.manifest.get("tasks") or [] if isinstance(row, dict)}
+    types = run.record.task_rows("type")
     for name in run.tasks.header[1:]:
         unit = RESIDUAL_UNITS.get(types.get(name))
         axes[0].semilogy(t, _positive(run.tasks[name]), label=f"{name} [{unit}]" if unit else name)
@@ -176,6 +176,6 @@ def overview(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     axes[2].set_ylabel("time per step [ms]")
     axes[2].set_xlabel("time [s]")
     axes[2].legend(fontsize=5, loc="upper right")
-    axes[0].set_title(f"{run.name} ({run.manifest.get('status')})")
+    axes[0].set_title(f"{run.name} ({run.record.status})")
     fig.tight_layout()
     return save(fig, out_dir, f"overview_{run.name}", formats, columns)

@@ -44,15 +44,15 @@ class RenderedScene:
         self.frame_names, self.frame_poses = run.poses("frames")
         self.cid = pybullet.connect(pybullet.DIRECT)
         self.bodies = []
-        for shape in scene["shapes"]:
+        for shape in scene.shapes:
             body = self._add(shape["type"], shape, ROBOT_RGBA, (0, 0, 0), (0, 0, 0, 1))
             self.bodies.append(body)
-        for obstacle in scene["obstacles"]:
+        for obstacle in scene.obstacles:
             self._add(obstacle["shape"], obstacle, OBSTACLE_RGBA, obstacle["position"], obstacle["quaternion"])
-        for target in scene["targets"]:
+        for target in scene.targets:
             self._add("sphere", {"radius": 0.03}, TARGET_RGBA, target["position"], (0, 0, 0, 1))
-        self.targets = [np.asarray(t["position"], dtype=float) for t in scene["targets"]]
-        self.fields = scene["vision_fields"]
+        self.targets = [np.asarray(t["position"], dtype=float) for t in scene.targets]
+        self.fields = list(scene.vision_fields)
         self._field_bodies: list[int] = []
 
     def _add(self, shape, dims, rgba, position, quat):

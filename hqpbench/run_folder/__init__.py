@@ -8,6 +8,7 @@ read with ``RunFolder``, without importing the loop.
 from .format import FORMAT_VERSION, StreamSpec, stacks_spec, stream_specs
 from .listing import RunEntry, expand_studies, list_runs, study_kind, variant_runs
 from .reader import RunFolder, Series, read_csv
+from .records import ActuatedJoints, LevelRows, Manifest, RunFacts, Scene, TaskRecord, TimingRow
 from .summary import summarize
 from .writer import (
     DiskFullError,
@@ -24,6 +25,13 @@ from .writer import (
 
 __all__ = [
     "FORMAT_VERSION",
+    "ActuatedJoints",
+    "LevelRows",
+    "Manifest",
+    "RunFacts",
+    "Scene",
+    "TaskRecord",
+    "TimingRow",
     "DiskFullError",
     "RunEntry",
     "RunFolder",

@@ -70,6 +70,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .records import TIMING_COLUMNS, LevelRows
+
 FORMAT_VERSION = 2
 READABLE_VERSIONS = (1, 2)
 FLUSH_SECONDS = 0.5  # [s] at most this much wall time between flushes while steps are computed
@@ -79,7 +81,6 @@ STALE_SECONDS = 120.0  # [s] a running folder whose heartbeat is older than this
 # holds the steps up to there and says where in its error
 STATUSES = ("running", "completed", "failed", "interrupted", "pruned")
 ENDED = ("completed", "failed", "interrupted", "pruned")
-TIMING_COLUMNS = ("kinematics", "build", "solve", "residuals", "record", "total")
 POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 PAIR_COLUMNS = ("d", "ax", "ay", "az", "bx", "by", "bz")
 MAX_MANIFEST_BYTES = 16 * 2**20  # a manifest is a few kB; anything larger is not one
@@ -134,8 +135,6 @@ def pair_columns(names) -> tuple[str, ...]:
 
 def stream_specs(joints, tasks, inequality_tasks, levels, shapes, frames, pairs=()) -> dict[str, StreamSpec]:
     """The streams of a run with these joints, tasks, levels, shapes, frames and collision pairs."""
-    level_cols = ([f"value:{n}" for n in levels] + [f"saturated:{n}" for n in levels] + ["saturated:total"]
-                  + [f"worst_margin:{n}" for n in levels] + [f"fallback:{n}" for n in levels])
     specs = [
         StreamSpec("q", "<f8", tuple(joints), "state"),
         StreamSpec("tasks", "<f8", tuple(tasks), "state"),
@@ -144,7 +143,7 @@ def stream_specs(joints, tasks, inequality_tasks, levels, shapes, frames, pairs=
         StreamSpec("frames", "<f4", pose_columns(frames), "state"),
         *([StreamSpec("pairs", "<f4", pair_columns(pairs), "state")] if pairs else []),
         StreamSpec("qdot", "<f8", tuple(joints), "step"),
-        StreamSpec("levels", "<f8", tuple(level_cols), "step"),
+        StreamSpec("levels", "<f8", LevelRows.columns(levels), "step"),
         StreamSpec("timing", "<f8", TIMING_COLUMNS, "step"),
     ]
     return {spec.name: spec for spec in specs}

@@ -20,8 +20,9 @@ import yaml
 
 from ..exceptions import RunFolderError
 from ..numtext import step_times
+from .checksum import sha256_file
 from .format import ENDED, MAX_MANIFEST_BYTES, READABLE_VERSIONS, STALE_SECONDS, STATUSES, StreamSpec
-from .writer import sha256_file
+from .records import Manifest, Scene
 
 VERIFY_LIMIT_BYTES = 256 * 2**20  # above this total the checksums are skipped (sizes still checked)
 MAKE_ONE = "`hqpbench run EXPERIMENT.yaml` makes one"
@@ -393,11 +394,17 @@ class RunFolder:
 
     # -- what readers draw ---------------------------------------------------------------------
     @cached_property
-    def scene(self) -> dict | None:
-        """scene.json (shapes, obstacles, targets, frames), or None for a format-1 folder."""
+    def scene(self) -> Scene | None:
+        """scene.json (shapes, obstacles, targets, frames, pairs...), or None for a format-1 folder."""
         if self.version == 1:
             return None
-        return _load_json_object(self.path / "scene.json", "scene")
+        path = self.path / "scene.json"
+        return Scene.from_dict(_load_json_object(path, "scene"), path)
+
+    @cached_property
+    def record(self) -> Manifest:
+        """The manifest's fields readers use, typed (``manifest`` is the whole document)."""
+        return Manifest.from_dict(self.manifest, self.path / "manifest.json")
 
     def poses(self, name: str) -> tuple[list[str], np.ndarray]:
         """Names and (states, count, 7) world poses (x, y, z, qx, qy, qz, qw) of ``shapes`` or ``frames``."""

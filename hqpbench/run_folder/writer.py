@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import hashlib
 import json
 import logging
 import os
@@ -29,7 +28,9 @@ from ..exceptions import (
     RunFolderError,
 )
 from ..numtext import exact
+from .checksum import sha256_file
 from .format import CSV_EXPORTS, FLUSH_SECONDS, FLUSH_STEPS, FORMAT_VERSION, StreamSpec
+from .records import RunFacts, Scene
 
 log = logging.getLogger(__name__)
 BALLAST_BYTES = 256 * 1024  # freed when the disk is full, so that the final manifest still fits
@@ -93,14 +94,6 @@ def csv_bytes(header: list[str], columns: np.ndarray) -> bytes:
     return ("\n".join(lines) + "\n").encode()
 
 
-def sha256_file(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def _disk_error(exc: OSError, path: Path) -> RunFolderError:
     if exc.errno in (errno.ENOSPC, errno.EDQUOT):
         return DiskFullError(f"{path}: the disk is full ({exc.strerror})")
@@ -155,21 +148,25 @@ class RunWriter:
         self.finished = False
 
     @classmethod
-    def create(cls, parent: str | Path, name: str, manifest: dict, config, overrides: list[str],
-               streams: dict[str, StreamSpec], scene: dict, store: str = "full") -> RunWriter:
-        """``store``: ``full`` (the streams and their CSV copies) or ``series`` (the streams only)."""
+    def create(cls, parent: str | Path, name: str, software: dict, facts: RunFacts, config, overrides: list[str],
+               streams: dict[str, StreamSpec], scene: Scene, store: str = "full") -> RunWriter:
+        """``software``: the versions and the command (``experiment.manifest.software``);
+        ``facts``: the run's own; the writer adds the format version, the status and the times,
+        its pid and host and the stream index. ``store``: ``full`` (the streams and their CSV
+        copies) or ``series`` (the streams only)."""
         if store not in ("full", "series"):
             raise ValueError(f"store {store!r}: a run writes full or series")
         path = new_run_dir(parent, name)
-        manifest = dict(manifest, format_version=FORMAT_VERSION, pid=os.getpid(), host=socket.gethostname(),
-                        status="running", series={n: s.as_dict() for n, s in streams.items()}, files=None,
-                        store=store)
+        manifest = {"format_version": FORMAT_VERSION, **software, "started": now(), "ended": None,
+                    "status": "running", "error": None, **facts.as_dict(), "pid": os.getpid(),
+                    "host": socket.gethostname(), "series": {n: s.as_dict() for n, s in streams.items()},
+                    "files": None, "store": store}
         writer = cls(path, manifest, streams, exports=store == "full")
         try:
             (path / "series").mkdir()
             write_yaml(path / "config.yaml", config)
             write_yaml(path / "overrides.yaml", overrides)
-            write_json(path / "scene.json", scene)
+            write_json(path / "scene.json", scene.as_dict())
             with open(path / ".ballast", "wb") as f:
                 f.write(b"\0" * BALLAST_BYTES)
             for stream in streams.values():
@@ -184,6 +181,8 @@ class RunWriter:
     # -- appending -----------------------------------------------------------------------------
     def _append(self, kind: str, rows: dict[str, np.ndarray]) -> None:
         for name, values in rows.items():
+            if hasattr(values, "as_row"):  # a record of records.py: its fields in the stream's column order
+                values = values.as_row()
             spec = self.streams[name]
             if spec.rows != kind:
                 raise ValueError(f"stream {name} has {spec.rows} rows, not {kind} rows")

@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 from ..exceptions import RunFolderError
-from ..experiment.manifest import base_manifest, package_versions, source_digest
+from ..experiment.manifest import package_versions, software, source_digest
 from ..experiment.overrides import apply_overrides
 from ..numtext import exact
 from ..run_folder import new_run_dir, now, replace_file, write_json, write_yaml
@@ -118,9 +118,9 @@ class StudyFolder:
     @classmethod
     def create(cls, spec, engine: dict, command: list[str] | None, total: int, parent=None) -> StudyFolder:
         path = new_run_dir(parent or spec.output_dir, spec.name)
-        manifest = base_manifest(command)
-        manifest.pop("format_version", None)
-        manifest.update(kind=spec.kind, study_format=1, name=spec.name, description=spec.description,
+        manifest = software(command)
+        manifest.update(started=now(), ended=None, status="running", error=None, kind=spec.kind, study_format=1,
+                        name=spec.name, description=spec.description,
                         file=str(Path(spec.path).resolve()), experiment=spec.experiment, engine=engine,
                         study_packages=package_versions(STUDY_PACKAGES), variants=total, counts={}, resumed=[])
         folder = cls(path, manifest)

@@ -49,7 +49,7 @@ def is_study(path: Path) -> bool:
 
 def _labels(runs: list[RunFolder]) -> list[str]:
     """Run names as the page shows them: the experiment's name, made unique if needed."""
-    names = [run.manifest.get("name") or run.name for run in runs]
+    names = [run.name for run in runs]
     return [f"{n} [{run.name}]" if names.count(n) > 1 else n for n, run in zip(names, runs)]
 
 

@@ -112,7 +112,7 @@ def run_payload(run: RunFolder, label: str | None = None, max_frames: int = MAX_
     keep = _thin(len(shapes), max_frames)
     t = run.q.data[:, 0]
     positions = [shapes[..., :3].ravel(), frames[..., :3].ravel(), pairs[..., 1:].ravel()]
-    positions += [np.asarray(o["position"], dtype=float) for o in scene["obstacles"]]
+    positions += [np.asarray(o["position"], dtype=float) for o in scene.obstacles]
     grid = Grid(np.concatenate(positions))
     pair_data = None
     if pair_names:
@@ -123,7 +123,7 @@ def run_payload(run: RunFolder, label: str | None = None, max_frames: int = MAX_
         codes[..., 1:] = grid.codes(pairs[keep, :, 1:])
         pair_data = {"names": pair_names, "distance_scale": d_scale, "data": pack(codes, delta=True)}
     shapes_out = []
-    for shape in scene["shapes"]:
+    for shape in scene.shapes:
         out = {k: shape[k] for k in ("name", "link", "type", "group", "radius", "length", "half_extents")
                if k in shape}
         if shape["type"] == "mesh":
@@ -140,7 +140,7 @@ def run_payload(run: RunFolder, label: str | None = None, max_frames: int = MAX_
                       "series": _series(t[keep], {c: margins[c][keep] for c in margins.header[1:]})})
     if pair_names:
         closest = np.nanmin(pairs[keep, :, 0], axis=1)
-        d_min = max(p["d_min"] for p in scene.get("pairs", [])) if scene.get("pairs") else 0.0
+        d_min = scene.d_min
         plots.append({"title": "closest collision pair", "unit": "m",
                       "series": _series(t[keep], {"distance": closest, "d_min": np.full(len(keep), d_min)})})
     if steps:
@@ -158,8 +158,9 @@ def run_payload(run: RunFolder, label: str | None = None, max_frames: int = MAX_
         "steps": steps,
         "t": pack(t[keep].astype(np.float64)),  # exact: the scrubber picks states by time
         "grid": grid.as_dict(),
-        "scene": {**{k: scene.get(k) for k in ("robot", "obstacles", "targets", "gaze", "vision_fields", "frames")},
-                  "shapes": shapes_out, "pairs": scene.get("pairs", []), "markers": scene.get("markers", [])},
+        "scene": {"robot": scene.robot, **{k: list(getattr(scene, k)) for k in ("obstacles", "targets", "gaze",
+                                                                                   "vision_fields", "frames")},
+                  "shapes": shapes_out, "pairs": list(scene.pairs), "markers": list(scene.markers)},
         "shape_names": shape_names,
         "frame_names": frame_names,
         "shapes": _poses(grid, shapes[keep]),

@@ -41,7 +41,7 @@ def main_residuals(run: RunFolder) -> list[str]:
     """The tasks worth reading under the picture: equality tasks whose residual reaches at least
     1e-3 of the largest one (the reaching and the gaze, not feet held to 1e-5), largest first."""
     tasks = run.tasks
-    kinds = {row.get("task"): row.get("kind") for row in run.manifest.get("tasks") or [] if isinstance(row, dict)}
+    kinds = run.record.task_rows("kind")
     peak = {c: float(np.nanmax(np.abs(tasks[c]))) if len(tasks[c]) else 0.0 for c in tasks.header[1:]
             if kinds.get(c) != "inequality"}
     top = max(peak.values(), default=0.0)
@@ -110,7 +110,7 @@ def write_video(paths, out: str | Path | None = None, fps: float = 30.0, gif: bo
     for run in runs:
         if run.scene is None:
             raise RunFolderError(f"{run.path}: format 1 has no scene; rerun the experiment with this hqpbench")
-    names = [run.manifest.get("name") or run.name for run in runs]
+    names = [run.name for run in runs]
     out = Path(out) if out is not None else Path(paths[0]) / ("run.gif" if gif else "run.mp4")
     rate = min(fps, GIF_FPS) if gif else fps
     duration = max(float(run.q.data[-1, 0]) for run in runs)
