@@ -7,7 +7,7 @@ import pytest
 
 from hqpbench.exceptions import InputFileError
 from hqpbench.robot import load_description
-from hqpbench.robot.shipped import robot_path
+from hqpbench.robot.known_robots import robot_path
 
 ROBOT_DIR = Path(__file__).resolve().parents[1] / "robots" / "hrp2_standin"
 

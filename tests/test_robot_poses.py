@@ -11,7 +11,8 @@ from finite_differences import random_configuration
 from scipy.spatial.transform import Rotation
 
 from hqpbench.robot import load_robot
-from hqpbench.robot.poses import PoseRecorder, rotation_vector
+from hqpbench.robot.poses import PoseRecorder
+from hqpbench.robot.rotations import rotation_vector
 
 
 def _same_rotation(q1, q2, tol=2e-6):
@@ -99,7 +100,7 @@ def test_package_mesh_addresses_resolve_to_the_files_pybullet_loads():
     the URDF (the viewer and the snapshots draw them), as PyBullet finds it."""
     import pybullet_data
 
-    from hqpbench.robot.poses import collision_shapes
+    from hqpbench.robot.collision_shapes import collision_shapes
 
     urdf = Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"
     shapes = [s for s in collision_shapes(ET.parse(urdf).getroot(), urdf.parent) if s.type == "mesh"]

@@ -50,7 +50,7 @@ def _installed(path: Path) -> bool:
 def _robot_files(robot: str) -> list[Path]:
     """The description, the URDF and the meshes of a robot given by path (none for a shipped name)."""
     from ..robot.description import load_description
-    from ..robot.shipped import SHIPPED_ROBOTS
+    from ..robot.known_robots import SHIPPED_ROBOTS
     from ..robot.urdf import mesh_path
 
     if robot in SHIPPED_ROBOTS or robot.startswith(PYBULLET_DATA):

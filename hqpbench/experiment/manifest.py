@@ -11,7 +11,7 @@ from importlib import metadata
 from pathlib import Path
 
 from .. import __version__
-from ..robot.shipped import robots_dir
+from ..robot.known_robots import robots_dir
 
 KEY_PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "osqp", "daqp", "pybullet", "python-can", "cantools",
                 "pyyaml", "matplotlib", "click")

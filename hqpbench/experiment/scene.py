@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..robot.description import rpy_matrix
-from ..robot.poses import PoseRecorder, matrix_to_quaternion
+from ..robot.poses import PoseRecorder
+from ..robot.rotations import matrix_to_quaternion
 from ..run_folder import Scene
 from ..tasks.collision_task import CollisionTask
 from ..tasks.registry import task_types

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..exceptions import InputFileError
-from ..robot.shipped import shipped_dir
+from ..shipped_folders import shipped_dir
 from ..yamlio import parse_yaml, read_text
 
 

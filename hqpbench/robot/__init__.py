@@ -5,8 +5,8 @@ Knows no tasks, levels or solver (ARCHITECTURE.md).
 
 from .collision import CollisionWorld, Obstacle, Proximities
 from .description import RobotDescription, load_description
+from .known_robots import SHIPPED_ROBOTS, actuated_joints, load_robot
 from .model import RobotModel
-from .shipped import SHIPPED_ROBOTS, actuated_joints, load_robot
 
 __all__ = [
     "SHIPPED_ROBOTS",

@@ -298,8 +298,8 @@ class RobotModel:
 
     @cached_property
     def collision_shapes(self):
-        """Every ``<collision>`` element of the URDF (``poses.CollisionShape``), in document order."""
-        from .poses import collision_shapes
+        """Every ``<collision>`` element of the URDF (``collision_shapes.CollisionShape``), in document order."""
+        from .collision_shapes import collision_shapes
 
         source = Path(self.description.urdf)
         return tuple(collision_shapes(urdf_io.parse(source), source.parent))

@@ -75,7 +75,7 @@ def run_sweep(spec: SweepSpec, parent: str | Path | None = None, resume: str | P
             folder.write_table(params, names, force=True)
             made = []
             if figures:
-                from .figures import sweep_figures
+                from .results_figures import sweep_figures
 
                 made = sweep_figures(folder, spec)
             folder.finish(status, {"skipped": skipped, "in_flight_peak": dispatcher.peak})

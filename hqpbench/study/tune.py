@@ -332,7 +332,7 @@ def _figures(optuna, study, spec: TuneSpec, folder) -> list[Path]:
     chosen = best_trials(study, spec)
     first = study.trials[0] if study.trials else None
     if chosen and first is not None and first.user_attrs.get("run") and chosen[0].number != first.number:
-        from .figures import series_against
+        from .results_figures import series_against
 
         runs = {f"trial {first.number}" + (" (the experiment's values)" if first.user_attrs.get("start") else ""):
                 first.user_attrs["run"], f"trial {chosen[0].number} (best)": chosen[0].user_attrs["run"]}

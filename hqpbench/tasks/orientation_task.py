@@ -8,7 +8,7 @@ import numpy as np
 from ..exceptions import TaskError
 from ..robot import RobotModel
 from ..robot.description import rpy_matrix
-from ..robot.poses import rotation_vector
+from ..robot.rotations import rotation_vector
 from .base import Task, TaskRows, bounded
 from .keys import Key
 from .position_task import as_point

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import RobotModelError
+from ..shipped_folders import shipped_dir
 from .description import PYBULLET_DATA, data_path
 from .model import RobotModel
 
@@ -18,16 +19,6 @@ SHIPPED_ROBOTS = {
     "panda": ("pybullet_data", "franka_panda/panda.urdf"),
     "kuka_iiwa": ("pybullet_data", "kuka_iiwa/model.urdf"),
 }
-
-
-def shipped_dir(name: str) -> Path:
-    """The ``robots/`` or ``experiments/`` folder: the source checkout's, or the copy an installed
-    wheel carries as ``hqpbench/_robots`` and ``hqpbench/_experiments``."""
-    package = Path(__file__).resolve().parents[1]
-    checkout = package.parent / name
-    if (package.parent / "pyproject.toml").is_file() and checkout.is_dir():
-        return checkout
-    return package / f"_{name}"
 
 
 def robots_dir() -> Path:
