@@ -78,8 +78,8 @@ class CascadeBackend(ABC):
         return {}
 
     def __init__(self, shape: StackShape, min_norm: bool, solver: str | None, options: dict):
-        self.shape = shape
-        self.min_norm = min_norm
+        # shape and min_norm are the protocol's, for backends that compile per stack shape or
+        # prepare the min-norm step; the base reads neither, so keeps neither
         self.options = dict(options)
         self.band = float(options.get("band", 0.0))
 
