@@ -142,6 +142,7 @@ COMMANDS = {
     "bench sweep dask": ["bench", "sweep", "--variants", "2", "--steps", "2", "--scheduler", "local"],
     "bench prune": ["bench", "prune", "--trials", "2", "--set", "steps=3"],
     "solvers": ["solvers"],
+    "profiles": ["profiles"],
     "bench warm": ["bench", "warm", "--steps", "1", "--random", "2"],
     "bench corpus": ["bench", "corpus", "--steps", "1", "--random", "2"],
     "sweep": ["sweep", "{sweep}", "--quiet"],

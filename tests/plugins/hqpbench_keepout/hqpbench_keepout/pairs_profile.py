@@ -24,15 +24,32 @@ def frames_of(step: int, positions) -> list[tuple[int, bytes]]:
     return pairs + [(SYNC, STEP.pack(step))]
 
 
-class PairsLink:
-    def __init__(self, bus, joints: int):
+class _Side:
+    """A bus with a notifier calling ``_on_frame``; both ends close the same way."""
+
+    def __init__(self, bus):
         import can
 
-        self.bus, self.stats = bus, StreamStats(expected_replies=1)
-        self._can, self._sent, self._lock = can, {}, threading.Lock()
-        self._notifier = can.Notifier(bus, [self._on_answer], timeout=0.1)
+        self.bus, self._can = bus, can
+        self._notifier = can.Notifier(bus, [self._on_frame], timeout=0.1)
 
-    def _on_answer(self, msg) -> None:
+    def close(self) -> None:
+        self._notifier.stop()
+        self.bus.shutdown()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class PairsLink(_Side):
+    def __init__(self, bus, joints: int):
+        self.stats, self._sent, self._lock = StreamStats(expected_replies=1), {}, threading.Lock()
+        super().__init__(bus)
+
+    def _on_frame(self, msg) -> None:
         if msg.arbitration_id != ANSWER:
             return
         step = STEP.unpack(bytes(msg.data))[0]
@@ -68,16 +85,6 @@ class PairsLink:
         while time.perf_counter() < deadline and len(self.stats.replies) < self.stats.cycles:
             time.sleep(0.01)
 
-    def close(self) -> None:
-        self._notifier.stop()
-        self.bus.shutdown()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
 
 class EmulatorStats:
     def __init__(self):
@@ -87,30 +94,18 @@ class EmulatorStats:
         return {"cycles": self.cycles, "frames": self.frames}
 
 
-class PairsEmulator:
+class PairsEmulator(_Side):
     """Counts the frames, answers every SYNC with its step."""
 
     def __init__(self, bus):
-        import can
-
-        self.bus, self.stats, self._can = bus, EmulatorStats(), can
-        self._notifier = can.Notifier(bus, [self._on_frame], timeout=0.1)
+        self.stats = EmulatorStats()
+        super().__init__(bus)
 
     def _on_frame(self, msg) -> None:
         self.stats.frames += 1
         if msg.arbitration_id == SYNC:
             self.stats.cycles += 1
             self.bus.send(self._can.Message(arbitration_id=ANSWER, data=bytes(msg.data), is_extended_id=False))
-
-    def close(self) -> None:
-        self._notifier.stop()
-        self.bus.shutdown()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 class PairsProfile(CanProfile):
