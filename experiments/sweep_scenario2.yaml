@@ -14,7 +14,7 @@ parameters:
   levels[2].tasks[0].gain: {values: [0.125, 0.25, 0.5, 1.0]}                 # lambda_3 [1/s]
 sample: grid
 metrics:
-  held: {series: tasks, column: vision field, reduce: time_to, above: 1.0e-4}
+  held: {series: tasks, column: vision field, reduce: time_to, above: 1.0e-4, never: end}
   reach: {series: tasks, column: attractor, reduce: final}
   shaky: {series: qdot, column: all, reduce: total_variation}
 output: {dir: sweeps}

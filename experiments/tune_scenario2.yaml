@@ -25,7 +25,7 @@ parameters:
   levels[2].tasks[0].gain: {range: [0.1, 2.0], log: true}          # lambda_3
   levels[2].tasks[0].epsilon: {range: [1.0e-5, 1.0e-3], log: true} # [m/s]
 metrics:
-  held: {series: tasks, column: vision field, reduce: time_to, above: 1.0e-4}
+  held: {series: tasks, column: vision field, reduce: time_to, above: 1.0e-4, never: end}
   reach: {series: tasks, column: attractor, reduce: final}
   shaky: {series: qdot, column: all, reduce: total_variation}
   step_ms: {run: step_ms}

@@ -47,6 +47,8 @@ def test_reducers_equal_the_closed_forms_of_the_series(tmp_path):
         "tv_all": {"series": "qdot", "column": "all", "reduce": "total_variation"},
         "crossed": {"series": "tasks", "column": "reach", "reduce": "time_to", "below": 0.25},
         "never": {"series": "tasks", "column": "reach", "reduce": "time_to", "below": -1.0},
+        "held": {"series": "tasks", "column": "reach", "reduce": "time_to", "below": -1.0, "never": "end"},
+        "at_end": {"series": "tasks", "column": "reach", "reduce": "time_to", "below": 1e-9},
         "above": {"series": "tasks", "column": "wave", "reduce": "time_above", "above": 0.0},
     })
     t = np.arange(STEPS + 1) * DT
@@ -57,7 +59,9 @@ def test_reducers_equal_the_closed_forms_of_the_series(tmp_path):
     assert got["tv"] == pytest.approx(4.0, rel=1e-3)  # a full sine period goes up 2 and down 2
     assert got["tv_all"] == pytest.approx(math.hypot(1, 2) * DT * (STEPS - 1))
     assert got["crossed"] == pytest.approx(t[np.argmax(1 - t < 0.25)])
-    assert got["never"] == pytest.approx(t[-1])  # never crossed: held to the end
+    assert math.isnan(got["never"])  # never crossed: no value, not the run's end
+    assert got["held"] == pytest.approx(t[-1])  # never: end asks for how long it held
+    assert got["at_end"] == pytest.approx(t[-1])  # crossed at the last state: the end, a value
     assert got["above"] == pytest.approx(DT * np.count_nonzero(np.sin(2 * np.pi * t) > 0.0))  # half the period
 
 

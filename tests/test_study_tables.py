@@ -52,3 +52,13 @@ def test_runs_names_each_metrics_least_and_greatest_variant(swept):
         line = next(line for line in out.stdout.splitlines() if line.strip().startswith(f"{metric}:"))
         least, greatest = (part.rsplit("(", 1)[1].split(")")[0] for part in line.split("greatest"))
         assert values[least] == min(values.values()) and values[greatest] == max(values.values()), line
+
+
+def test_metrics_without_a_value_are_counted_over_the_completed_rows():
+    from hqpbench.study.tables import without_value
+
+    rows = [{"id": "a", "status": "completed", "metrics": {"held": math.nan, "reach": 0.1}},
+            {"id": "b", "status": "completed", "metrics": {"held": 2.0, "reach": None}},
+            {"id": "c", "status": "completed", "metrics": {"held": math.nan, "reach": 0.3}},
+            {"id": "d", "status": "failed", "metrics": {"held": math.nan}}]  # not completed: not counted
+    assert without_value(rows, ["held", "reach", "other"]) == [("held", 2, 3), ("reach", 1, 3), ("other", 3, 3)]

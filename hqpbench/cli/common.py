@@ -58,8 +58,15 @@ def parse_formats(text: str) -> tuple[str, ...]:
 
 def sweep_extremes(folder: Path, names: list[str] | None = None) -> list[str]:
     """Per metric, the completed variants with its least and greatest value (a sweep has no
-    objective: both ends, for the reader to pick)."""
-    from ..study.tables import extremes, finished_rows
+    objective: both ends, for the reader to pick), and how many have no value (nan in the
+    table: a time_to never crossed, a margin that never applied)."""
+    from ..study.tables import extremes, finished_rows, without_value
 
-    return [f"  {name}: least {lo:.6g} ({lo_id}), greatest {hi:.6g} ({hi_id})"
-            for name, lo, lo_id, hi, hi_id in extremes(finished_rows(folder), names)]
+    rows = finished_rows(folder)
+    lines = [f"  {name}: least {lo:.6g} ({lo_id}), greatest {hi:.6g} ({hi_id})"
+             for name, lo, lo_id, hi, hi_id in extremes(rows, names)]
+    if names is None:
+        names = sorted({k for r in rows for k in (r.get("metrics") or {})})
+    lines += [f"  {name}: no value (nan) in {empty} of {done} completed variants (a time_to never crossed, "
+              "or nothing to reduce)" for name, empty, done in without_value(rows, names)]
+    return lines

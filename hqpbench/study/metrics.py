@@ -12,7 +12,8 @@ Reducers (t the series' time column, x its values): ``initial``, ``final``, ``mi
 ``mean``; ``integral`` (trapezoidal, x dt summed); ``total_variation`` (sum over steps of
 |x_k+1 - x_k|, the Euclidean norm of the row difference for ``column: all``: how much a
 command jumps, the stability measure of a tuning); ``time_to`` (the first t with x below /
-above a threshold, or the run's end when it never is: how long something held);
+above a threshold: how long something held; when it never is, no value, unless ``never: end``
+asks for the run's end, which an objective of "how long it held" wants);
 ``time_below`` / ``time_above`` (the time spent there, steps x dt). For ``column: all`` the
 other reducers act on the row's Euclidean norm.
 
@@ -46,6 +47,7 @@ class Metric:
     below: float | None = None
     above: float | None = None
     run: str | None = None  # the run fact
+    never: str = "empty"  # time_to never crossed: "empty" (no value) or "end" (the run's end)
 
     def describe(self) -> str:
         if self.run is not None:
@@ -61,7 +63,7 @@ def metric(name: str, node: Node) -> Metric:
     if isinstance(node.value, dict) and "run" in node.value:
         node.mapping(("run",))
         return Metric(name, run=node["run"].string(RUN_FACTS))
-    node.mapping(("series", "column", "reduce", "below", "above"), required=("series", "column", "reduce"))
+    node.mapping(("series", "column", "reduce", "below", "above", "never"), required=("series", "column", "reduce"))
     series = node["series"].string(SERIES)
     column = node["column"].string(max_length=200)
     reduce = node["reduce"].string(REDUCERS)
@@ -72,7 +74,10 @@ def metric(name: str, node: Node) -> Metric:
             raise node.error(f"{reduce} needs exactly one of below or above (a threshold)")
     elif below is not None or above is not None:
         raise node.error(f"below/above apply to {', '.join(THRESHOLD_REDUCERS)} only, not {reduce}")
-    return Metric(name, series, column, reduce, below, above)
+    never = node["never"].string(("empty", "end")) if node.has("never") else "empty"
+    if node.has("never") and reduce != "time_to":
+        raise node.error(f"never applies to time_to only, not {reduce}", node.child_key("never"))
+    return Metric(name, series, column, reduce, below, above, never=never)
 
 
 def metrics(node: Node) -> tuple[Metric, ...]:
@@ -115,7 +120,9 @@ def _value(run, m: Metric) -> float:
             hit = v_all < m.below if m.below is not None else v_all > m.above
         if m.reduce == "time_to":
             first = np.flatnonzero(hit)
-            return float(t[first[0]]) if first.size else end
+            if first.size:
+                return float(t[first[0]])
+            return end if m.never == "end" else math.nan  # never crossed: not the same as crossing at the end
         return float(np.count_nonzero(hit) * run.dt)
     ok = ~np.isnan(x).any(axis=1)
     t, x, v = t[ok], x[ok], v_all[ok]

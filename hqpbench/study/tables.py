@@ -44,6 +44,19 @@ def extremes(rows: list[dict], names: list[str] | None = None) -> list[tuple[str
     return out
 
 
+def without_value(rows: list[dict], names: list[str]) -> list[tuple[str, int, int]]:
+    """Per metric, (name, completed rows without a finite value, completed rows): a ``time_to``
+    never crossed, a margin that never applied. Only metrics some row lacks are listed."""
+    done = [r for r in rows if r.get("status") == "completed"]
+    out = []
+    for name in names:
+        empty = sum(1 for r in done for v in [(r.get("metrics") or {}).get(name)]
+                    if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)))
+        if empty:
+            out.append((name, empty, len(done)))
+    return out
+
+
 TEXT = ("id", "status", "run", "error")
 
 
