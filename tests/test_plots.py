@@ -199,8 +199,9 @@ def test_outcomes_are_what_the_robot_model_says_of_the_stored_configurations(run
     """plots/outcomes.md in the paper's terms, from the recorded frames; checked against forward
     kinematics of the stored q by the robot layer: the hand's final distance to its target, and
     the gaze angle between the camera's optical axis and the direction of the object."""
-    from hqpbench.plots.outcomes import gaze_angles, outcomes
+    from hqpbench.plots.outcomes import outcomes
     from hqpbench.robot import load_robot
+    from hqpbench.run_folder.derived import gaze_angles
 
     run = RunFolder.open(runs["scenario1_prioritized"])
     row = outcomes(run)
@@ -219,6 +220,12 @@ def test_outcomes_are_what_the_robot_model_says_of_the_stored_configurations(run
             axis = rotation @ np.asarray(gaze["axis"])
             to = (np.asarray(gaze["target"]) - origin) / np.linalg.norm(np.asarray(gaze["target"]) - origin)
             assert angles[k] == pytest.approx(np.degrees(np.arccos(np.clip(axis @ to, -1, 1))), abs=1e-3)
+        # the summary's angle (what `run` prints), against the residual |ov x op_t| = |op_t| sin(angle)
+        # with a unit optical axis, at the last state
+        final = run.summary["gaze_deg"][gaze["task"]]["final"]
+        distance = np.linalg.norm(np.asarray(gaze["target"]) - origin)
+        residual = run.tasks[gaze["task"]][-1]
+        assert final == pytest.approx(np.degrees(np.arcsin(residual / distance)), abs=1e-3)
     finally:
         robot.close()
     assert row["gaze: final [deg]"] == pytest.approx(angles[-1])

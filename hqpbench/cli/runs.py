@@ -64,8 +64,11 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
             print_stats("CAN stream", live.stats.summary())
     click.echo(f"run folder: {result.path}")
     click.echo(f"status: {result.status} after {result.steps} of {config.steps} steps")
+    gaze = result.summary.get("gaze_deg", {})
     for name, res in result.summary.get("tasks", {}).items():
-        click.echo(f"  {name:<24} residual {res['initial']:.4g} -> {res['final']:.4g} (max {res['max']:.4g})")
+        angle = (f"; angle {gaze[name]['initial']:.3g} -> {gaze[name]['final']:.3g} deg (min {gaze[name]['min']:.3g})"
+                 if name in gaze else "")
+        click.echo(f"  {name:<24} residual {res['initial']:.4g} -> {res['final']:.4g} (max {res['max']:.4g}){angle}")
     fallbacks = {name: n for name, n in result.summary.get("fallbacks", {}).items() if n}
     if fallbacks:
         click.echo("  steps answered by a fallback solver: " + ", ".join(f"{k} {v}" for k, v in fallbacks.items()))

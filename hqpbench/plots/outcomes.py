@@ -13,26 +13,9 @@ import numpy as np
 
 from ..numtext import exact
 from ..run_folder import RunFolder
-from .snapshots import quaternion_matrix
+from ..run_folder.derived import gaze_angles
 
 ACQUIRED_DEG = 1.0  # the gaze counts as acquired within this angle
-
-
-def gaze_angles(run: RunFolder) -> np.ndarray | None:
-    """[deg] per state between the optical axis and the direction of the first gaze target."""
-    scene = run.scene
-    if scene is None or not scene.gaze:
-        return None
-    gaze = scene.gaze[0]
-    names, frames = run.poses("frames")
-    camera = frames[:, names.index(gaze["camera"])]
-    target = np.asarray(gaze["target"], dtype=float)
-    out = np.empty(len(camera))
-    for k, pose in enumerate(camera):
-        axis = quaternion_matrix(pose[3:]) @ np.asarray(gaze["axis"], dtype=float)
-        direction = target - pose[:3]
-        out[k] = np.degrees(np.arccos(np.clip(axis @ direction / np.linalg.norm(direction), -1.0, 1.0)))
-    return out
 
 
 def outcomes(run: RunFolder) -> dict:

@@ -13,6 +13,7 @@ import numpy as np
 from .._c_output import c_output_silenced
 from ..exceptions import RunFolderError
 from ..run_folder import RunFolder
+from ..run_folder.derived import quaternion_matrix
 from .style import TEXT_WIDTH, pyplot, save
 
 ROBOT_RGBA = (0.62, 0.66, 0.74, 1.0)
@@ -22,13 +23,6 @@ FIELD_RGBA = (0.9, 0.65, 0.05, 1.0)
 IMAGE = (480, 560)  # width, height [px]
 GEOMETRY = {"sphere": "GEOM_SPHERE", "capsule": "GEOM_CAPSULE", "cylinder": "GEOM_CYLINDER", "box": "GEOM_BOX",
             "plane": "GEOM_PLANE", "mesh": "GEOM_MESH"}
-
-
-def quaternion_matrix(quat) -> np.ndarray:
-    x, y, z, w = quat
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 class RenderedScene:

@@ -19,7 +19,8 @@ Layout::
       q.csv qdot.csv tasks.csv margins.csv levels.csv timing.csv
                       the same numbers as CSV, for people and spreadsheets (shortest exact text),
                       written when the run ends
-      summary.json    final and worst residuals, worst margins, timing medians, status
+      summary.json    final and worst residuals, worst margins, timing medians, status, and
+                      per gaze task the angle to its target [deg] (initial, final, min)
 
 Streams: raw little-endian rows, C order, no header (the index in the manifest names the dtype
 and the columns), appended and flushed at least every ``FLUSH_SECONDS`` of wall time and every

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .derived import gaze_angles
 from .reader import RunFolder
 
 
@@ -32,4 +33,12 @@ def summarize(run: RunFolder, status: str | None = None) -> dict:
     out["fallbacks"] = {h.split(":", 1)[1]: int(np.sum(levels[h])) for h in levels.header if h.startswith("fallback:")}
     if len(timing):
         out["timing_ms"] = {part: _stats(timing[part]) for part in timing.header[1:]}
+    gaze = {}
+    for entry in (run.scene.gaze if run.version >= 2 and run.scene is not None else ()):
+        angles = gaze_angles(run, entry)
+        if angles is not None and len(angles):
+            gaze[entry["task"]] = {"initial": float(angles[0]), "final": float(angles[-1]),
+                                   "min": float(angles.min())}
+    if gaze:  # the angle a person reads beside the residual [m^2] (degrees)
+        out["gaze_deg"] = gaze
     return out
