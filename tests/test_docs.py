@@ -93,3 +93,32 @@ def test_the_scale_tables_are_the_benchmark_files():
     assert _block("studies.md", "scale") == docs_table(results)
     for result in results:
         assert all(r["completed"] == r["variants"] for r in result["sweeps"])
+
+
+SYNOPSIS = re.compile(r"^    hqpbench (.*(?:\n {8,}\[.*)*)", re.M)  # a synopsis and its continuation lines
+
+
+def synopses():
+    for page in PAGES:
+        for match in SYNOPSIS.finditer(page.read_text()):
+            yield pytest.param(match.group(1), id=f"{page.name}:{match.group(1).split()[0]}")
+
+
+@pytest.mark.parametrize("text", list(synopses()))
+def test_every_synopsis_names_a_command_and_options_it_has(text):
+    """The docs' indented synopses are not run (they show choices, not one command), so every
+    command and option they name is checked against the command's own --help instead."""
+    from click.testing import CliRunner
+
+    from hqpbench.cli import cli
+
+    words = text.split()
+    path = [words[0]]
+    if words[0] == "bench":
+        path.append(words[1])
+    shown = CliRunner().invoke(cli, [*path, "--help"], terminal_width=200)
+    assert shown.exit_code == 0, f"hqpbench {' '.join(path)}: {shown.output}"
+    text = text.split("#")[0]  # a trailing comment says what the command does
+    for flag in set(re.findall(r"(?<![\w-])(--[a-z][a-z0-9-]*|-o)(?![\w-])", text)):
+        assert re.search(rf"(?<![\w-]){re.escape(flag)}(?![\w-])", shown.output), \
+            f"hqpbench {' '.join(path)} has no {flag} (docs synopsis: {text})"
