@@ -122,3 +122,19 @@ def test_every_synopsis_names_a_command_and_options_it_has(text):
     for flag in set(re.findall(r"(?<![\w-])(--[a-z][a-z0-9-]*|-o)(?![\w-])", text)):
         assert re.search(rf"(?<![\w-]){re.escape(flag)}(?![\w-])", shown.output), \
             f"hqpbench {' '.join(path)} has no {flag} (docs synopsis: {text})"
+
+
+@pytest.mark.parametrize("marker, module, name", [("bench-run", "run_bench", "bench_run.json"),
+                                                  ("bench-solver", "solver_bench", "bench_solver.json"),
+                                                  ("bench-scaling", "scaling", "bench_scaling.json")])
+def test_the_benchmark_tables_are_the_benchmark_files(marker, module, name):
+    """docs/benchmarks.md shows what `hqpbench bench ... -o docs/data/NAME` wrote, with its date,
+    machine and command."""
+    import importlib
+    import json
+
+    doc = json.loads((ROOT / "docs" / "data" / name).read_text())
+    table = importlib.import_module(f"hqpbench.bench.{module}").docs_table(doc)
+    assert _block("benchmarks.md", marker) == table
+    assert doc["machine"]["date"] and doc["machine"]["cpu"] and doc["command"].startswith("hqpbench bench ")
+    assert f"-o docs/data/{name}" in doc["command"]

@@ -39,3 +39,9 @@ def machine() -> dict:
 def describe(info: dict) -> str:
     """One line: date, CPU, cores."""
     return f"{info['date'][:10]}, {info['cpu']}, {info['cores']} cores, Python {info['python']}"
+
+
+def benchmark_file(name: str, command: list[str], result: dict) -> dict:
+    """What ``-o FILE`` writes: the benchmark's name, the machine and date, the command that
+    reproduces it, and its result (the ``--json`` output)."""
+    return {"benchmark": name, "machine": machine(), "command": " ".join(["hqpbench", *command]), "result": result}

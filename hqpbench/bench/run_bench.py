@@ -210,3 +210,26 @@ def format_report(experiment: str, results: dict[str, dict]) -> str:
             lines.append(f"  PyBullet's own calls in a step ({', '.join(PYBULLET_STEP_CALLS)}): {calls:.3f} ms "
                          f"median = {calls / ms:.1f}x DAQP's solve, before any of hqpbench's own work")
     return "\n".join(lines)
+
+
+def docs_table(doc: dict) -> str:
+    """docs/benchmarks.md's step table, from a file ``bench run -o`` wrote."""
+    from .machine import describe
+    from .table import markdown
+
+    result = doc["result"]
+    backends = result["backends"]
+    rows = [[part, *[f"{b['ms'][part]['median']:.3f} ({b['ms'][part]['p95']:.3f})" for b in backends.values()]]
+            for part in PARTS]
+    lines = [f"`{doc['command']}` ({describe(doc['machine'])}), per step [ms], median (p95):", "",
+             markdown(["part", *backends], rows), ""]
+    total = {name: b["ms"]["total"]["median"] for name, b in backends.items()}
+    if {"direct", "cvxpy"} <= set(total):
+        lines.append(f"- cvxpy / direct: {total['cvxpy'] / total['direct']:.2f}x")
+    if "daqp_hierarchical_ms" in result:
+        ms = result["daqp_hierarchical_ms"]
+        lines.append(f"- DAQP's hierarchical solve of the same steps' stacks: {ms:.3f} ms; "
+                     + ", ".join(f"{name} step / that: {value / ms:.1f}x" for name, value in total.items()))
+    if "pybullet_calls_ms" in result:
+        lines.append(f"- PyBullet's own calls in a step: {result['pybullet_calls_ms']:.3f} ms")
+    return "\n".join(lines)

@@ -120,3 +120,21 @@ def plot(result: dict, path) -> None:
     fig.tight_layout()
     fig.savefig(path, metadata={"Software": None})
     plt.close(fig)
+
+
+def docs_table(doc: dict) -> str:
+    """docs/benchmarks.md's scaling table, from a file ``bench scaling -o`` wrote."""
+    from .machine import describe
+    from .table import markdown
+
+    rows = []
+    for study, data in doc["result"].items():
+        label = data["size"]
+        methods = [m for m in data["rows"][0] if m != label]
+        sizes = ", ".join(str(r[label]) for r in data["rows"])
+        costs = " / ".join(", ".join(f"{r[m]:.2f}" for r in data["rows"]) for m in methods)
+        exponents = " / ".join(f"{data['exponent'][m]:.2f}" for m in methods)
+        rows.append([study, sizes, costs, exponents])
+    methods = " / ".join(m for m in doc["result"]["variables"]["rows"][0] if m != "n")
+    return "\n".join([f"`{doc['command']}` ({describe(doc['machine'])}), medians:", "",
+                      markdown(["study", "sizes", f"{methods} [ms]", f"exponent ({methods})"], rows)])

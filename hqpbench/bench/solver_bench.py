@@ -213,3 +213,28 @@ def format_report(results: dict) -> str:
         f"{max(2 * hier['total_ms'] - di['daqp_calls_ms'], 0.0):.3f} ms",
     ]
     return "\n".join(lines)
+
+
+def docs_table(doc: dict) -> str:
+    """docs/benchmarks.md's solver table, from a file ``bench solver -o`` wrote."""
+    from .machine import describe
+    from .table import markdown
+
+    r = doc["result"]
+    levels = len(r["direct"]["levels_ms"])
+    rows = []
+    for label in ("cvxpy", "direct"):
+        rows.append([label, r[label]["solver"], *[f"{t:.3f}" for t in r[label]["levels_ms"]],
+                     f"{r[label]['min_norm_ms']:.3f}", f"**{r[label]['total_ms']:.3f}**"])
+    for label in ("naive cvxpy", "DAQP hierarchical"):
+        rows.append([label, r[label]["solver"], *[""] * (levels + 1), f"{r[label]['total_ms']:.3f}"])
+    headers = ["method", "solver", *[f"L{i + 1}" for i in range(levels)], "min-norm", "total [ms]"]
+    cv, di, hier = r["cvxpy"]["total_ms"], r["direct"]["total_ms"], r["DAQP hierarchical"]["total_ms"]
+    return "\n".join([
+        f"`{doc['command']}` ({describe(doc['machine'])}), medians:", "",
+        markdown(headers, rows), "",
+        f"- cvxpy / direct: {cv / di:.2f}x; direct / DAQP hierarchical: {di / hier:.2f}x",
+        f"- DAQP's own calls inside a direct solve: {r['direct']['daqp_calls_ms']:.3f} ms = "
+        f"{r['direct']['daqp_calls_ms'] / hier:.2f}x DAQP's whole hierarchical solve; the rest of the direct "
+        f"solve (null spaces, projections, QP assembly): {di - r['direct']['daqp_calls_ms']:.3f} ms",
+    ])

@@ -28,3 +28,10 @@ def render(headers: Sequence[str], rows: Sequence[Sequence], formats: Sequence[s
         return (indent + "  ".join(parts)).rstrip()
 
     return "\n".join([line(list(headers))] + [line(r) for r in cells])
+
+
+def markdown(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A Markdown table of text cells (what the docs show of a benchmark file)."""
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)

@@ -81,16 +81,32 @@ def bench_prune(tuning: str, pruner: str, trials: int | None, workers: int, sets
     click.echo(json.dumps(result, indent=2) if as_json else format_prune_report(result))
 
 
+OUTPUT = click.option("-o", "--output", default=None, type=click.Path(dir_okay=False),
+                      help="Also write the JSON result here, with the machine, the date and this command.")
+
+
+def _write(output: str | None, name: str, result: dict) -> None:
+    if output:
+        import sys
+
+        from ..bench.machine import benchmark_file
+
+        Path(output).write_text(json.dumps(benchmark_file(name, sys.argv[1:], result), indent=2, default=float)
+                                + "\n")
+
+
 @bench.command("solver")
 @click.option("--repeats", default=200, show_default=True, help="Timed solves per method.")
 @click.option("--seed", default=0, show_default=True)
 @click.option("--solver", "cvxpy_solver", default=None, help="cvxpy solver for the cvxpy and naive rows.")
+@OUTPUT
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
-def bench_solver(repeats: int, seed: int, cvxpy_solver: str | None, as_json: bool) -> None:
+def bench_solver(repeats: int, seed: int, cvxpy_solver: str | None, output: str | None, as_json: bool) -> None:
     """Time both backends on an HRP-2-sized stack against a naive cascade and DAQP's own."""
     from ..bench import solver_bench
 
     results = solver_bench.run_solver_benchmark(repeats=repeats, seed=seed, cvxpy_solver=cvxpy_solver)
+    _write(output, "solver", solver_bench.as_json(results))
     click.echo(json.dumps(solver_bench.as_json(results), indent=2) if as_json else solver_bench.format_report(results))
 
 
@@ -129,12 +145,14 @@ def bench_warm(steps: int, every: int, random_count: int, output: str | None, as
 @bench.command("scaling")
 @click.option("--repeats", default=30, show_default=True, help="Timed control steps per size.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, help="Also draw the figure here.")
+@OUTPUT
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
-def bench_scaling(repeats: int, plot_path: str | None, as_json: bool) -> None:
+def bench_scaling(repeats: int, plot_path: str | None, output: str | None, as_json: bool) -> None:
     """How the solve cost grows with variables, collision rows and levels (both backends, DAQP's own)."""
     from ..bench import scaling
 
     result = scaling.run_scaling(repeats)
+    _write(output, "scaling", result)
     if plot_path:
         scaling.plot(result, plot_path)
     click.echo(json.dumps(result, indent=2) if as_json else scaling.format_report(result))
@@ -157,13 +175,15 @@ def bench_kinematics(repeats: int, seed: int, as_json: bool) -> None:
 @click.option("--steps", default=300, show_default=True, help="Control steps per backend.")
 @click.option("--backend", "backends", multiple=True, type=click.Choice(["direct", "cvxpy"]),
               help="Backends to time (default: both).")
+@OUTPUT
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
-def bench_run(experiment: str, steps: int, backends: tuple[str, ...], as_json: bool) -> None:
+def bench_run(experiment: str, steps: int, backends: tuple[str, ...], output: str | None, as_json: bool) -> None:
     """Per-step cost of EXPERIMENT (default Scenario 1) with both solver backends."""
     from ..bench import run_bench
     from ..experiment.shipped import experiment_path
 
     results = run_bench.run_step_benchmark(experiment_path(experiment), steps, backends or ("direct", "cvxpy"))
+    _write(output, "control step", run_bench.as_json(experiment, results))
     click.echo(json.dumps(run_bench.as_json(experiment, results), indent=2) if as_json
                else run_bench.format_report(experiment, results))
 

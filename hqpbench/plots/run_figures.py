@@ -10,6 +10,8 @@ from ..exceptions import RunFolderError
 from ..run_folder import RunFolder
 from .style import COLUMN_WIDTH, pyplot, save
 
+VALUE_FLOOR = 1e-12  # level values below this are round-off of a level met exactly
+
 
 def _positive(values: np.ndarray) -> np.ndarray:
     # log axes cannot show exact zeros (a satisfied inequality): draw them as gaps
@@ -163,9 +165,10 @@ def overview(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     t_lv = run.levels["t"]
     columns["t_step"] = t_lv
     for name in (h for h in run.levels.header if h.startswith("value:")):
-        axes[1].semilogy(t_lv, _positive(run.levels[name]), label=name.split(":", 1)[1])
+        # a level met exactly has an optimal value of round-off (1e-39 ...): drawn at the floor
+        axes[1].semilogy(t_lv, np.maximum(_positive(run.levels[name]), VALUE_FLOOR), label=name.split(":", 1)[1])
         columns[name] = run.levels[name]
-    axes[1].set_ylabel("level optimal value")
+    axes[1].set_ylabel(f"level optimal value\n(below {VALUE_FLOOR:g}: at {VALUE_FLOOR:g})")
     axes[1].legend(fontsize=5, loc="best")
     parts = []
     for part in (p for p in ("kinematics", "build", "residuals", "solve", "record") if p in run.timing.header):

@@ -124,6 +124,21 @@ class RenderedScene:
         self.pb.disconnect(self.cid)
 
 
+def _cropped(images, marks, margin: int = 12):
+    """The images cut to the rows and columns any of them draws on (the same box for all, so
+    that the panels keep one scale), the marks shifted alike; and height / width of the box."""
+    drawn = np.zeros(images[0].shape[:2], dtype=bool)
+    for image in images:
+        drawn |= np.any(image[..., :3] < 250, axis=2)
+    rows, cols = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
+    if not rows.size:
+        return images, marks, images[0].shape[0] / images[0].shape[1]
+    top, bottom = max(rows[0] - margin, 0), min(rows[-1] + margin + 1, drawn.shape[0])
+    left, right = max(cols[0] - margin, 0), min(cols[-1] + margin + 1, drawn.shape[1])
+    shifted = [m - np.array([left, top]) if len(m) else m for m in marks]
+    return [image[top:bottom, left:right] for image in images], shifted, (bottom - top) / (right - left)
+
+
 def snapshots(frames, out_dir: Path, formats, name: str, title: str) -> list[Path]:
     """Three frames side by side; ``frames`` is [(run, state index, label)], runs may differ
     (Fig. 5 sets the single-level trade-off beside the prioritized run)."""
@@ -140,8 +155,9 @@ def snapshots(frames, out_dir: Path, formats, name: str, title: str) -> list[Pat
     finally:
         for scene in scenes.values():
             scene.close()
+    images, marks, height = _cropped(images, marks)
     plt = pyplot()
-    fig, axes = plt.subplots(1, len(frames), figsize=(TEXT_WIDTH, 2.9))
+    fig, axes = plt.subplots(1, len(frames), figsize=(TEXT_WIDTH, 0.6 + (TEXT_WIDTH / len(frames)) * height))
     for i, (ax, image, (run, k, label), mark) in enumerate(zip(axes, images, frames, marks)):
         ax.imshow(image)
         # the target drawn again on top: once reached, the hand hides the rendered sphere

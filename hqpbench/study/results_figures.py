@@ -99,30 +99,69 @@ def _scatter(plt, params, metrics, ok, keys, log_scale, lines: bool):
     return fig
 
 
+HEATMAP_COLUMNS = 3  # panels a row: a figure stays within two columns' width
+NUMBERS_UP_TO = 36  # cells: a grid this small shows its numbers
+
+
+def _short(v: float) -> str:
+    """A cell's number in few characters: whole numbers as such, else two significant digits."""
+    return str(int(v)) if float(v).is_integer() and abs(v) < 1e5 else f"{v:.2g}"
+
+
+def _color_scale(finite: np.ndarray):
+    """(norm, what to say): a log scale when positive values span two decades or more; a
+    constant metric gets one colour and says so, not a range of round-off."""
+    from matplotlib.colors import LogNorm, Normalize
+
+    if not finite.size:
+        return Normalize(0.0, 1.0), "no value"
+    lo, hi = float(finite.min()), float(finite.max())
+    if hi - lo <= 1e-12 * max(abs(hi), abs(lo), 1.0):
+        return Normalize(lo - 1.0, hi + 1.0), f"constant: {lo:.4g}"
+    if lo > 0 and hi / lo >= 100:
+        return LogNorm(lo, hi), "log scale"
+    return Normalize(lo, hi), None
+
+
 def _heatmaps(plt, params, metrics, keys):
     xs, ys = (sorted(set(float(v) for v in params[k])) for k in keys)
     names = list(metrics)
-    fig, axes = plt.subplots(1, len(names), figsize=(2.8 * len(names) + 0.4, 2.6), squeeze=False)
+    cols = min(HEATMAP_COLUMNS, len(names))
+    rows = math.ceil(len(names) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(2.35 * cols, 2.2 * rows), squeeze=False)
     px, py = (np.array([float(v) for v in params[k]]) for k in keys)
-    for ax, name in zip(axes[0], names):
+    for ax in axes.flat[len(names):]:
+        ax.set_visible(False)
+    for ax, name in zip(axes.flat, names):
         grid = np.full((len(ys), len(xs)), np.nan)
         for a, b, v in zip(px, py, metrics[name]):
             grid[ys.index(b), xs.index(a)] = v
-        image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
-        if grid.size <= 64:  # small grids: the numbers themselves
-            finite = grid[np.isfinite(grid)]
-            lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
-            for (r, c), v in np.ndenumerate(grid):
-                if np.isfinite(v):
-                    dark = hi > lo and (v - lo) / (hi - lo) > 0.6
-                    ax.text(c, r, f"{v:.4g}", ha="center", va="center", fontsize=5.5, color="k" if dark else "w")
-        ax.set_xticks(range(len(xs)), [f"{v:.3g}" for v in xs], rotation=45)
-        ax.set_yticks(range(len(ys)), [f"{v:.3g}" for v in ys])
-        ax.set_xlabel(keys[0])
-        ax.set_ylabel(keys[1])
-        ax.set_title(name)
+        norm, note = _color_scale(grid[np.isfinite(grid)])
+        image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", norm=norm)
+        constant = note is not None and note.startswith("constant")
+        if grid.size <= NUMBERS_UP_TO and not constant:  # small grids: the numbers, sized to fit the cells
+            texts = {(r, c): _short(v) if np.isfinite(v) else "no value" for (r, c), v in np.ndenumerate(grid)}
+            cell_pt = 72 * 0.62 * 2.35 / len(xs)  # a panel's plot area is about 62 % of its width
+            size = min(6.0, cell_pt / (0.62 * max(len(t) for t in texts.values() if t != "no value") + 1e-9)) \
+                if any(t != "no value" for t in texts.values()) else 5.0
+            if size >= 3.5:
+                for (r, c), text in texts.items():
+                    v = grid[r, c]
+                    if not np.isfinite(v):
+                        ax.text(c, r, "nan", ha="center", va="center", fontsize=min(size, 5.0), color="0.5")
+                        continue
+                    shade = image.cmap(norm(v))
+                    light = 0.299 * shade[0] + 0.587 * shade[1] + 0.114 * shade[2] > 0.5
+                    ax.text(c, r, text, ha="center", va="center", fontsize=size, color="k" if light else "w")
+        ax.set_xticks(range(len(xs)), [f"{v:.3g}" for v in xs], rotation=45, fontsize=5.5)
+        ax.set_yticks(range(len(ys)), [f"{v:.3g}" for v in ys], fontsize=5.5)
+        ax.set_xlabel(keys[0], fontsize=6.5)
+        ax.set_ylabel(keys[1], fontsize=6.5)
+        ax.set_title(name if note is None else f"{name} ({note})", fontsize=7)
         ax.grid(False)
-        fig.colorbar(image, ax=ax, shrink=0.85)
+        if note is None or note == "log scale":
+            bar = fig.colorbar(image, ax=ax, shrink=0.85)
+            bar.ax.tick_params(labelsize=5.5)
     fig.tight_layout()
     return fig
 
@@ -147,10 +186,15 @@ def series_against(folder, spec, runs: dict[str, str], path: Path) -> Path | Non
         for ax, m in zip(axes[:, 0], panels):
             series = run.series(m.series)
             ax.plot(series.data[:, 0], series[m.column], label=label)
+    limits = {c.metric: [v for v in (c.max, c.min) if v is not None] for c in getattr(spec, "constraints", ())}
     for ax, m in zip(axes[:, 0], panels):
-        threshold = m.below if m.below is not None else m.above
-        if threshold is not None:
-            ax.axhline(threshold, color="0.4", ls="--", lw=0.7)
+        lines = [v for v in (m.below, m.above) if v is not None] + limits.get(m.name, [])
+        for value in lines:  # thresholds and constraint limits, dashed
+            ax.axhline(value, color="0.4", ls="--", lw=0.7)
+        values = np.concatenate([line.get_ydata() for line in ax.get_lines()[: len(runs)]] + [lines])
+        values = values[np.isfinite(values)]
+        if values.size and values.min() > 0 and values.max() / values.min() >= 100:  # decades, e.g. P_a to 1e-8
+            ax.set_yscale("log")
         ax.set_ylabel(f"{m.name}\n{m.series}[{m.column}]")
     axes[0, 0].legend(loc="best")
     axes[-1, 0].set_xlabel("t [s]")

@@ -291,6 +291,20 @@ def _num(v):
     return "nan" if v is None else exact(v)
 
 
+FEW_TRIALS = 20  # parameter importances from fewer completed trials carry a warning
+
+
+def _house_style(fig) -> None:
+    """hqpbench's look on an Optuna figure: white background, light grid, no grey panel."""
+    fig.patch.set_facecolor("white")
+    for ax in fig.axes:
+        ax.set_facecolor("white")
+        ax.grid(True, color="0.88", lw=0.5)
+        for spine in ax.spines.values():
+            spine.set_visible(True)
+            spine.set_color("0.3")
+
+
 def _figures(optuna, study, spec: TuneSpec, folder) -> list[Path]:
     """Optuna's own matplotlib figures; a figure Optuna cannot draw yet (too few trials) is skipped."""
     from ..plots.style import pyplot
@@ -316,7 +330,8 @@ def _figures(optuna, study, spec: TuneSpec, folder) -> list[Path]:
     made = []
     for name, job in jobs:
         try:
-            with warnings.catch_warnings():
+            # Optuna's figures switch matplotlib to its grey "ggplot" style: kept inside this block
+            with warnings.catch_warnings(), plt.rc_context():
                 warnings.simplefilter("ignore")
                 ax = job()
         except (ValueError, RuntimeError, ZeroDivisionError, IndexError) as exc:
@@ -324,6 +339,12 @@ def _figures(optuna, study, spec: TuneSpec, folder) -> list[Path]:
             plt.close("all")
             continue
         fig = ax.figure if hasattr(ax, "figure") else ax.flat[0].figure
+        _house_style(fig)
+        if name.startswith("importance") and len(complete) < FEW_TRIALS:
+            log.warning("parameter importances from %d completed trials are indicative only (fewer than %d)",
+                        len(complete), FEW_TRIALS)
+            fig.axes[0].set_title(f"{fig.axes[0].get_title()}\nfrom {len(complete)} trials: indicative only",
+                                  color="C3", fontsize=8)
         fig.set_size_inches(6.0, 3.6)
         path = out / f"{name}.png"
         fig.savefig(path, bbox_inches="tight", dpi=150)
