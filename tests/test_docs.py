@@ -138,3 +138,16 @@ def test_the_benchmark_tables_are_the_benchmark_files(marker, module, name):
     assert _block("benchmarks.md", marker) == table
     assert doc["machine"]["date"] and doc["machine"]["cpu"] and doc["command"].startswith("hqpbench bench ")
     assert f"-o docs/data/{name}" in doc["command"]
+
+
+def test_the_pool_table_is_the_benchmark_files():
+    """docs/studies.md's pool table is what `hqpbench bench sweep --steps N -o docs/data/...` wrote."""
+    import json
+
+    from hqpbench.bench.sweep_bench import POOL_FILES, pool_docs_table
+
+    docs = [json.loads((ROOT / "docs" / "data" / name).read_text()) for name in POOL_FILES]
+    assert _block("studies.md", "pool") == pool_docs_table(docs)
+    for doc, name in zip(docs, POOL_FILES):
+        assert f"-o docs/data/{name}" in doc["command"] and doc["machine"]["date"]
+        assert all(m["completed"] == doc["result"]["variants"] for m in doc["result"]["modes"].values())

@@ -106,6 +106,31 @@ def format_report(result: dict) -> str:
     return "\n".join(lines)
 
 
+POOL_FILES = ("bench_sweep_50.json", "bench_sweep_200.json")  # docs/data: the pool table of docs/studies.md
+
+
+def pool_docs_table(docs: list[dict]) -> str:
+    """docs/studies.md's pool table, from files ``bench sweep -o`` wrote (one row a file)."""
+    from .machine import describe
+    from .table import markdown
+
+    rows = []
+    for doc in docs:
+        r = doc["result"]
+        modes = r["modes"]
+        pool = next(v for k, v in modes.items() if k.startswith("pool"))
+        rows.append([f"{r['variants']} x {r['steps']}",
+                     *[f"{modes[k]['per_variant_ms']:.0f} ms ({modes[k]['overhead_ms']:.0f} ms overhead)"
+                       for k in ("sequential, no cache", "sequential, cache")],
+                     f"{pool['speedup_vs_sequential']:.2f}x", f"{pool['speedup_started_pool']:.2f}x"])
+    lines = [f"- `{doc['command']}` ({describe(doc['machine'])})" for doc in docs] + [""]
+    workers = docs[0]["result"]["workers"]
+    lines.append(markdown(["variants x steps", "sequential, a new robot and solver per variant",
+                           "sequential, cached (one worker)", f"pool of {workers}, started and run",
+                           "pool, sweep alone"], rows))
+    return "\n".join(lines)
+
+
 # -- at scale -----------------------------------------------------------------------------------
 def _rss() -> int:
     """This process's resident memory [bytes] (Linux /proc; 0 elsewhere)."""

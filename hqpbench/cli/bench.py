@@ -27,6 +27,20 @@ def _counts(ctx, param, value: str) -> tuple[int, ...]:
     return counts
 
 
+OUTPUT = click.option("-o", "--output", default=None, type=click.Path(dir_okay=False),
+                      help="Also write the JSON result here, with the machine, the date and this command.")
+
+
+def _write(output: str | None, name: str, result: dict) -> None:
+    if output:
+        import sys
+
+        from ..bench.machine import benchmark_file
+
+        Path(output).write_text(json.dumps(benchmark_file(name, sys.argv[1:], result), indent=2, default=float)
+                                + "\n")
+
+
 @bench.command("sweep")
 @click.option("--variants", default="32", show_default=True, callback=_counts, metavar="N[,N...]",
               help="Variants per sweep; several counts (100,300,1000) measure the sweep at scale.")
@@ -40,9 +54,10 @@ def _counts(ctx, param, value: str) -> tuple[int, ...]:
                    "compared with the local pool's.")
 @click.option("--experiment", default="scenario1_prioritized", show_default=True,
               help="At scale: the shipped experiment (or file) whose variants run.")
+@OUTPUT
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
 def bench_sweep(variants: tuple[int, ...], steps: int, workers: int, backend: str, store: str | None,
-                scheduler: str | None, experiment: str, as_json: bool) -> None:
+                scheduler: str | None, experiment: str, output: str | None, as_json: bool) -> None:
     """Sweep throughput: sequential (with and without the run cache) against the local pool; at
     scale (--store, several --variants or --scheduler): variants per second, the client's
     memory, the folder's size and the tasks in flight at each count."""
@@ -50,6 +65,7 @@ def bench_sweep(variants: tuple[int, ...], steps: int, workers: int, backend: st
 
     if store is None and scheduler is None and len(variants) == 1:
         result = sweep_bench.run_sweep_benchmark(variants[0], steps, workers, backend)
+        _write(output, "sweep", result)
         click.echo(json.dumps(result, indent=2) if as_json else sweep_bench.format_report(result))
         return
     if scheduler is not None and scheduler != "local" and not scheduler.startswith(("tcp://", "tls://")):
@@ -62,6 +78,7 @@ def bench_sweep(variants: tuple[int, ...], steps: int, workers: int, backend: st
 
     result = sweep_bench.run_scale_benchmark(variants, steps, workers, store or "series", backend, scheduler,
                                              experiment, on_sweep=shown)
+    _write(output, "sweep at scale", result)
     click.echo(json.dumps(result, indent=2) if as_json else sweep_bench.format_scale_report(result))
 
 
@@ -79,20 +96,6 @@ def bench_prune(tuning: str, pruner: str, trials: int | None, workers: int, sets
 
     result = run_prune_benchmark(tuning, pruner, trials, workers, overrides(sets))
     click.echo(json.dumps(result, indent=2) if as_json else format_prune_report(result))
-
-
-OUTPUT = click.option("-o", "--output", default=None, type=click.Path(dir_okay=False),
-                      help="Also write the JSON result here, with the machine, the date and this command.")
-
-
-def _write(output: str | None, name: str, result: dict) -> None:
-    if output:
-        import sys
-
-        from ..bench.machine import benchmark_file
-
-        Path(output).write_text(json.dumps(benchmark_file(name, sys.argv[1:], result), indent=2, default=float)
-                                + "\n")
 
 
 @bench.command("solver")
