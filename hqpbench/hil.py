@@ -49,11 +49,24 @@ def profile_reads(profile: str) -> tuple[str, ...]:
     return cls.reads + cls.emulator_options
 
 
-def open_live_stream(config, **cli) -> LiveStream:
+def open_live_stream(config, with_emulator: bool = False, **cli) -> LiveStream:
     """The live stream of ``run --can``, open before the run starts so that a missing interface
-    or a refused budget costs no computation."""
+    or a refused budget costs no computation; ``with_emulator``: the profile's emulator serves
+    beside it in this process (python-can's virtual bus)."""
     joints, first = robot_joints(config.robot)
-    return LiveStream.open(joints, first, CanSettings.from_section(config.can, **cli), config.dt)
+    return LiveStream.open(joints, first, CanSettings.from_section(config.can, **cli), config.dt,
+                           with_emulator=with_emulator)
+
+
+def hil_facts(live: LiveStream) -> dict | None:
+    """What a closed-loop run's manifest says of its loop (``hil``), None in open loop."""
+    if not live.closed_loop:
+        return None
+    s = live.settings
+    return {"closed_loop": True, "profile": s.profile, "max_missing": s.max_missing,
+            "answer_timeout": s.answer_timeout, "drive_model": dict(s.drive_model),
+            "drive_models": dict(s.drive_models),
+            "free_flyer": "integrated by the controller: no drive measures it"}
 
 
 def run_can_section(run_dir: str) -> dict:

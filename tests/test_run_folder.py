@@ -48,7 +48,7 @@ def _write(tmp_path, steps, status="completed", finish=True):
 def test_what_is_appended_is_what_is_read_and_what_the_csv_says(tmp_path):
     writer = _write(tmp_path, 40)
     run = RunFolder.open(writer.path)
-    assert (run.status, run.steps, run.states, run.version) == ("completed", 40, 41, 2)
+    assert (run.status, run.steps, run.states, run.version) == ("completed", 40, 41, 3)
     expected_q = np.array([_rows(k)["state"]["q"] for k in range(41)])
     np.testing.assert_array_equal(run.q.data[:, 1:], expected_q)
     np.testing.assert_array_equal(run.q["t"], [round(k * 0.01, 2) for k in range(41)])  # k dt, as written
@@ -214,7 +214,7 @@ def test_non_finite_values_are_refused_naming_the_stream(tmp_path):
 def test_unknown_format_and_status_are_refused(tmp_path):
     path = _ended(tmp_path)
     manifest = json.loads((path / "manifest.json").read_text())
-    for key, value, message in (("format_version", 9, r"run folder format 9; this hqpbench reads formats 1, 2"),
+    for key, value, message in (("format_version", 9, r"run folder format 9; this hqpbench reads formats 1, 2, 3"),
                                 ("status", "exploded", r"status 'exploded'; valid: running, completed"),
                                 ("dt", -1, r"dt -1; expected a number > 0")):
         (path / "manifest.json").write_text(json.dumps(dict(manifest, **{key: value})))

@@ -200,7 +200,7 @@ def test_run_folder_is_self_describing(prioritized):
     result, _ = prioritized
     manifest = json.loads((result.path / "manifest.json").read_text())
     assert manifest["status"] == "completed" and manifest["steps_completed"] == 2000
-    assert manifest["format_version"] == 2 and manifest["packages"]["pybullet"]
+    assert manifest["format_version"] == 3 and manifest["packages"]["pybullet"]
     assert {t["task"] for t in manifest["tasks"]} >= {"reaching", "gaze", "collision", "joint_limits"}
     table = {t["task"]: t for t in manifest["tasks"]}
     assert table["collision"]["inequality_rows"] == 33 and table["joint_limits"]["inequality_rows"] == 56

@@ -274,6 +274,22 @@ class Cia402Master(CanopenPeer):
             self.send_step(k, trajectory.positions[k % n], trajectory.velocities[k % n], pacer)
         return self.stats
 
+    def measured(self, step: int, timeout: float) -> np.ndarray:
+        """The position actual values the drives answered cycle ``step`` with [rad], waiting at
+        most ``timeout`` [s]; nan for a drive that has not answered it (closed loop)."""
+        deadline = time.perf_counter() + timeout
+        while time.perf_counter() < deadline:
+            with self._lock:
+                if min(self._tpdos.values()) > step:
+                    break
+            time.sleep(0.0002)
+        with self._lock:
+            out = self.position.copy()
+            for node_id, count in self._tpdos.items():
+                if count <= step:
+                    out[self._index[node_id]] = np.nan
+        return out
+
     def wait_for_answers(self, timeout: float = 2.0) -> None:
         deadline = time.perf_counter() + timeout
         while time.perf_counter() < deadline and self._answered < self.stats.cycles:

@@ -42,7 +42,7 @@ def drives_and_eds(joints: list[str], settings, dt: float):
 class Cia402Profile(CanProfile):
     name = "cia402"
     summary = "CANopen CiA 402 drives in cyclic synchronous position mode (RPDOs, SYNC, TPDOs), from an EDS"
-    reads = ("eds", "drives")
+    reads = ("eds", "drives", "closed_loop", "drive_model", "drive_models")
     emulator_options = ("fault", "dt")
     emulator_name = "CiA 402 drive emulator"
     emulator_in_process = False
@@ -83,4 +83,9 @@ class Cia402Profile(CanProfile):
         from .drive_sim import DriveEmulator
 
         bus = open_recorded(self.settings) if log else open_bus(self.settings.bus)
-        return DriveEmulator(bus, self.drives, self.eds, self.dt, fault=fault)
+        models = self.drive_models()
+        ideal = all(m.ideal for m in models) and not self.settings.closed_loop
+        # open loop keeps the rate-limited drive of before; a model (or a closed loop, whose
+        # drives must report what they were told) steps the drive model instead
+        return DriveEmulator(bus, self.drives, self.eds, self.dt, fault=fault, models=None if ideal else models,
+                             seed=self.settings.seed)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import threading
 from dataclasses import replace
 
+from ..exceptions import CanConfigError
 from .bus import open_bus
 from .joint_sim import JointSimulator
 from .profile import CanProfile, Joints
@@ -42,9 +43,15 @@ def cycle_frames(protocol: CommandProtocol, answers: int) -> list[tuple[int, boo
 class DbcProfile(CanProfile):
     name = "dbc"
     summary = "hqpbench's DBC protocol (or your DBC): a command frame per joint, a SYNC, joint-state answers"
-    reads = ("dbc", "mapping", "fd", "reply_every", "reply_joints", "allow_coarse")
+    reads = ("dbc", "mapping", "fd", "reply_every", "reply_joints", "allow_coarse", "closed_loop", "drive_model",
+             "drive_models")
 
     def __init__(self, joints: Joints, settings, dt: float):
+        if settings.closed_loop:  # the joints answer every cycle with all their states
+            if settings.reply_every not in (None, 1) or settings.reply_joints is not None:
+                raise CanConfigError("closed loop: every joint answers every cycle; drop --reply-every / "
+                                     "can.reply_every and --reply-joints")
+            settings = replace(settings, reply_every=1, reply_joints=None)
         super().__init__(joints, settings, dt)
         self.protocol = protocol_for(joints, self.settings)  # refused here, before any bus opens
 
@@ -65,7 +72,7 @@ class DbcProfile(CanProfile):
         try:
             return Streamer(bus, self.protocol, channel=self.settings.bus.channel, recorders=recorders,
                             reply_every=self.settings.reply_every, reply_joints=self.settings.reply_joints,
-                            owns_bus=True)
+                            owns_bus=True, keep_states=self.settings.closed_loop)
         except BaseException:
             bus.shutdown()
             raise
@@ -73,8 +80,10 @@ class DbcProfile(CanProfile):
     def emulator(self, log: bool = False, fault: tuple | None = None) -> ServingSimulator:
         """Answers every ``reply_every``-th SYNC (0 or None: never) with ``reply_joints`` states."""
         bus = open_recorded(self.settings) if log else open_bus(self.settings.bus)
-        return ServingSimulator(JointSimulator(bus, self.protocol, reply_every=self.settings.reply_every or None,
-                                               reply_joints=self.settings.reply_joints))
+        s = self.settings
+        return ServingSimulator(JointSimulator(bus, self.protocol, reply_every=s.reply_every or None,
+                                               reply_joints=s.reply_joints, models=self.drive_models(), dt=self.dt,
+                                               seed=s.seed))
 
 
 class FdProfile(DbcProfile):

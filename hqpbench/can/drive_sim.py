@@ -42,6 +42,7 @@ from .cia402_objects import (
     SYNC_COB,
     VELOCITY_OFFSET,
 )
+from .drive_model import Drives
 
 _TPDO = struct.Struct("<Hi")
 TRANSITIONS = {  # (state, controlword command) -> state
@@ -102,11 +103,16 @@ class DriveEmulator(CanopenPeer):
     """The drives of ``drives`` on ``bus`` until ``close`` (which shuts the bus down when owned)."""
 
     def __init__(self, bus, drives, eds: str, dt: float, max_speed: float = 10.0, fault: tuple | None = None,
-                 owns_bus: bool = True):
+                 owns_bus: bool = True, models=None, seed: int = 0):
+        """``models``: a drive model per drive (``drive_model``) instead of the rate limit of
+        ``max_speed`` [rad/s]; stepped at every SYNC in radians, reported in increments."""
         import canopen
 
         super().__init__(bus, owns_bus)
         self.dt, self.fault = dt, fault
+        self._joint_drives = {d.node_id: d for d in drives}
+        self._models, self._seed = (list(models) if models is not None else None), seed
+        self._model_state: Drives | None = None
         self.stats = DriveSimStats()
         self._lock = threading.Lock()
         self._last_sync: float | None = None
@@ -141,6 +147,8 @@ class DriveEmulator(CanopenPeer):
             self._last_sync = now
             s.cycles += 1
             cycle = s.cycles
+        if self._models is not None:
+            self._step_models()
         for node_id, drive in self.drives.items():
             if self.fault is not None and self.fault[0] == node_id and cycle >= self.fault[1]:
                 if self.fault[2] == "heartbeat":
@@ -154,10 +162,23 @@ class DriveEmulator(CanopenPeer):
             if drive.state == ENABLED_WORD and not drive.fresh:
                 self.stats.missing += 1
             drive.fresh = False
-            drive.follow()
+            if self._models is None:
+                drive.follow()
             # TPDO1 maps the statusword (U16) and the position actual value (I32), little endian
             self.network.send_message(drive.tpdo_cob, _TPDO.pack(drive.state | (FAULT_BIT if drive.state == FAULT_WORD
                                                                                else 0), drive.actual))
+
+    def _step_models(self) -> None:
+        """Every enabled drive's actual position from its model, the targets in radians."""
+        ids = list(self.drives)
+        targets = [self._joint_drives[i].radians(self.drives[i].target) for i in ids]
+        if self._model_state is None:  # the drives start where their first targets are
+            self._model_state = Drives(self._models, targets, self._seed)
+        measured = self._model_state.step(targets, self.dt)
+        for i, q in zip(ids, measured):
+            if self.drives[i].state == ENABLED_WORD:
+                self.drives[i].actual = self._joint_drives[i].counts(float(q))
+                self.drives[i]._publish()
 
     def _leave(self) -> None:
         # python-can's cyclic task only sets a flag when stopped: a send already past its check

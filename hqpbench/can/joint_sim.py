@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .drive_model import DriveModel, Drives
 from .protocol import CommandProtocol
 
 
@@ -30,17 +31,24 @@ class JointSimStats:
 
 
 class JointSimulator:
-    """Ideal joints: each takes its commanded position at the SYNC and reports it."""
+    """Joints that take their commands at the SYNC through a drive model (ideal by default:
+    the commanded position itself) and report the measured state."""
 
-    def __init__(self, bus, protocol: CommandProtocol, reply_every: int | None = 1, reply_joints: int | None = None):
+    def __init__(self, bus, protocol: CommandProtocol, reply_every: int | None = 1, reply_joints: int | None = None,
+                 models: list[DriveModel] | None = None, dt: float = 0.01, seed: int = 0):
         """``reply_every``: answer the SYNC of every n-th step (None: never); ``reply_joints``:
         with that many joint states, taken in turn (None: all). 28 state frames per cycle at
         1 kHz would saturate one Python process; one joint per cycle reports each joint every
-        28 cycles."""
+        28 cycles. ``models``: one drive model per joint (``drive_model``), ``dt`` the period
+        [s] it is stepped with, ``seed`` its measurement noise's."""
         self.bus, self.protocol, self.reply_every = bus, protocol, reply_every
         self.reply_joints = reply_joints
         self._next_joint = 0
         n = len(protocol.joints)
+        self.models, self.dt, self.seed = list(models or [DriveModel()] * n), dt, seed
+        self._drives: Drives | None = None  # made at the first SYNC, from its commands
+        self.command = np.zeros(n)
+        self.command_velocity = np.zeros(n)
         self.position = np.zeros(n)
         self.velocity = np.zeros(n)
         self._pending: dict[int, tuple[float, float, int | None]] = {}
@@ -86,8 +94,13 @@ class JointSimulator:
         if not complete:
             s.incomplete += 1
         for i, (pos, vel, _) in self._pending.items():
-            self.position[i], self.velocity[i] = pos, vel
+            self.command[i], self.command_velocity[i] = pos, vel
         self._pending.clear()
+        if self._drives is None:
+            self._drives = Drives(self.models, self.command, self.seed)
+        self.position[:] = self._drives.step(self.command, self.dt)
+        # ideal joints report the commanded velocity, as they always did; a modelled drive its own
+        self.velocity[:] = self.command_velocity if self._drives.ideal else self._drives.velocity
         s.cycles += 1
         s.steps.append(step)
         self._last_step = max(step, self._last_step if self._last_step is not None else step)

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
+
 from .profile import Joints
 from .profiles import get_profile
 from .session import CanSettings
@@ -18,30 +20,80 @@ from .streamer import Pacer
 
 
 class LiveStream:
-    """Sends each step's joint commands as the loop computes it (the loop's ``on_step``)."""
+    """Sends each step's joint commands as the loop computes it (the loop's ``on_step``); in a
+    closed loop, ``feedback`` gives the loop the positions the joints answered instead."""
 
-    def __init__(self, link, pacer: Pacer, first: int, count: int):
+    def __init__(self, link, pacer: Pacer, first: int, count: int, settings: CanSettings | None = None,
+                 names=(), emulator=None):
         self.link, self.pacer, self.cols = link, pacer, slice(first, first + count)
+        self.settings = settings or CanSettings()
+        self.names = list(names)
+        self.emulator = emulator  # the joints' side in this process (--with-joint-sim), closed with the stream
+        self.last: np.ndarray | None = None  # the last measured positions, held for a missing answer
+        self.missing_run = np.zeros(count, dtype=int)  # consecutive cycles without an answer, per joint
+        self.missing = np.zeros(count, dtype=int)  # cycles without an answer, per joint, in all
+
+    @property
+    def closed_loop(self) -> bool:
+        return self.settings.closed_loop
 
     @property
     def stats(self):
         return self.link.stats
 
     @classmethod
-    def open(cls, joints: Joints, first_column: int, settings: CanSettings, dt: float) -> LiveStream:
+    def open(cls, joints: Joints, first_column: int, settings: CanSettings, dt: float,
+             with_emulator: bool = False) -> LiveStream:
         """Check the profile's settings and budget and open its link before the run starts, so
         that a refused mapping or a missing interface costs no computation (a CiA 402 link also
         brings every drive to "operation enabled" first). ``first_column``: the first actuated
         q column."""
         profile = get_profile(settings.profile)(joints, settings, dt)
         rate = None if settings.speed is None else settings.speed / dt
-        return cls(profile.open(rate), Pacer(None if rate is None else 1.0 / rate), first_column, len(joints.names))
+        if rate is not None:
+            profile.budget(rate)  # refused before any bus opens
+        emulator = profile.emulator() if with_emulator else None
+        try:
+            link = profile.open()
+        except BaseException:
+            if emulator is not None:
+                emulator.close()
+            raise
+        return cls(link, Pacer(None if rate is None else 1.0 / rate), first_column, len(joints.names),
+                   profile.settings, joints.names, emulator)
 
     def __call__(self, info) -> None:
         self.link.send_step(info.step, info.q_next[self.cols], info.qdot[self.cols], self.pacer)
 
+    def feedback(self, info) -> np.ndarray:
+        """q_k+1 for the loop: the actuated joints' measured positions answered for this cycle
+        (a missing answer holds the joint's last one, ``max_missing`` cycles at most), the
+        free-flyer as the controller integrated it (no drive measures it)."""
+        from ..exceptions import CanProtocolError
+
+        measured = self.link.measured(info.step, self.settings.answer_timeout)
+        commanded = np.asarray(info.q_next[self.cols], dtype=float)
+        held = self.last if self.last is not None else commanded
+        gone = np.isnan(measured)
+        self.missing += gone
+        self.missing_run = np.where(gone, self.missing_run + 1, 0)
+        worst = int(np.argmax(self.missing_run))
+        if self.missing_run[worst] > self.settings.max_missing:
+            name = self.names[worst] if self.names else f"joint {worst}"
+            raise CanProtocolError(f"closed loop: {name} has not answered for {self.missing_run[worst]} cycles "
+                                   f"(max_missing {self.settings.max_missing}), at cycle {info.step}")
+        measured = np.where(gone, held, measured)
+        self.last = measured
+        q = np.array(info.q_next, dtype=float)
+        q[self.cols] = measured
+        return q
+
     def close(self) -> None:
-        self.link.close()
+        try:
+            self.link.close()
+        finally:
+            if self.emulator is not None:
+                self.emulator.close()
 
 
 def serve(emulator, duration: float | None = None, cycles: int | None = None, idle_timeout: float | None = None,

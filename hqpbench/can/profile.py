@@ -32,7 +32,9 @@ PROTOCOLS = (1,)
 #: the settings a profile may read beyond the bus, each with the options that set it
 SETTING_NAMES = {"dbc": "--dbc / can.dbc", "mapping": "can.mapping", "fd": "--fd / can.fd",
                  "reply_every": "--reply-every / can.reply_every", "eds": "--eds / can.eds",
-                 "drives": "can.drives", "allow_coarse": "can.allow_coarse", "reply_joints": "--reply-joints"}
+                 "drives": "can.drives", "allow_coarse": "can.allow_coarse", "reply_joints": "--reply-joints",
+                 "closed_loop": "--closed-loop / can.closed_loop", "drive_model": "can.drive_model",
+                 "drive_models": "can.drive_models"}
 
 
 @dataclass(frozen=True)
@@ -96,6 +98,12 @@ class CanProfile:
             unread = [SETTING_NAMES[key] for key in unread]
             raise CanConfigError(f"{', '.join(unread)}: not read by the {cls.name} profile; drop it"
                                  + (f" or use --profile {' / '.join(others)}" if others else ""))
+
+    def drive_models(self):
+        """The emulator's drive model of every joint (``can.drive_model`` and ``drive_models``)."""
+        from .drive_model import models_for
+
+        return models_for(list(self.joints.names), self.settings.drive_model, self.settings.drive_models)
 
     def budget(self, rate: float, check: bool = True) -> dict:
         raise NotImplementedError

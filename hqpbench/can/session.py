@@ -24,6 +24,12 @@ class CanSettings:
     profile: str = "dbc"  # a profile's name (hqpbench.can.profiles): dbc, fd, cia402 or a plugin's
     eds: str | None = None  # cia402: the drives' EDS; None: generated from the joints (hqpbench eds)
     drives: dict = field(default_factory=dict)  # cia402: joint -> {node, counts_per_rad, direction, offset}
+    closed_loop: bool = False  # each step starts from the joints' measured positions (docs/can.md)
+    max_missing: int = 3  # closed loop: cycles a joint's answer may miss (its last one held) before the run fails
+    answer_timeout: float = 0.1  # [s] closed loop: how long a cycle's answers are waited for
+    drive_model: dict = field(default_factory=dict)  # the emulator's drive model (can.drive_model)
+    drive_models: dict = field(default_factory=dict)  # joint pattern -> drive model keys over it
+    seed: int = 0  # the emulator's measurement noise
 
     @classmethod
     def from_section(cls, section: dict, **overrides) -> CanSettings:
@@ -34,7 +40,10 @@ class CanSettings:
         base = cls(bus=bus, dbc=section.get("dbc"), mapping=section.get("mapping", {}), log=section.get("log"),
                    speed=section.get("speed", 1.0), reply_every=section.get("reply_every"),
                    allow_coarse=section.get("allow_coarse", False), profile=section.get("profile", "dbc"),
-                   eds=section.get("eds"), drives=section.get("drives", {}))
+                   eds=section.get("eds"), drives=section.get("drives", {}),
+                   closed_loop=section.get("closed_loop", False), max_missing=section.get("max_missing", 3),
+                   answer_timeout=section.get("answer_timeout", 0.1), drive_model=section.get("drive_model", {}),
+                   drive_models=section.get("drive_models", {}), seed=section.get("seed", 0))
         return base.overridden(**overrides).check_profile()
 
     def check_profile(self) -> CanSettings:

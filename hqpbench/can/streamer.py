@@ -13,6 +13,8 @@ import time
 from collections import defaultdict, deque
 from collections.abc import Iterable
 
+import numpy as np
+
 from ..exceptions import CanBusError
 from .protocol import CommandProtocol
 from .stats import StreamStats
@@ -48,10 +50,12 @@ class Streamer:
     """Streams steps on ``bus``; ``recorders`` are python-can listeners (e.g. can.Logger)."""
 
     def __init__(self, bus, protocol: CommandProtocol, channel: str | None = None, recorders: Iterable = (),
-                 reply_every: int | None = None, reply_joints: int | None = None, owns_bus: bool = False):
+                 reply_every: int | None = None, reply_joints: int | None = None, owns_bus: bool = False,
+                 keep_states: bool = False):
         """``reply_every``: the joint side answers every n-th step with ``reply_joints`` joint
         states (None: all joints); no ``reply_every``: nobody answers, no latency is measured.
-        ``owns_bus``: ``close`` also shuts the bus down (``open_streamer`` opens one so)."""
+        ``owns_bus``: ``close`` also shuts the bus down (``open_streamer`` opens one so).
+        ``keep_states``: keep each cycle's answered positions for ``measured`` (closed loop)."""
         import can
 
         self._can = can
@@ -67,13 +71,16 @@ class Streamer:
         self._outstanding: dict[int, deque] = defaultdict(deque)
         self._newest = -1  # the newest step sent
         self._lock = threading.Lock()
+        self._answered = threading.Condition(self._lock)
+        self.keep_states = keep_states
+        self._states: dict[int, np.ndarray] = {}  # step -> the positions its answers carried (nan: none yet)
         self._notifier = can.Notifier(bus, [self._on_reply], timeout=0.1) if reply_every else None
 
     # -- replies ----------------------------------------------------------------------------
     def _on_reply(self, msg) -> None:
         if self.protocol.kind(msg.arbitration_id) != "state":
             return
-        joint, _, _, counter = self.protocol.decode_joint(msg.arbitration_id, bytes(msg.data))
+        joint, position, _, counter = self.protocol.decode_joint(msg.arbitration_id, bytes(msg.data))
         now = time.perf_counter()
         with self._lock:
             queue = self._outstanding.get(counter)
@@ -84,6 +91,9 @@ class Streamer:
             step, sent, joints = entry
             joints.add(joint)
             self.stats.replies[step] = len(joints)
+            if self.keep_states:
+                self._states.setdefault(step, np.full(len(self.protocol.joints), np.nan))[joint] = position
+                self._answered.notify_all()
             if len(joints) == self.stats.expected_replies:
                 self.stats.latency.append(now - sent)
                 if self._newest - step >= 256:
@@ -155,6 +165,25 @@ class Streamer:
             if received != seen:
                 last, seen = time.perf_counter(), received
             time.sleep(0.01)
+
+    def measured(self, step: int, timeout: float) -> np.ndarray:
+        """The positions the joints answered for ``step`` [rad], waiting at most ``timeout`` [s]
+        for all of them; nan for a joint whose answer has not come (closed loop)."""
+        n = len(self.protocol.joints)
+        deadline = time.perf_counter() + timeout
+        with self._answered:
+            while True:
+                row = self._states.get(step)
+                if row is not None and not np.isnan(row).any():
+                    break
+                left = deadline - time.perf_counter()
+                if left <= 0:
+                    break
+                self._answered.wait(left)
+            row = self._states.pop(step, None)
+            for old in [s for s in self._states if s < step]:  # answers to cycles already given up
+                del self._states[old]
+        return row if row is not None else np.full(n, np.nan)
 
     def close(self) -> None:
         if self._notifier is not None:

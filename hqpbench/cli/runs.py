@@ -24,21 +24,28 @@ from .hil import can_cli, can_options
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--can", "stream_can", is_flag=True, help="Stream every step's joint commands on CAN, live.")
 @click.option("--record-stacks", is_flag=True, help="Also store every step's levels (A, b, C, d) in the run folder.")
+@click.option("--closed-loop", is_flag=True, default=None,
+              help="With --can: each step starts from the joints' measured positions (can.closed_loop).")
+@click.option("--with-joint-sim", is_flag=True, help="With --can: the profile's joint emulator answers in this "
+              "process (for the virtual bus), with the experiment's can.drive_model.")
 @can_options
 def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: str | None, quiet: bool,
-        stream_can: bool, record_stacks: bool, profile, eds, interface, channel, bitrate, fd, dbc, log_file) -> None:
+        stream_can: bool, record_stacks: bool, closed_loop, with_joint_sim: bool, profile, eds, interface, channel,
+        bitrate, fd, dbc, log_file) -> None:
     """Run EXPERIMENT (a YAML file, or a shipped experiment by name) and write a new run folder."""
     from ..experiment import load_experiment, run_experiment
     from ..experiment.interrupts import exit_guard
     from ..experiment.shipped import experiment_path
-    from ..hil import open_live_stream
+    from ..hil import hil_facts, open_live_stream
 
     if not stream_can:
         refuse_given("a run without --can (nothing is streamed)", "profile", "eds", "interface", "channel", "bitrate",
-                     "fd", "dbc", "log_file")
+                     "fd", "dbc", "log_file", "closed_loop", "with_joint_sim")
     config = load_experiment(experiment_path(experiment), overrides(sets))
-    live = open_live_stream(config, **can_cli(profile, eds, interface, channel, bitrate, fd, dbc, log_file)) \
+    live = open_live_stream(config, with_emulator=with_joint_sim, closed_loop=closed_loop,
+                            **can_cli(profile, eds, interface, channel, bitrate, fd, dbc, log_file)) \
         if stream_can else None
+    closed = live is not None and live.closed_loop
     try:
         from ..progress import Progress
 
@@ -51,7 +58,9 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
             try:
                 with exit_guard():
                     result = run_experiment(config, out_dir=out_dir, command=sys.argv, on_step=on_step,
-                                            backend=backend, record_stacks=record_stacks)
+                                            backend=backend, record_stacks=record_stacks,
+                                            feedback=live.feedback if closed else None,
+                                            hil=hil_facts(live) if closed else None)
             except KeyboardInterrupt as exc:
                 what = getattr(exc, "signal_name", "SIGINT")
                 folder = getattr(exc, "folder", None)
@@ -62,6 +71,12 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
         if live is not None:
             live.close()
             print_stats("CAN stream", live.stats.summary())
+            if closed:
+                missing = {n: int(m) for n, m in zip(live.names, live.missing) if m}
+                click.echo("  answers missing per joint: " + (", ".join(f"{n} {m}" for n, m in missing.items())
+                                                             or "none"))
+            if live.emulator is not None:
+                print_stats("joint emulator", live.emulator.stats.summary())
     click.echo(f"run folder: {result.path}")
     click.echo(f"status: {result.status} after {result.steps} of {config.steps} steps")
     gaze = result.summary.get("gaze_deg", {})
@@ -72,6 +87,11 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
     fallbacks = {name: n for name, n in result.summary.get("fallbacks", {}).items() if n}
     if fallbacks:
         click.echo("  steps answered by a fallback solver: " + ", ".join(f"{k} {v}" for k, v in fallbacks.items()))
+    tracking = {k: v for k, v in result.summary.get("tracking_error_max", {}).items() if v is not None}
+    if tracking:
+        worst = max(tracking, key=tracking.get)
+        click.echo(f"  tracking error |measured - commanded|: worst {tracking[worst]:.3g} ({worst}); every joint's "
+                   "in summary.json")
     timing = result.summary.get("timing_ms", {})
     if timing:
         click.echo("  per step [ms], median (p95): " + ", ".join(

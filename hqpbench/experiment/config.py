@@ -185,9 +185,23 @@ def _obstacle(node: Node) -> dict:
 
 
 CAN_KEYS = ("profile", "interface", "channel", "bitrate", "data_bitrate", "fd", "dbc", "eds", "mapping", "drives",
-            "log", "speed", "reply_every", "allow_coarse")
+            "log", "speed", "reply_every", "allow_coarse", "closed_loop", "max_missing", "answer_timeout",
+            "drive_model", "drive_models", "seed")
 DRIVE_KEYS = ("node", "counts_per_rad", "direction", "offset")
 MAPPING_KEYS = ("command", "state", "position", "velocity", "counter")
+
+
+def _drive_model(node: Node) -> dict:
+    """A drive model (hqpbench.can.drive_model): lag, dead time, limits, quantisation, noise, backlash."""
+    from ..can.drive_model import DriveModel
+
+    node.mapping(DriveModel.keys())
+    out = {}
+    for key in DriveModel.keys():
+        if node.has(key):
+            out[key] = int(node[key].number(0, 10_000, integer=True)) if key == "dead_time" else \
+                node[key].number(0.0, 1e9)
+    return out
 
 
 def can_section(node: Node) -> dict:
@@ -212,6 +226,18 @@ def can_section(node: Node) -> dict:
         out["speed"] = None if node.value["speed"] is None else node["speed"].number(0.0, lo_open=True)
     if node.has("reply_every"):
         out["reply_every"] = int(node["reply_every"].number(1, 1_000_000, integer=True))
+    if node.has("closed_loop"):
+        out["closed_loop"] = node["closed_loop"].boolean()
+    if node.has("max_missing"):
+        out["max_missing"] = int(node["max_missing"].number(0, 1_000_000, integer=True))
+    if node.has("answer_timeout"):
+        out["answer_timeout"] = node["answer_timeout"].number(0.0, 60.0, lo_open=True)
+    if node.has("seed"):
+        out["seed"] = int(node["seed"].number(0, 2**32 - 1, integer=True))
+    if node.has("drive_model"):
+        out["drive_model"] = _drive_model(node["drive_model"])
+    if node.has("drive_models"):  # fnmatch pattern -> the keys of drive_model, over it
+        out["drive_models"] = {pattern: _drive_model(spec) for pattern, spec in node["drive_models"].entries()}
     if node.has("mapping"):
         out["mapping"] = {}
         commands: dict[str, str] = {}

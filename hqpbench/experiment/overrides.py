@@ -46,6 +46,8 @@ def key_tokens(path: str) -> list[str | int]:
 #: top-level sections that are mappings of optional keys: ``--set solver.backend=direct``
 #: creates ``solver:`` when the file omits it (the validator then checks the key itself)
 SECTIONS = ("solver", "output", "can")
+#: and mappings inside a section: ``--set can.drive_model.time_constant=0.05``
+SUBSECTIONS = {("can", "drive_model")}
 
 
 def apply_overrides(data: dict, overrides: list[tuple[str, object]], file: str, label: str = "--set") -> dict:
@@ -58,6 +60,8 @@ def apply_overrides(data: dict, overrides: list[tuple[str, object]], file: str, 
         for depth, token in enumerate(tokens[:-1]):
             where = _join(tokens[: depth + 1])
             if depth == 0 and token in SECTIONS and isinstance(node, dict) and node.get(token) is None:
+                node[token] = {}
+            if depth == 1 and (tokens[0], token) in SUBSECTIONS and isinstance(node, dict) and node.get(token) is None:
                 node[token] = {}
             try:
                 node = node[token]

@@ -87,7 +87,7 @@ class _Recorder:
         self.residual_time, self.record_time = t1 - t0, time.perf_counter() - t1
         return dict(zip(self.names, residuals))
 
-    def step(self, qdot, levels, values, fallbacks, timing) -> None:
+    def step(self, qdot, levels, values, fallbacks, timing, tracking=None) -> None:
         t0 = time.perf_counter()
         Cq = [lv.C @ qdot for lv in levels]
         room = [lv.d - c for lv, c in zip(levels, Cq)]  # d - C qdot: >= 0 where a row holds
@@ -100,15 +100,17 @@ class _Recorder:
             if self.record_stacks else {}
         rows = rf.LevelRows(tuple(values), tuple(saturated), tuple(worst), tuple(fallbacks))
         self.writer.step(qdot=qdot, levels=rows,
-                         timing=rf.TimingRow(kinematics, build, solve, self.residual_time, record), **extra)
+                         timing=rf.TimingRow(kinematics, build, solve, self.residual_time, record), **extra,
+                         **(tracking or {}))
         self.done += 1
 
 
-def _streams(exp: Experiment, scene: SceneRecorder, record_stacks: bool) -> dict:
+def _streams(exp: Experiment, scene: SceneRecorder, record_stacks: bool, closed_loop: bool = False) -> dict:
     tasks = [task for _, task in exp.tasks]
     specs = rf.stream_specs(exp.model.joint_names, [t.name for t in tasks],
                             [t.name for t in tasks if t.kind == "inequality"], [lv.name for lv in exp.levels],
-                            scene.shape_names, scene.frame_names, scene.pair_names)
+                            scene.shape_names, scene.frame_names, scene.pair_names,
+                            tracked=exp.model.actuated()[0] if closed_loop else ())
     if record_stacks:
         levels = build_levels(exp.levels, exp.model.nq)
         specs["stacks"] = rf.stacks_spec(exp.model.nq, [(lv.name, lv.rho, lv.m_eq, lv.m_in) for lv in levels])
@@ -127,7 +129,8 @@ def series_columns(config: ExperimentConfig) -> dict[str, list[str]]:
 
 def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, command: list[str] | None = None,
                    on_step: Callable[[StepInfo], None] | None = None, backend: str | None = None,
-                   record_stacks: bool = False, cache: RunCache | None = None, store: str = "full") -> RunResult:
+                   record_stacks: bool = False, cache: RunCache | None = None, store: str = "full",
+                   feedback: Callable[[StepInfo], np.ndarray] | None = None, hil: dict | None = None) -> RunResult:
     """Run an experiment and write its run folder; returns even when the run fails.
 
     ``store``: ``full`` (the streams and their CSV copies) or ``series`` (the streams only: a
@@ -135,6 +138,10 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
     ``record_stacks`` also stores every step's levels (A, b, C, d), for studying the solver
     on real stacks (``RunFolder.stacks``). ``cache`` shares the loaded robot and the compiled
     solver with earlier runs of this process (same results; see ``RunCache``).
+    ``feedback`` closes the loop: called after ``on_step`` with the step's command, it returns
+    q_k+1 as measured (hardware in the loop: ``LiveStream.feedback``); the run folder then also
+    records the commanded and measured actuated joints (streams ``commanded``, ``measured``)
+    and the manifest says how (``hil``).
 
     Steps reach the folder as they are computed (at most ``FLUSH_SECONDS`` late). Ctrl-C,
     SIGTERM and SIGHUP are recorded as status "interrupted" and re-raised (as
@@ -160,17 +167,18 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
         facts = rf.RunFacts(experiment=str(Path(config.path).resolve()), name=config.name, dt=config.dt,
                             steps_planned=config.steps, solver=solver_opts, joints=tuple(exp.model.joint_names),
                             tasks=_task_table(exp), plugins=tuple(_plugins(exp, solver_opts["backend"])),
-                            actuated_joints=_actuated(exp.model))
+                            actuated_joints=_actuated(exp.model), hil=hil)
         writer = rf.RunWriter.create(out_dir if out_dir is not None else config.output["dir"], config.name,
                                      software(command), facts, config.data,
-                                     [f"{k}={v!r}" for k, v in config.overrides], _streams(exp, scene, record_stacks),
-                                     scene.record, store=store)
+                                     [f"{k}={v!r}" for k, v in config.overrides],
+                                     _streams(exp, scene, record_stacks, feedback is not None), scene.record,
+                                     store=store)
         log.info("run folder %s", writer.path)
         rec = _Recorder(exp, writer, scene, record_stacks)
         status, error, interrupt = "completed", None, None
         with interrupt_signals() as signals:
             try:
-                _loop(exp, hqp, config, rec, on_step, signals.check)
+                _loop(exp, hqp, config, rec, on_step, signals.check, feedback)
             except LevelSolveError as exc:
                 status, error = "failed", f"step {rec.done}: {exc}"
             except RunPruned as exc:  # a tuning stopped it: an outcome, not a failure
@@ -201,9 +209,10 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
 
 
 def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, rec: _Recorder, on_step,
-          check_signals: Callable[[], None]) -> None:
+          check_signals: Callable[[], None], feedback=None) -> None:
     model, dt = exp.model, config.dt
     t_kin = 0.0
+    cols = slice(model.n_virtual, model.nq)  # the actuated joints: what drives command and measure
     for k in range(config.steps):
         residuals = rec.state()
         margins = rec.margins
@@ -215,13 +224,27 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
         if not np.all(np.isfinite(sol.x)):
             raise LevelSolveError(len(levels) - 1, levels[-1].name, "non-finite velocity", hqp.solver_name or "")
         reports = sol.levels[: len(levels)]
-        rec.step(sol.x, levels, [r.value for r in reports], [float(r.fallback) for r in reports],
-                 (t_kin, t1 - t0, t2 - t1))
+        q_next = model.q + dt * sol.x
+        info = StepInfo(k, config.steps, residuals, sol.x, q_next, tuple(levels), margins)
+        row = (sol.x, levels, [r.value for r in reports], [float(r.fallback) for r in reports],
+               (t_kin, t1 - t0, t2 - t1))
+        if feedback is None:
+            rec.step(*row)
+            if on_step is not None:
+                on_step(info)
+        else:  # hardware in the loop: the next step starts where the joints are
+            try:
+                if on_step is not None:
+                    on_step(info)  # the command goes out before the answers are awaited
+                measured = np.asarray(feedback(info), dtype=float)
+            except BaseException:  # the step was computed: kept, its measurement unknown
+                rec.step(*row, {"commanded": q_next[cols], "measured": np.full(len(q_next[cols]), np.nan)})
+                raise
+            rec.step(*row, {"commanded": q_next[cols], "measured": measured[cols]})
+            q_next = measured
         t3 = time.perf_counter()
-        model.update(model.q + dt * sol.x, check_limits=False)
+        model.update(q_next, check_limits=False)
         t_kin = time.perf_counter() - t3
-        if on_step is not None:
-            on_step(StepInfo(k, config.steps, residuals, sol.x, model.q, tuple(levels), margins))
         check_signals()
     rec.state()
 

@@ -48,6 +48,8 @@ def plot_runs(run_dirs, out_dir: str | Path, formats=("pdf", "png"),
     for run in runs:
         if wanted is None or run.path.resolve() in wanted:
             written += run_figures.overview(run, out_dir, formats)
+            if "measured" in run.streams:  # a closed-loop run: how its joints tracked their commands
+                written += run_figures.tracking(run, out_dir, formats)
     prioritized, single, scenario2 = (by_name.get(n) for n in PAPER_EXPERIMENTS)
     if prioritized is not None:
         written += snapshots(fig5_frames(prioritized, single), out_dir, formats, "fig5_scenario1_snapshots",

@@ -182,3 +182,30 @@ def overview(run: RunFolder, out_dir: Path, formats) -> list[Path]:
     axes[0].set_title(f"{run.name} ({run.record.status})")
     fig.tight_layout()
     return save(fig, out_dir, f"overview_{run.name}", formats, columns)
+
+
+def tracking(run: RunFolder, out_dir: Path, formats, worst: int = 4) -> list[Path]:
+    """A closed-loop run: |measured - commanded| over time, the largest over the joints and the
+    ``worst`` joints' own, log scale (the floor is the protocol's resolution)."""
+    commanded, measured = run.series("commanded"), run.series("measured")
+    t = measured.data[:, 0]
+    names = measured.header[1:]
+    error = np.abs(measured.data[:, 1:] - commanded.data[:, 1:])
+    peak = np.array([np.nanmax(error[:, j]) if np.isfinite(error[:, j]).any() else 0.0 for j in range(len(names))])
+    order = np.argsort(peak)[::-1][:worst]
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(COLUMN_WIDTH, 2.2))
+    with np.errstate(all="ignore"):
+        largest = np.nanmax(np.where(np.isfinite(error), error, np.nan), axis=1)
+    ax.semilogy(t, _positive(largest), color="k", lw=1.0, label="largest over the joints")
+    for j in order:
+        ax.semilogy(t, _positive(error[:, j]), lw=0.7, label=names[j])
+    hil = run.manifest.get("hil") or {}
+    model = ", ".join(f"{k} {v:g}" for k, v in (hil.get("drive_model") or {}).items()) or "ideal drives"
+    ax.set_title(f"{run.name}: tracking, {hil.get('profile', '?')} ({model})", fontsize=7)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("|measured - commanded| [rad]")
+    ax.legend(fontsize=5, loc="best")
+    fig.tight_layout()
+    columns = {"t": t, "largest": largest, **{f"error:{names[j]}": error[:, j] for j in order}}
+    return save(fig, out_dir, f"tracking_{run.name}", formats, columns)

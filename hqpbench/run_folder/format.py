@@ -1,9 +1,9 @@
-"""The run folder format, version 2: the one contract between the control loop and its readers.
+"""The run folder format, version 3: the one contract between the control loop and its readers.
 
 Layout::
 
     RUN/
-      manifest.json   format_version (2), hqpbench and package versions, git commit and dirty
+      manifest.json   format_version (3), hqpbench and package versions, git commit and dirty
                       flag, source digest, platform, command, pid and host of the writer,
                       started / ended, status, error, dt, steps planned and completed, the task
                       table, the joint names, actuated_joints (names, first q column, limits),
@@ -50,6 +50,10 @@ rows once the run completed), step streams one row per solved step 0 .. N-1:
 | timing  | step  | float64 | kinematics, build, solve, residuals (every task's residual, with   |
 |         |       |         | the step's closest-point query), record (margins, poses, appending |
 |         |       |         | to the streams), total [s] (not deterministic)                     |
+| commanded | step | float64 | closed-loop runs only: q_k+1 the controller commanded, per        |
+|         |       |         | actuated joint [rad or m] (the free-flyer is the controller's own) |
+| measured | step | float64 | closed-loop runs only: q_k+1 as the joints answered it (nan at the |
+|         |       |         | cycle where the loop stopped); the next step starts from it        |
 
 The CSV files add the time ``t = k dt`` [s] as their first column (timing.csv: ``step``).
 
@@ -64,7 +68,9 @@ longer alive, or the heartbeat older than ``STALE_SECONDS``) as ``crashed``, and
 every complete step.
 
 Everything but timing and manifest.json is byte-identical for the same experiment file and
-hqpbench version. Format 1 (CSV files and series.npz, no streams) is still read.
+hqpbench version. Version 3 adds the closed-loop streams and the manifest's ``hil``; a version 2
+folder is a version 3 folder without them and is read as such. Format 1 (CSV files and
+series.npz, no streams) is still read.
 """
 
 from __future__ import annotations
@@ -73,8 +79,8 @@ from dataclasses import dataclass
 
 from .records import TIMING_COLUMNS, LevelRows
 
-FORMAT_VERSION = 2
-READABLE_VERSIONS = (1, 2)
+FORMAT_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
 FLUSH_SECONDS = 0.5  # [s] at most this much wall time between flushes while steps are computed
 FLUSH_STEPS = 256  # and at most this many steps
 STALE_SECONDS = 120.0  # [s] a running folder whose heartbeat is older than this is crashed
@@ -134,8 +140,10 @@ def pair_columns(names) -> tuple[str, ...]:
     return tuple(f"{name}:{c}" for name in names for c in PAIR_COLUMNS)
 
 
-def stream_specs(joints, tasks, inequality_tasks, levels, shapes, frames, pairs=()) -> dict[str, StreamSpec]:
-    """The streams of a run with these joints, tasks, levels, shapes, frames and collision pairs."""
+def stream_specs(joints, tasks, inequality_tasks, levels, shapes, frames, pairs=(),
+                 tracked=()) -> dict[str, StreamSpec]:
+    """The streams of a run with these joints, tasks, levels, shapes, frames and collision pairs;
+    ``tracked``: the actuated joints of a closed-loop run (commanded and measured q_k+1)."""
     specs = [
         StreamSpec("q", "<f8", tuple(joints), "state"),
         StreamSpec("tasks", "<f8", tuple(tasks), "state"),
@@ -146,5 +154,7 @@ def stream_specs(joints, tasks, inequality_tasks, levels, shapes, frames, pairs=
         StreamSpec("qdot", "<f8", tuple(joints), "step"),
         StreamSpec("levels", "<f8", LevelRows.columns(levels), "step"),
         StreamSpec("timing", "<f8", TIMING_COLUMNS, "step"),
+        *([StreamSpec("commanded", "<f8", tuple(tracked), "step"),
+           StreamSpec("measured", "<f8", tuple(tracked), "step")] if tracked else []),
     ]
     return {spec.name: spec for spec in specs}

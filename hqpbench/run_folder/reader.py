@@ -27,7 +27,10 @@ from .records import Manifest, Scene
 VERIFY_LIMIT_BYTES = 256 * 2**20  # above this total the checksums are skipped (sizes still checked)
 MAKE_ONE = "`hqpbench run EXPERIMENT.yaml` makes one"
 # NaN is a documented value in these columns only (a margin that does not apply)
-NAN_ALLOWED = {"margins": lambda column: True, "levels": lambda column: column.startswith("worst_margin:")}
+# nan where a value does not exist: a margin where a task does not apply, a level's worst margin
+# without inequality rows, the measured q of the cycle at which a closed loop stopped
+NAN_ALLOWED = {"margins": lambda column: True, "levels": lambda column: column.startswith("worst_margin:"),
+               "measured": lambda column: True}
 V1_FILES = {"q": "q.csv", "qdot": "qdot.csv", "tasks": "tasks.csv", "levels": "levels.csv", "timing": "timing.csv"}
 V1_ROWS = {"q": "state", "tasks": "state", "qdot": "step", "levels": "step", "timing": "step"}
 

@@ -140,6 +140,7 @@ class RunFacts:
     tasks: tuple[TaskRecord, ...] = ()
     plugins: tuple[dict, ...] = ()
     actuated_joints: ActuatedJoints | None = None  # None: nothing for CAN (a test's folder)
+    hil: dict | None = None  # a closed-loop run: profile, max_missing, what the free-flyer is
 
     def as_dict(self) -> dict:
         out = {"experiment": self.experiment, "name": self.name, "dt": self.dt, "steps_planned": self.steps_planned,
@@ -147,6 +148,8 @@ class RunFacts:
                "tasks": [t.as_dict() for t in self.tasks], "plugins": [dict(p) for p in self.plugins]}
         if self.actuated_joints is not None:
             out["actuated_joints"] = self.actuated_joints.as_dict()
+        if self.hil is not None:
+            out["hil"] = dict(self.hil)
         return out
 
 

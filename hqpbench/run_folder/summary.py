@@ -41,4 +41,9 @@ def summarize(run: RunFolder, status: str | None = None) -> dict:
                                    "min": float(angles.min())}
     if gaze:  # the angle a person reads beside the residual [m^2] (degrees)
         out["gaze_deg"] = gaze
+    if "measured" in run.streams:  # a closed loop: how far the joints were from their commands
+        commanded, measured = run.series("commanded"), run.series("measured")
+        error = np.abs(measured.data[:, 1:] - commanded.data[:, 1:])
+        out["tracking_error_max"] = {name: (float(np.nanmax(error[:, j])) if np.isfinite(error[:, j]).any() else None)
+                                     for j, name in enumerate(measured.header[1:])}
     return out
