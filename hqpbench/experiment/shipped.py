@@ -28,7 +28,7 @@ def shipped_studies() -> dict[str, Path]:
 
 
 #: subfolders of shipped experiments that run by name too: ablations and the paper's own values
-EXTRA_FOLDERS = ("variants", "paper_values")
+EXTRA_FOLDERS = ("variants", "paper_values", "hil")
 
 
 def shipped_extras() -> dict[str, Path]:

@@ -7,7 +7,8 @@ Runs are recognised by their experiment name (manifest ``name``):
 | scenario1_prioritized | Fig. 5 (snapshots), Fig. 7 (cost, saturation) |
 | scenario1_prioritized + scenario1_single_level | Fig. 6 (single level against prioritized) |
 | scenario2 | Fig. 8 (snapshots), Fig. 9 (residuals) |
-| any run | overview_<name> (residuals, level values, timings) |
+| hil_scenario1_ideal + hil_scenario1_lag | hil_scenario1 (margin, feet, CoM, reaching; ideal vs lagging) |
+| any run | overview_<name> (residuals, level values, timings); a closed-loop run also tracking_<name> |
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from .snapshots import fig5_frames, fig8_frames, snapshots
 
 PAPER_EXPERIMENTS = ("scenario1_prioritized", "scenario1_single_level", "scenario2")
 FOIL_EXPERIMENT = "scenario1_potential_field"  # experiments/variants/: the paper's Sec. I alternative
+HIL_EXPERIMENTS = ("hil_scenario1_ideal", "hil_scenario1_lag")  # experiments/hil/: closed loops
 log = logging.getLogger(__name__)
 
 
@@ -63,6 +65,9 @@ def plot_runs(run_dirs, out_dir: str | Path, formats=("pdf", "png"),
         written += run_figures.fig9(scenario2, out_dir, formats)
     if prioritized is not None and by_name.get(FOIL_EXPERIMENT) is not None:
         written += run_figures.foil(prioritized, by_name[FOIL_EXPERIMENT], out_dir, formats)
+    ideal, lag = (by_name.get(n) for n in HIL_EXPERIMENTS)
+    if ideal is not None and lag is not None:
+        written += run_figures.hil_comparison(ideal, lag, out_dir, formats)
     return written
 
 

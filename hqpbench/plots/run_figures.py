@@ -209,3 +209,36 @@ def tracking(run: RunFolder, out_dir: Path, formats, worst: int = 4) -> list[Pat
     fig.tight_layout()
     columns = {"t": t, "largest": largest, **{f"error:{names[j]}": error[:, j] for j in order}}
     return save(fig, out_dir, f"tracking_{run.name}", formats, columns)
+
+
+def hil_comparison(ideal: RunFolder, lag: RunFolder, out_dir: Path, formats) -> list[Path]:
+    """Scenario 1 closed through ideal and through lagging drives: the collision margin, the
+    feet, the CoM and the reaching residual, one panel each, ideal solid and lagging dashed."""
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(2 * COLUMN_WIDTH, 3.6), sharex=True)
+    columns = {}
+    model = ", ".join(f"{k} {v:g}" for k, v in ((lag.manifest.get("hil") or {}).get("drive_model") or {}).items())
+    for run, style, label in ((ideal, "-", "ideal drives"), (lag, "--", f"lagging drives ({model})")):
+        t = run.tasks["t"]
+        columns[f"{label}:t"] = t
+        margin = run.margins["collision"]
+        axes[0, 0].plot(t, margin * 1e3, style, color="C0", label=label)
+        for name, color in (("right foot", "C1"), ("left foot", "C2")):
+            axes[0, 1].semilogy(t, _positive(run.tasks[name]), style, color=color, label=f"{name}, {label}")
+            columns[f"{label}:{name}"] = run.tasks[name]
+        axes[1, 0].semilogy(t, _positive(run.tasks["com"]), style, color="C3", label=label)
+        axes[1, 1].plot(t, run.tasks["reaching"], style, color="C4", label=label)
+        columns.update({f"{label}:collision margin": margin, f"{label}:com": run.tasks["com"],
+                        f"{label}:reaching": run.tasks["reaching"]})
+    axes[0, 0].axhline(0.0, color="0.4", lw=0.6)
+    axes[0, 0].set_ylabel("collision margin [mm]\n(d - d_min, closest pair)")
+    axes[0, 1].set_ylabel("feet residual [m, rad]")
+    axes[1, 0].set_ylabel("CoM residual [m]")
+    axes[1, 1].set_ylabel("reaching residual [m]")
+    for ax in axes[1]:
+        ax.set_xlabel("time [s]")
+    for ax in axes.flat:
+        ax.legend(fontsize=5, loc="best")
+    fig.suptitle("Scenario 1, hardware in the loop: every step from the joints' answers", fontsize=8)
+    fig.tight_layout()
+    return save(fig, out_dir, "hil_scenario1", formats, columns)

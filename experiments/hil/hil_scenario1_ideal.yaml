@@ -1,0 +1,43 @@
+# Scenario 1 (scenario1_prioritized.yaml, 6 s of it) with hardware in the loop: every step starts
+# from the positions the joints answered (run it with --can --with-joint-sim). Ideal drives: each
+# joint takes its command at the SYNC; the run is the open-loop one up to the DBC's 1e-6 rad.
+# Compare with hil_scenario1_lag.yaml: hqpbench plot RUN_IDEAL RUN_LAG draws both.
+name: hil_scenario1_ideal
+description: Scenario 1 in a closed loop through ideal drives (the open loop up to 1e-6 rad)
+robot: hrp2_standin
+initial_posture: half_sitting
+dt: 0.01        # [s]
+steps: 600      # 6 s: the reach and the feet's drift
+solver: {backend: direct, min_norm: true}
+output: {dir: runs}
+
+obstacles:
+  - {name: upper_bar, shape: capsule, position: [0.22, 0.0, 1.10], rpy: [1.5707963267948966, 0, 0], radius: 0.02, length: 1.5}
+  - {name: lower_bar, shape: capsule, position: [0.22, 0.0, 0.80], rpy: [1.5707963267948966, 0, 0], radius: 0.02, length: 1.5}
+
+constraints:
+  - {type: joint_limits, gain: 0.5}
+  - type: collision
+    gain: 0.5
+    d_min: 0.01          # [m]
+    self_pairs: true     # the 21 pairs of the robot description
+    obstacle_links: [HEAD_LINK1_capsule, CHEST_LINK1_capsule, RARM_LINK2_capsule, RARM_LINK3_capsule,
+                     RARM_LINK5_capsule, LARM_LINK5_capsule]
+  - {type: pose, name: right foot, frame: r_sole, gain: 0.5}   # held at its initial pose
+  - {type: pose, name: left foot, frame: l_sole, gain: 0.5}
+  - {type: com, name: com, mode: point, gain: 0.5}              # the ground projection, held
+
+levels:
+  - name: reaching
+    rho: 0.1
+    tasks:
+      - {type: position, name: reaching, frame: r_hand, target: [0.82, -0.05, 1.01], gain: 0.5, max_speed: 0.2}
+  - name: gaze
+    rho: 0.1
+    tasks:
+      - {type: gaze, name: gaze, target: [0.82, -0.05, 1.01], gain: 0.5, max_rate: 0.3}
+
+can:
+  closed_loop: true
+  interface: virtual   # with --with-joint-sim: the joints answer in this process
+  speed: null          # as fast as the loop goes
