@@ -25,11 +25,12 @@ DBC_RESOLUTION = 1e-6  # [rad] the default protocol's position signals (command 
 
 
 def _run(tmp_path, *args):
+    tmp_path.mkdir(parents=True, exist_ok=True)
     out = hqpbench("run", "scenario1_prioritized", "--set", f"steps={STEPS}", "--set", "solver.backend=direct",
                    "--quiet", "-o", str(tmp_path), *args, cwd=tmp_path, timeout=600)
     assert "Traceback" not in out.stderr, out.stderr
     folder = re.search(r"run folder: (\S+)", out.stdout)
-    return out, RunFolder.open(tmp_path / folder.group(1)) if folder else None
+    return out, RunFolder.open(tmp_path / folder.group(1)) if folder else None  # a failed run prints none
 
 
 CLOSED = ("--can", "--closed-loop", "--with-joint-sim", "--interface", "virtual", "--set", "can.speed=null")
@@ -162,3 +163,26 @@ def test_a_format_2_folder_is_read_as_before(tmp_path, open_loop):
     run = RunFolder.open(old)
     assert run.version == 2 and run.steps == STEPS and "measured" not in run.streams
     np.testing.assert_array_equal(run.q.data, open_loop.q.data)
+
+
+def test_a_drive_that_faults_mid_run_stops_it_naming_the_node_and_the_step(tmp_path):
+    out, run = _run(tmp_path, *CLOSED, "--profile", "cia402", "--set", "can.fault={node: 3, cycle: 15}")
+    assert out.returncode == 5, out.stderr  # a drive error: exit 5, as documented
+    assert "error: node 3 (joint RLEG_JOINT2)" in out.stderr
+    (folder,) = tmp_path.glob("scenario1_prioritized-*")
+    run = RunFolder.open(folder)
+    assert run.status == "failed" and "node 3" in run.manifest["error"]
+    step = int(re.match(r"step (\d+):", run.manifest["error"]).group(1))
+    assert 13 <= step <= 17 and run.steps == step  # the fault's cycle, give or take the answer in flight
+
+
+def test_a_bus_that_loses_answers_degrades_within_max_missing_and_stops_beyond(tmp_path):
+    lossy = (*CLOSED, "--set", "can.drop_rate=0.05", "--set", "can.answer_timeout=0.01", "--set", "can.seed=1")
+    out, run = _run(tmp_path / "held", *lossy, "--set", "can.max_missing=50")
+    assert out.returncode == 0 and run.status == "completed", out.stderr
+    dropped = int(re.search(r"dropped_answers\s+(\d+)", out.stdout).group(1))
+    missing = re.search(r"answers missing per joint: (.*)", out.stdout).group(1)
+    assert dropped > 0 and sum(int(part.split()[-1]) for part in missing.split(", ")) >= dropped
+    out, run = _run(tmp_path / "strict", *lossy, "--set", "can.max_missing=0")
+    assert out.returncode == 3 and run is None, out.stdout  # a failed run: exit 3
+    assert re.search(r"closed loop: \w+ has not answered for 1 cycles \(max_missing 0\), at cycle \d+", out.stderr)

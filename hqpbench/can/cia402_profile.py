@@ -42,7 +42,7 @@ def drives_and_eds(joints: list[str], settings, dt: float):
 class Cia402Profile(CanProfile):
     name = "cia402"
     summary = "CANopen CiA 402 drives in cyclic synchronous position mode (RPDOs, SYNC, TPDOs), from an EDS"
-    reads = ("eds", "drives", "closed_loop", "drive_model", "drive_models")
+    reads = ("eds", "drives", "closed_loop", "drive_model", "drive_models", "fault")
     emulator_options = ("fault", "dt")
     emulator_name = "CiA 402 drive emulator"
     emulator_in_process = False
@@ -87,5 +87,6 @@ class Cia402Profile(CanProfile):
         ideal = all(m.ideal for m in models) and not self.settings.closed_loop
         # open loop keeps the rate-limited drive of before; a model (or a closed loop, whose
         # drives must report what they were told) steps the drive model instead
-        return DriveEmulator(bus, self.drives, self.eds, self.dt, fault=fault, models=None if ideal else models,
+        return DriveEmulator(bus, self.drives, self.eds, self.dt, fault=fault or self.settings.fault,
+                             models=None if ideal else models,
                              seed=self.settings.seed)

@@ -22,12 +22,13 @@ class JointSimStats:
     incomplete: int = 0  # SYNCs without a command of that counter for every joint
     unknown: int = 0  # frames the DBC does not describe
     answered: int = 0  # SYNCs answered with joint states (the streamer's answered_cycles, when none is lost)
+    dropped: int = 0  # answer frames lost on purpose (drop_rate)
 
     def summary(self) -> dict:
         return {"frames": self.frames, "cycles": self.cycles, "first_step": self.steps[0] if self.steps else None,
                 "last_step": self.steps[-1] if self.steps else None, "missing_steps": self.missing,
                 "repeated_steps": self.repeated, "incomplete_cycles": self.incomplete,
-                "unknown_frames": self.unknown, "answered_cycles": self.answered}
+                "unknown_frames": self.unknown, "answered_cycles": self.answered, "dropped_answers": self.dropped}
 
 
 class JointSimulator:
@@ -35,18 +36,21 @@ class JointSimulator:
     the commanded position itself) and report the measured state."""
 
     def __init__(self, bus, protocol: CommandProtocol, reply_every: int | None = 1, reply_joints: int | None = None,
-                 models: list[DriveModel] | None = None, dt: float = 0.01, seed: int = 0):
+                 models: list[DriveModel] | None = None, dt: float = 0.01, seed: int = 0, drop_rate: float = 0.0):
         """``reply_every``: answer the SYNC of every n-th step (None: never); ``reply_joints``:
         with that many joint states, taken in turn (None: all). 28 state frames per cycle at
         1 kHz would saturate one Python process; one joint per cycle reports each joint every
         28 cycles. ``models``: one drive model per joint (``drive_model``), ``dt`` the period
-        [s] it is stepped with, ``seed`` its measurement noise's."""
+        [s] it is stepped with, ``seed`` its measurement noise's and its losses': each answer
+        frame is lost with probability ``drop_rate`` (a bus that loses frames)."""
         self.bus, self.protocol, self.reply_every = bus, protocol, reply_every
         self.reply_joints = reply_joints
         self._next_joint = 0
         n = len(protocol.joints)
         self.models, self.dt, self.seed = list(models or [DriveModel()] * n), dt, seed
         self._drives: Drives | None = None  # made at the first SYNC, from its commands
+        self.drop_rate = drop_rate
+        self._losses = np.random.default_rng(seed + 1)  # its own stream: the noise stays the same
         self.command = np.zeros(n)
         self.command_velocity = np.zeros(n)
         self.position = np.zeros(n)
@@ -69,6 +73,9 @@ class JointSimulator:
             if self.reply_every and step % self.reply_every == 0:
                 self.stats.answered += 1
                 for i in self._answered():
+                    if self.drop_rate and self._losses.random() < self.drop_rate:
+                        self.stats.dropped += 1
+                        continue
                     frame_id, payload = self.protocol.encode_state(i, self.position[i], self.velocity[i], counter)
                     self.bus.send(can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False))
         elif kind is None:

@@ -29,7 +29,9 @@ class CanSettings:
     answer_timeout: float = 0.1  # [s] closed loop: how long a cycle's answers are waited for
     drive_model: dict = field(default_factory=dict)  # the emulator's drive model (can.drive_model)
     drive_models: dict = field(default_factory=dict)  # joint pattern -> drive model keys over it
-    seed: int = 0  # the emulator's measurement noise
+    seed: int = 0  # the emulator's measurement noise and frame losses
+    drop_rate: float = 0.0  # the emulator loses each answer frame with this probability
+    fault: tuple | None = None  # cia402: (node, cycle, "fault" | "heartbeat") the emulated drives inject
 
     @classmethod
     def from_section(cls, section: dict, **overrides) -> CanSettings:
@@ -43,7 +45,8 @@ class CanSettings:
                    eds=section.get("eds"), drives=section.get("drives", {}),
                    closed_loop=section.get("closed_loop", False), max_missing=section.get("max_missing", 3),
                    answer_timeout=section.get("answer_timeout", 0.1), drive_model=section.get("drive_model", {}),
-                   drive_models=section.get("drive_models", {}), seed=section.get("seed", 0))
+                   drive_models=section.get("drive_models", {}), seed=section.get("seed", 0),
+                   drop_rate=section.get("drop_rate", 0.0), fault=section.get("fault"))
         return base.overridden(**overrides).check_profile()
 
     def check_profile(self) -> CanSettings:

@@ -186,7 +186,7 @@ def _obstacle(node: Node) -> dict:
 
 CAN_KEYS = ("profile", "interface", "channel", "bitrate", "data_bitrate", "fd", "dbc", "eds", "mapping", "drives",
             "log", "speed", "reply_every", "allow_coarse", "closed_loop", "max_missing", "answer_timeout",
-            "drive_model", "drive_models", "seed")
+            "drive_model", "drive_models", "seed", "drop_rate", "fault")
 DRIVE_KEYS = ("node", "counts_per_rad", "direction", "offset")
 MAPPING_KEYS = ("command", "state", "position", "velocity", "counter")
 
@@ -234,6 +234,14 @@ def can_section(node: Node) -> dict:
         out["answer_timeout"] = node["answer_timeout"].number(0.0, 60.0, lo_open=True)
     if node.has("seed"):
         out["seed"] = int(node["seed"].number(0, 2**32 - 1, integer=True))
+    if node.has("drop_rate"):  # the emulator loses each answer frame with this probability (seeded)
+        out["drop_rate"] = node["drop_rate"].number(0.0, 1.0)
+    if node.has("fault"):  # cia402: node NODE faults (or falls silent) at its CYCLE-th SYNC
+        fault = node["fault"]
+        fault.mapping(("node", "cycle", "kind"), required=("node", "cycle"))
+        out["fault"] = (int(fault["node"].number(1, 127, integer=True)),
+                        int(fault["cycle"].number(1, 10**9, integer=True)),
+                        fault["kind"].string(("fault", "heartbeat")) if fault.has("kind") else "fault")
     if node.has("drive_model"):
         out["drive_model"] = _drive_model(node["drive_model"])
     if node.has("drive_models"):  # fnmatch pattern -> the keys of drive_model, over it
