@@ -198,7 +198,8 @@ def test_can_section_mistakes_name_the_key(tmp_path):
     data["can"] = {"interface": "virtual", "bitrat": 500000}
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(data))
-    wanted = r"bad.yaml: can.bitrat: unknown key; did you mean 'bitrate'\? valid keys: allow_coarse, answer_timeout, bitrate"
+    wanted = (r"bad.yaml: can.bitrat: unknown key; did you mean 'bitrate'\? valid keys: allow_coarse, "
+              r"answer_timeout, bitrate")
     with pytest.raises(InputFileError, match=wanted):
         load_experiment(path)
 
