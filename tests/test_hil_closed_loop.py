@@ -73,6 +73,18 @@ def test_a_lagging_drive_answers_the_first_order_response_of_its_commands(tmp_pa
     assert np.abs(y[1:] - predicted).max() <= 1.5 * DBC_RESOLUTION
     assert np.abs(y - u).max() > 100 * DBC_RESOLUTION  # the lag is there: not the ideal joint
     assert run.manifest["hil"]["drive_model"] == {"time_constant": tau}
+    # the viewer and the figures show it: the largest error over the joints, per step
+    from view_runs import page_data
+
+    from hqpbench.plots.run_figures import tracking
+    from hqpbench.view import write_view
+
+    data = page_data(write_view([run.path], tmp_path / "view.html"))["runs"][0]
+    assert any(p["title"].startswith("tracking error") for p in data["plots"])
+    drawn = tracking(run, tmp_path / "figures", ("png",))
+    assert any(p.suffix == ".png" for p in drawn)
+    table = np.genfromtxt(next(p for p in drawn if p.suffix == ".csv"), delimiter=",", names=True)
+    np.testing.assert_allclose(table["largest"], np.abs(y - u).max(axis=1))
 
 
 def test_the_drive_model_step_response_is_the_closed_form():
