@@ -151,3 +151,15 @@ def test_the_pool_table_is_the_benchmark_files():
     for doc, name in zip(docs, POOL_FILES):
         assert f"-o docs/data/{name}" in doc["command"] and doc["machine"]["date"]
         assert all(m["completed"] == doc["result"]["variants"] for m in doc["result"]["modes"].values())
+
+
+def test_the_can_table_is_the_benchmark_files():
+    """docs/can.md's table is what `hqpbench bench can --profile P -o docs/data/bench_can_P.json` wrote."""
+    import json
+
+    from hqpbench.bench.can_bench import DOCS_FILES, docs_table
+
+    docs = [json.loads((ROOT / "docs" / "data" / name).read_text()) for name in DOCS_FILES]
+    assert _block("can.md", "can-bench") == docs_table(docs)
+    for doc, name in zip(docs, DOCS_FILES):
+        assert f"-o docs/data/{name}" in doc["command"] and doc["machine"]["date"]

@@ -130,9 +130,11 @@ def run_process_benchmark(run_dir: str | None, rate: float, duration: float, pro
                     master.wait_for_answers(timeout=5.0)
                 except DriveError as exc:  # the supervision did its job: that is the finding
                     stopped = str(exc)
-            if stopped is not None:
+            try:  # it stops by itself after its cycles; a SYNC it missed would keep it waiting
+                out, _ = drives.communicate(timeout=0.0 if stopped is not None else 3.0)
+            except subprocess.TimeoutExpired:
                 drives.send_signal(signal.SIGINT)  # the emulator prints its statistics, then exits
-            out, _ = drives.communicate(timeout=120)
+                out, _ = drives.communicate(timeout=120)
         finally:
             if drives.poll() is None:
                 drives.kill()
@@ -179,3 +181,28 @@ def format_cia402_report(result: dict) -> str:
 
 def format_any(result: dict) -> str:
     return format_report(result) if result["in_process"] else format_cia402_report(result)
+
+
+DOCS_FILES = ("bench_can_dbc.json", "bench_can_fd.json", "bench_can_cia402.json")  # docs/can.md's table
+
+
+def docs_table(docs: list[dict]) -> str:
+    """docs/can.md's table, one row a file ``bench can -o`` wrote."""
+    from .machine import describe
+    from .table import markdown
+
+    rows = []
+    for doc in docs:
+        r = doc["result"]
+        s = r["sent"]
+        lost = r["lost_frames"] if r["in_process"] else r["lost_rpdos"]
+        latency = s["latency_ms"]["median"] if s["latency_ms"] else None
+        where = "" if r["in_process"] else " (emulator in a second process)"
+        rows.append([f"{r['profile']} at {r['rate']:g} Hz{where}",
+                     f"{s['frames']:,}", "stopped" if lost is None else str(lost), f"{s['jitter_ms']['p99']:.3f} ms",
+                     f"{s['busy_ms']['median']:.3f} / {s['busy_ms']['p99']:.3f} ms (of {r['period_ms']:g} ms)",
+                     "" if latency is None else f"{latency:.2f} ms", "yes" if r["sustainable"] else "no"])
+    lines = [f"- `{doc['command']}` ({describe(doc['machine'])})" for doc in docs] + [""]
+    lines.append(markdown(["profile", "frames sent", "lost", "send jitter p99", "cycle median / p99",
+                           "SYNC -> answer median", "sustained"], rows))
+    return "\n".join(lines)
