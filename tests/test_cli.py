@@ -142,7 +142,8 @@ def test_every_shipped_file_runs_by_the_name_experiments_lists():
     names = [line.split()[0] for line in listing.stdout.splitlines()
              if line and not line.endswith(":") and not line.startswith("(")]
     files = {p.stem for p in (ROOT / "experiments").glob("*.yaml") if not p.stem.startswith("stack_")}
-    files |= {p.stem for sub in ("variants", "paper_values") for p in (ROOT / "experiments" / sub).glob("*.yaml")}
+    subfolders = ("variants", "paper_values", "hil")
+    files |= {p.stem for sub in subfolders for p in (ROOT / "experiments" / sub).glob("*.yaml")}
     assert set(names) == files
     for name in names:
         if name.startswith(("sweep_", "tune_")):

@@ -153,7 +153,7 @@ def solvers(as_json: bool) -> None:
 
 @cli.command()
 @click.option("--all", "everything", is_flag=True,
-              help="Also the studies (sweep, tune), the ablations and the paper's own values.")
+              help="Also the studies (sweep, tune), the ablations, the paper's own values and the closed loops (hil).")
 def experiments(everything: bool) -> None:
     """List the shipped experiments (run one by name: hqpbench run NAME)."""
     from ..experiment.shipped import describe, shipped_experiments, shipped_extras, shipped_studies
@@ -161,10 +161,11 @@ def experiments(everything: bool) -> None:
     for name, path in shipped_experiments().items():
         click.echo(f"{name:<34} {describe(path)}")
     if not everything:
-        click.echo("(--all also lists the studies for sweep and tune, the ablations and the paper's own values)")
+        click.echo("(--all also lists the studies for sweep and tune, the ablations, the paper's own values and the "
+                   "closed loops)")
         return
     for title, entries in (("studies (hqpbench sweep NAME / tune NAME)", shipped_studies()),
-                           ("ablations and the paper's values (hqpbench run NAME)", shipped_extras())):
+                           ("ablations, the paper's values, closed loops (hqpbench run NAME)", shipped_extras())):
         click.echo(f"\n{title}:")
         for name, path in entries.items():
             click.echo(f"{name:<34} {describe(path)}")

@@ -27,7 +27,7 @@ def shipped_studies() -> dict[str, Path]:
     return {p.stem: p for p in sorted(experiments_dir().glob("*.yaml")) if p.stem.startswith(STUDY_PREFIXES)}
 
 
-#: subfolders of shipped experiments that run by name too: ablations and the paper's own values
+#: subfolders of shipped experiments that run by name too: ablations, the paper's own values, closed loops
 EXTRA_FOLDERS = ("variants", "paper_values", "hil")
 
 
