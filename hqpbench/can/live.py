@@ -73,7 +73,7 @@ class LiveStream:
 
         measured = self.link.measured(info.step, self.settings.answer_timeout)
         commanded = np.asarray(info.q_next[self.cols], dtype=float)
-        held = self.last if self.last is not None else commanded
+        held = self.last if self.last is not None else commanded  # before any answer: the command
         gone = np.isnan(measured)
         self.missing += gone
         self.missing_run = np.where(gone, self.missing_run + 1, 0)
