@@ -234,6 +234,9 @@ class DaskEngine:
             done, not_done = wait(list(pending), timeout=timeout, return_when="FIRST_COMPLETED")
         except TimeoutError:
             return set(), set(pending)
+        except cf.CancelledError:  # the scheduler forgot some (their worker was killed): those are done
+            done = {f for f in pending if f.cancelled()}
+            return done, set(pending) - done
         return set(done), set(not_done)
 
     def interrupt(self, futures) -> None:
@@ -293,8 +296,15 @@ class Dispatcher:
                 self._submit(task, attempt + 1)
                 return None
             return _failed(task, f"its worker died {attempt} times ({exc})")
-        except cf.CancelledError:  # never started (the sweep was interrupted): nothing to record
-            return None
+        except cf.CancelledError:
+            if self.stopped:  # never started (the sweep was interrupted): nothing to record
+                return None
+            # cancelled by the engine itself (a Dask scheduler forgets a killed worker's tasks):
+            # the variant has not run to its end anywhere, so it runs again, as a dead worker's does
+            if attempt < MAX_ATTEMPTS:
+                self._submit(task, attempt + 1)
+                return None
+            return _failed(task, f"the engine cancelled it {attempt} times")
         except Exception as exc:  # noqa: BLE001 - KilledWorker and other engine errors
             return _failed(task, f"{type(exc).__name__}: {exc}")
 
