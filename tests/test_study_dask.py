@@ -77,7 +77,10 @@ def test_a_sweep_on_the_cluster_equals_the_local_pools(cluster, tmp_path):
     assert len(a) == 4 and _same(a, b)
     for ra, rb in zip(a, b):  # the run folders came back whole
         assert series_bytes(local.path / ra["run"]) == series_bytes(remote.path / rb["run"])
-    assert len({json.loads(line)["pid"] for line in (remote.path / "results.jsonl").read_text().splitlines()}) == 2
+    # the variants ran in the cluster's workers, not here (which of the two takes four short
+    # variants is the scheduler's choice: on a loaded machine one may take them all)
+    ran = {json.loads(line)["pid"] for line in (remote.path / "results.jsonl").read_text().splitlines()}
+    assert ran and ran <= set(cluster.client.run(os.getpid).values()) and os.getpid() not in ran
 
 
 def test_a_study_on_the_cluster_equals_the_local_pools(cluster, tmp_path):
