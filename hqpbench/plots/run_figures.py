@@ -8,6 +8,7 @@ import numpy as np
 
 from ..exceptions import RunFolderError
 from ..run_folder import RunFolder
+from ..run_folder.derived import tracking as tracking_error
 from .style import COLUMN_WIDTH, pyplot, save
 
 VALUE_FLOOR = 1e-12  # level values below this are round-off of a level met exactly
@@ -187,16 +188,11 @@ def overview(run: RunFolder, out_dir: Path, formats) -> list[Path]:
 def tracking(run: RunFolder, out_dir: Path, formats, worst: int = 4) -> list[Path]:
     """A closed-loop run: |measured - commanded| over time, the largest over the joints and the
     ``worst`` joints' own, log scale (the floor is the protocol's resolution)."""
-    commanded, measured = run.series("commanded"), run.series("measured")
-    t = measured.data[:, 0]
-    names = measured.header[1:]
-    error = np.abs(measured.data[:, 1:] - commanded.data[:, 1:])
-    peak = np.array([np.nanmax(error[:, j]) if np.isfinite(error[:, j]).any() else 0.0 for j in range(len(names))])
-    order = np.argsort(peak)[::-1][:worst]
+    record = tracking_error(run)
+    t, names, error, largest = record.t, record.names, record.error, record.largest()
+    order = np.argsort(np.nan_to_num(record.peak(), nan=0.0))[::-1][:worst]
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(COLUMN_WIDTH, 2.2))
-    with np.errstate(all="ignore"):
-        largest = np.nanmax(np.where(np.isfinite(error), error, np.nan), axis=1)
     ax.semilogy(t, _positive(largest), color="k", lw=1.0, label="largest over the joints")
     for j in order:
         ax.semilogy(t, _positive(error[:, j]), lw=0.7, label=names[j])

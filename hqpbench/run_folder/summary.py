@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .derived import gaze_angles
+from .derived import gaze_angles, tracking
 from .reader import RunFolder
 
 
@@ -41,9 +41,8 @@ def summarize(run: RunFolder, status: str | None = None) -> dict:
                                    "min": float(angles.min())}
     if gaze:  # the angle a person reads beside the residual [m^2] (degrees)
         out["gaze_deg"] = gaze
-    if "measured" in run.streams:  # a closed loop: how far the joints were from their commands
-        commanded, measured = run.series("commanded"), run.series("measured")
-        error = np.abs(measured.data[:, 1:] - commanded.data[:, 1:])
-        out["tracking_error_max"] = {name: (float(np.nanmax(error[:, j])) if np.isfinite(error[:, j]).any() else None)
-                                     for j, name in enumerate(measured.header[1:])}
+    error = tracking(run)
+    if error is not None:  # a closed loop: how far the joints were from their commands
+        out["tracking_error_max"] = {name: float(v) if np.isfinite(v) else None
+                                     for name, v in zip(error.names, error.peak())}
     return out

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..exceptions import RunFolderError
 from ..run_folder import RunFolder
+from ..run_folder.derived import tracking
 from ..thresholds import VIOLATION_TOL
 
 MAX_FRAMES = 4000  # states kept for the page; longer runs are thinned evenly (plots included)
@@ -143,11 +144,10 @@ def run_payload(run: RunFolder, label: str | None = None, max_frames: int = MAX_
         d_min = scene.d_min
         plots.append({"title": "closest collision pair", "unit": "m",
                       "series": _series(t[keep], {"distance": closest, "d_min": np.full(len(keep), d_min)})})
-    if steps and "measured" in run.streams:  # a closed loop: how far the joints were from their commands
+    error = tracking(run) if steps else None
+    if error is not None:  # a closed loop: how far the joints were from their commands
         step_keep = keep[keep < steps]
-        error = np.abs(run.series("measured").data[:, 1:] - run.series("commanded").data[:, 1:])[step_keep]
-        with np.errstate(all="ignore"):
-            largest = np.nanmax(np.where(np.isfinite(error), error, np.nan), axis=1) if error.size else error
+        largest = error.largest()[step_keep]
         plots.append({"title": "tracking error |measured - commanded|, largest over the joints", "unit": "rad",
                       "series": _series(t[step_keep], {"tracking error": largest})})
     if steps:
