@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .can import CanSettings, Joints, JointTrajectory, LiveStream, get_profile, serve
+from .can.buses import make_profile
 from .can.timing import budget_text
 
 log = logging.getLogger(__name__)
@@ -33,6 +34,13 @@ class StreamReport:
     sent: dict
     emulator_title: str | None = None
     emulated: dict | None = None
+    sent_per_bus: dict | None = None  # with several buses: channel -> that bus's statistics
+    emulated_per_bus: dict | None = None
+
+
+def per_bus(stats) -> dict | None:
+    """Each bus's statistics when there are several (``can.buses``), else None."""
+    return stats.per_bus() if hasattr(stats, "per_bus") else None
 
 
 def robot_joints(robot: str) -> tuple[Joints, int]:
@@ -66,7 +74,8 @@ def hil_facts(live: LiveStream) -> dict | None:
     return {"closed_loop": True, "profile": s.profile, "max_missing": s.max_missing,
             "answer_timeout": s.answer_timeout, "drive_model": dict(s.drive_model),
             "drive_models": dict(s.drive_models),
-            "free_flyer": "integrated by the controller: no drive measures it"}
+            "free_flyer": "integrated by the controller: no drive measures it",
+            "buses": [{"channel": b.channel, "joints": list(b.joints)} for b in s.buses]}
 
 
 def run_can_section(run_dir: str) -> dict:
@@ -86,7 +95,7 @@ def stream_run(run_dir: str, cli: dict, speed: float | None, with_emulator: bool
     traj = JointTrajectory.from_run(run_dir, report=report)
     settings = CanSettings.from_section(run_can_section(run_dir), **cli,
                                         reply_every=reply_every if with_emulator else None)
-    profile = get_profile(settings.profile)(Joints.of_trajectory(traj), settings, traj.dt)
+    profile = make_profile(Joints.of_trajectory(traj), settings, traj.dt)
     load = None if speed is None else profile.budget(speed / traj.dt)  # refused before any bus opens
     emulator = profile.emulator() if with_emulator else None
     try:
@@ -101,16 +110,17 @@ def stream_run(run_dir: str, cli: dict, speed: float | None, with_emulator: bool
     return StreamReport(f"streamed {traj.steps} steps of {len(traj.joints)} joints from {run_dir} "
                         f"(profile {profile.name})", link.stats.summary(),
                         None if emulator is None else profile.emulator_name,
-                        None if emulator is None else emulator.stats.summary())
+                        None if emulator is None else emulator.stats.summary(), per_bus(link.stats),
+                        None if emulator is None else per_bus(emulator.stats))
 
 
 def serve_joints(joints: Joints, dt: float, cli: dict, fault: tuple | None = None, duration: float | None = None,
                  cycles: int | None = None, idle_timeout: float | None = None,
-                 report: Report = log.info) -> tuple[str, dict]:
+                 report: Report = log.info) -> tuple[str, dict, dict | None]:
     """The profile's emulator in the foreground (``joint-sim``), its own frames recorded to
-    ``--log``; returns (its name, its statistics)."""
+    ``--log``; returns (its name, its statistics, each bus's when there are several)."""
     settings = CanSettings.from_section({}, **cli)
-    profile = get_profile(settings.profile)(joints, settings, dt)
+    profile = make_profile(joints, settings, dt)
     if settings.bus.interface == "virtual":
         report(VIRTUAL_NOTE)
     emulator = profile.emulator(log=True, fault=fault)
@@ -119,7 +129,7 @@ def serve_joints(joints: Joints, dt: float, cli: dict, fault: tuple | None = Non
         serve(emulator, duration, cycles, idle_timeout)
     finally:
         emulator.close()
-    return profile.emulator_name, emulator.stats.summary()
+    return profile.emulator_name, emulator.stats.summary(), per_bus(emulator.stats)
 
 
 def run_joints(run_dir: str, report: Report = log.info) -> tuple[Joints, float]:

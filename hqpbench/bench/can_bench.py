@@ -12,6 +12,7 @@ import uuid
 from pathlib import Path
 
 from ..can import BusConfig, CanSettings, Joints, JointTrajectory, get_profile
+from ..can.buses import BusGroup, make_profile, split_groups
 from ..exceptions import RunFolderError
 
 
@@ -31,35 +32,39 @@ def _scenario1_trajectory(tmp: str) -> tuple[Path, JointTrajectory]:
 
 
 def run_benchmark(run_dir: str | None, rate: float, duration: float, reply_every: int | None = 1,
-                  reply_joints: int | None = 1, profile: str = "dbc") -> dict:
+                  reply_joints: int | None = 1, profile: str = "dbc", buses: int = 1) -> dict:
     """Any profile: its emulator in this process (a thread) or, where the profile asks for it
-    (CANopen stacks), in a second process over udp_multicast."""
+    (CANopen stacks), in a second process over udp_multicast; ``buses`` > 1 splits the joints
+    over that many buses (consecutive joints, as even as can be), each with its own frames,
+    SYNC and emulator."""
     if not get_profile(profile).emulator_in_process:
-        return run_process_benchmark(run_dir, rate, duration, profile)
-    return run_can_benchmark(run_dir, rate, duration, reply_every, reply_joints, profile)
+        return run_process_benchmark(run_dir, rate, duration, profile, buses)
+    return run_can_benchmark(run_dir, rate, duration, reply_every, reply_joints, profile, buses)
 
 
 def run_can_benchmark(run_dir: str | None, rate: float, duration: float, reply_every: int | None,
-                      reply_joints: int | None = 1, profile: str = "dbc") -> dict:
+                      reply_joints: int | None = 1, profile: str = "dbc", buses: int = 1) -> dict:
     with tempfile.TemporaryDirectory(prefix="hqpbench-can-") as tmp:
         path, traj = (Path(run_dir), JointTrajectory.from_run(run_dir)) if run_dir else _scenario1_trajectory(tmp)
-    settings = CanSettings(bus=BusConfig("virtual", f"bench-{uuid.uuid4().hex[:8]}"), reply_every=reply_every,
-                           reply_joints=reply_joints, profile=profile).check_profile()
-    side = get_profile(profile)(Joints.of_trajectory(traj), settings, 1.0 / rate)
+    name = f"bench-{uuid.uuid4().hex[:8]}"
+    groups = split_groups(list(traj.joints), buses, name) if buses > 1 else ()
+    settings = CanSettings(bus=BusConfig("virtual", name), reply_every=reply_every,
+                           reply_joints=reply_joints, profile=profile, buses=groups).check_profile()
+    side = make_profile(Joints.of_trajectory(traj), settings, 1.0 / rate)
     load = side.budget(rate, check=False)  # what a real bus of 1 / 5 Mbit/s would carry
     cycles = int(round(rate * duration))
     with side.emulator() as sim, side.open() as streamer:
         streamer.replay(traj, speed=1.0, cycles=cycles, period=1.0 / rate)
         streamer.wait_for_answers(timeout=5.0)
         for _ in range(100):  # let the emulator drain its queue (5 s at most)
-            if sim.stats.frames >= streamer.stats.frames:
+            if sim.stats.summary()["frames"] >= streamer.stats.summary()["frames"]:
                 break
             time.sleep(0.05)
     sent = streamer.stats.summary()
     received = sim.stats.summary()
     period_ms = 1e3 / rate
     busy = sent["busy_ms"]  # sending a cycle's frames, pacing excluded (the emulator shares the process)
-    return {"run": str(path), "profile": profile, "in_process": True, "budget": load, "rate": rate,
+    return {"run": str(path), "profile": profile, "in_process": True, "budget": load, "rate": rate, "buses": buses,
             "reply_joints": reply_joints, "duration": duration,
             "joints": len(traj.joints), "sent": sent, "period_ms": period_ms,
             "headroom": 1.0 - busy["p99"] / period_ms,
@@ -67,13 +72,19 @@ def run_can_benchmark(run_dir: str | None, rate: float, duration: float, reply_e
             "received": received, "lost_frames": sent["frames"] - received["frames"]}
 
 
+def _buses_text(result: dict) -> str:
+    n = result.get("buses", 1)
+    return f" split over {n} buses (one thread sends them in turn)" if n > 1 else ""
+
+
 def format_report(result: dict) -> str:
     s, r, b = result["sent"], result["received"], result["budget"]
     j, lat = s["jitter_ms"], s["latency_ms"]
     lines = [
         f"CAN stream of {result['joints']} joints at {result['rate']:.0f} Hz for {result['duration']:.1f} s on the "
-        f"virtual bus, profile {result['profile']} ({result['run']})",
-        f"  on a real bus: {b['frames_per_cycle']} frames a cycle, {b['bits_nominal']} bits at "
+        f"virtual bus{_buses_text(result)}, profile {result['profile']} ({result['run']})",
+        f"  on a real bus{' (the busiest)' if result.get('buses', 1) > 1 else ''}: "
+        f"{b['frames_per_cycle']} frames a cycle, {b['bits_nominal']} bits at "
         f"{b['nominal_bitrate'] / 1e6:g} Mbit/s + {b['bits_data']} at {b['data_bitrate'] / 1e6:g} Mbit/s (worst-case "
         f"stuffing): load {100 * b['load']:.0f} % (bound {100 * b['max_load']:.0f} %)",
         f"  cycles sent {s['cycles']}, frames sent {s['frames']}, received by the emulator {r['frames']}: "
@@ -97,7 +108,8 @@ def format_report(result: dict) -> str:
     return "\n".join(lines)
 
 
-def run_process_benchmark(run_dir: str | None, rate: float, duration: float, profile: str = "cia402") -> dict:
+def run_process_benchmark(run_dir: str | None, rate: float, duration: float, profile: str = "cia402",
+                          buses: int = 1) -> dict:
     """The profile's emulator (28 CiA 402 drives) in a second process (python-can's udp_multicast
     bus joins the two processes without kernel CAN), the master here streaming at ``rate``."""
     import signal
@@ -113,10 +125,16 @@ def run_process_benchmark(run_dir: str | None, rate: float, duration: float, pro
         period = 1.0 / rate
         cycles = int(round(rate * duration))
         bus = BusConfig("udp_multicast", UdpMulticastBus.DEFAULT_GROUP_IPv4)
-        settings = CanSettings(bus=bus, profile=profile)
-        side = get_profile(profile)(Joints.of_trajectory(traj), settings, period)
+        groups = ()
+        if buses > 1:  # a port a bus (open_bus: GROUP:PORT), as Linux shares a port's groups
+            groups = tuple(BusGroup(f"{bus.channel}:{43113 + b}", g.joints)
+                           for b, g in enumerate(split_groups(list(traj.joints), buses)))
+        settings = CanSettings(bus=bus, profile=profile, buses=groups)
+        side = make_profile(Joints.of_trajectory(traj), settings, period)
+        bus_args = [a for g in groups for a in ("--bus", f"{g.channel}={','.join(g.joints)}")]
         drives = subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "joint-sim", "--robot", "hrp2_standin",
                                    "--profile", profile, "--interface", bus.interface, "--channel", bus.channel,
+                                   *bus_args,
                                    "--dt", str(period), "--cycles", str(cycles), "--duration", str(duration + 60)],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
@@ -138,11 +156,12 @@ def run_process_benchmark(run_dir: str | None, rate: float, duration: float, pro
         finally:
             if drives.poll() is None:
                 drives.kill()
-    emulated = {line.split()[0]: int(line.split()[-1]) for line in out.splitlines() if line.startswith("  ")}
+    emulated = _first_table(out)
     sent = master.stats.summary()
     wire = side.budget(rate, check=False)  # what a real 1 Mbit/s bus would carry
     busy = sent["busy_ms"]
     return {"run": str(path), "profile": profile, "in_process": False, "rate": rate, "duration": duration,
+            "buses": buses,
             "joints": len(traj.joints),
             "sent": sent, "received": emulated, "period_ms": period * 1e3, "stopped": stopped, "bus": wire,
             "headroom": 1.0 - busy["p99"] / (period * 1e3),
@@ -150,12 +169,24 @@ def run_process_benchmark(run_dir: str | None, rate: float, duration: float, pro
             "sustainable": stopped is None and sent["jitter_ms"]["p99"] < 1.0 and busy["p99"] < period * 1e3}
 
 
+def _first_table(out: str) -> dict:
+    """The emulator's totals: the first table it printed (each bus's own follow it)."""
+    table: dict = {}
+    for line in out.splitlines():
+        if line.startswith("  "):
+            key, value = line.split()[0], line.split()[-1]
+            table[key] = int(value) if value.lstrip("-").isdigit() else value
+        elif table:
+            break
+    return table
+
+
 def format_cia402_report(result: dict) -> str:
     s, r = result["sent"], result["received"]
     j, b, lat = s["jitter_ms"], s["busy_ms"], s["latency_ms"]
     lines = [
         f"CiA 402 CSP stream to {result['joints']} drives at {result['rate']:.0f} Hz for {result['duration']:.1f} s; "
-        f"the drives emulated in a second process (udp_multicast) ({result['run']})",
+        f"the drives emulated in a second process (udp_multicast){_buses_text(result)} ({result['run']})",
         f"  cycles sent {s['cycles']}, frames {s['frames']} (an RPDO per drive and a SYNC); the drives received "
         f"{r.get('rpdos')} RPDOs in {r.get('cycles')} SYNCs: lost {result['lost_rpdos']}, missing at a SYNC "
         f"{r.get('missing_rpdos')}, late SYNCs {r.get('late_syncs')}",

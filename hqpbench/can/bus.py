@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from ..exceptions import CanBusError
@@ -88,6 +89,11 @@ def open_bus(config: BusConfig):
         kwargs["bitrate"] = config.bitrate
     if config.interface == "virtual":
         kwargs["receive_own_messages"] = False
+    if config.interface == "udp_multicast" and config.channel and re.fullmatch(r"[\d.]+:\d+", config.channel):
+        # GROUP:PORT. Linux hands every group joined on a port to each socket bound to it, so
+        # separate buses (can.buses) need separate ports, not only separate groups
+        group, port = config.channel.rsplit(":", 1)
+        kwargs.update(channel=group, port=int(port))
     try:
         return can.Bus(**kwargs)
     except (can.CanError, OSError, ImportError, ValueError, NotImplementedError) as exc:

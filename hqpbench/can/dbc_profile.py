@@ -55,6 +55,14 @@ class DbcProfile(CanProfile):
         super().__init__(joints, settings, dt)
         self.protocol = protocol_for(joints, self.settings)  # refused here, before any bus opens
 
+    def part(self, indices, settings) -> DbcProfile:
+        """Some joints on a bus of their own keep their frames of the whole robot's DBC (ids and
+        names): one DBC describes every bus. The FD profile packs anew, ten joints a frame."""
+        part = super().part(indices, settings)
+        if not part.settings.bus.fd:
+            part.protocol = self.protocol.subset(part.joints.names)
+        return part
+
     def budget(self, rate: float, check: bool = True) -> dict:
         """Commands and SYNC, and the answers when the joint side answers every cycle
         (``reply_joints`` of them, default all)."""

@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
+from .buses import make_profile
 from .profile import Joints
-from .profiles import get_profile
 from .session import CanSettings
 from .streamer import Pacer
 
@@ -48,7 +48,7 @@ class LiveStream:
         that a refused mapping or a missing interface costs no computation (a CiA 402 link also
         brings every drive to "operation enabled" first). ``first_column``: the first actuated
         q column."""
-        profile = get_profile(settings.profile)(joints, settings, dt)
+        profile = make_profile(joints, settings, dt)
         rate = None if settings.speed is None else settings.speed / dt
         if rate is not None:
             profile.budget(rate)  # refused before any bus opens

@@ -105,6 +105,13 @@ class CanProfile:
 
         return models_for(list(self.joints.names), self.settings.drive_model, self.settings.drive_models)
 
+    def part(self, indices, settings) -> CanProfile:
+        """This profile for some of its joints (``indices``) on a bus of their own (``can.buses``,
+        ``settings`` naming that bus); by default made anew for those joints."""
+        j = self.joints
+        sub = Joints([j.names[i] for i in indices], j.lower[indices], j.upper[indices], j.velocity[indices])
+        return type(self)(sub, settings, self.dt)
+
     def budget(self, rate: float, check: bool = True) -> dict:
         raise NotImplementedError
 

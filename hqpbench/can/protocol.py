@@ -159,6 +159,10 @@ class CommandProtocol:
                 raise CanConfigError(f"joint {joint!r}: position signal {message.name}.{signal.name} carries "
                                      f"[{span[0]:g}, {span[1]:g}] rad, the joint moves in [{lo:g}, {hi:g}]")
 
+    def subset(self, joints: list[str]) -> CommandProtocol:
+        """The same database and frames for some of the joints (one bus of several)."""
+        return CommandProtocol(self.db, list(joints), {j: self.signals[j] for j in joints}, self._sync.name)
+
     @classmethod
     def default(cls, joints, lower, upper, velocity_limit) -> CommandProtocol:
         db = default_database(joints, lower, upper, velocity_limit)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ..exceptions import CanBusError
 from .bus import DEFAULT_CHANNELS, BusConfig, RecordingBus, open_bus
+from .buses import BusGroup
 
 LOG_SUFFIXES = (".log", ".asc", ".blf")
 
@@ -32,6 +33,7 @@ class CanSettings:
     seed: int = 0  # the emulator's measurement noise and frame losses
     drop_rate: float = 0.0  # the emulator loses each answer frame with this probability
     fault: tuple | None = None  # cia402: (node, cycle, "fault" | "heartbeat") the emulated drives inject
+    buses: tuple = ()  # several buses (can.buses): BusGroup(channel, joint patterns) each; () one bus
 
     @classmethod
     def from_section(cls, section: dict, **overrides) -> CanSettings:
@@ -46,7 +48,8 @@ class CanSettings:
                    closed_loop=section.get("closed_loop", False), max_missing=section.get("max_missing", 3),
                    answer_timeout=section.get("answer_timeout", 0.1), drive_model=section.get("drive_model", {}),
                    drive_models=section.get("drive_models", {}), seed=section.get("seed", 0),
-                   drop_rate=section.get("drop_rate", 0.0), fault=section.get("fault"))
+                   drop_rate=section.get("drop_rate", 0.0), fault=section.get("fault"),
+                   buses=tuple(BusGroup(b["channel"], tuple(b["joints"])) for b in section.get("buses", ())))
         return base.overridden(**overrides).check_profile()
 
     def check_profile(self) -> CanSettings:

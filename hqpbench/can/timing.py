@@ -88,7 +88,10 @@ def bus_budget(frames: Frames, rate: float, bus=None, check: bool = True, per_jo
 
 
 def budget_text(load: dict) -> str:
-    """One line for a person: frames, bits, cycle time and load against the bound."""
+    """One line for a person: frames, bits, cycle time and load against the bound (a line per
+    bus when there are several)."""
+    if "per_bus" in load:
+        return "\n".join(f"{b['channel']}: " + budget_text(b) for b in load["per_bus"])
     return (f"bus budget: {load['frames_per_cycle']} frames a cycle, {load['bits_nominal']} bits at "
             f"{load['nominal_bitrate'] / 1e6:g} Mbit/s + {load['bits_data']} at {load['data_bitrate'] / 1e6:g} Mbit/s "
             f"(worst-case stuffing) = {load['cycle_us']:.0f} us; load {100 * load['load']:.0f} % at "

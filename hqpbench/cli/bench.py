@@ -201,13 +201,16 @@ def bench_run(experiment: str, steps: int, backends: tuple[str, ...], output: st
               help="Joint states per answer, taken in turn (0: all 28).")
 @click.option("--profile", type=ProfileChoice(), default="dbc", show_default=True,
               help=PROFILE_HELP + " A CANopen profile's emulator runs in a second process.")
+@click.option("--buses", type=click.IntRange(1, 28), default=1, show_default=True,
+              help="Split the joints over this many buses (each its own frames, SYNC and emulator).")
 @OUTPUT
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
-def bench_can(run_dir, rate, duration, reply_every, reply_joints, profile, output, as_json):
+def bench_can(run_dir, rate, duration, reply_every, reply_joints, profile, buses, output, as_json):
     """Stream a run's joints on the virtual bus at RATE to the emulator: losses, jitter, latency."""
     from ..bench import can_bench
 
     refuse_unread(profile, "reply_every", "reply_joints")
-    result = can_bench.run_benchmark(run_dir, rate, duration, reply_every or None, reply_joints or None, profile)
+    result = can_bench.run_benchmark(run_dir, rate, duration, reply_every or None, reply_joints or None, profile,
+                                     buses)
     _write(output, "can", result)
     click.echo(json.dumps(result, indent=2, default=float) if as_json else can_bench.format_any(result))

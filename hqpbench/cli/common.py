@@ -9,12 +9,15 @@ import click
 from ..exceptions import CanConfigError
 
 
-def print_stats(title: str, summary: dict) -> None:
+def print_stats(title: str, summary: dict, per_bus: dict | None = None) -> None:
+    """A statistics table; with several buses, the totals then each bus's own table."""
     click.echo(title)
     for key, value in summary.items():
         if isinstance(value, dict):
             value = ", ".join(f"{k} {v:.3f}" for k, v in value.items())
         click.echo(f"  {key:<20} {value}")
+    for channel, own in (per_bus or {}).items():
+        print_stats(f"{title}, bus {channel}", own)
 
 
 def overrides(values: tuple[str, ...]):

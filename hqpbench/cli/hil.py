@@ -48,16 +48,21 @@ def can_options(func):
                      help="Your DBC instead of the default protocol (mapping in the can: section)."),
         click.option("--log", "log_file", type=click.Path(dir_okay=False), default=None,
                      help="Record every frame this side sends: .log (candump), .asc or .blf."),
+        click.option("--bus", "buses", multiple=True, metavar="CHANNEL=PATTERNS",
+                     help="Several buses (repeat it; can.buses): the joints matching PATTERNS (fnmatch, comma "
+                          "separated) on CHANNEL, e.g. --bus vcan0='RLEG_*,LLEG_*' --bus vcan1='*'."),
     ]
     for option in reversed(options):
         func = option(func)
     return func
 
 
-def can_cli(profile, eds, interface, channel, bitrate, fd, dbc, log_file) -> dict:
+def can_cli(profile, eds, interface, channel, bitrate, fd, dbc, log_file, buses=()) -> dict:
     """The CAN options as CanSettings overrides (None: not given)."""
+    from ..can.buses import BusGroup
+
     return {"profile": profile, "eds": eds, "interface": interface, "channel": channel, "bitrate": bitrate, "fd": fd,
-            "dbc": dbc, "log": log_file}
+            "dbc": dbc, "log": log_file, "buses": tuple(BusGroup.parse(b) for b in buses) or None}
 
 
 def refuse_unread(profile: str | None, *names: str) -> None:
@@ -83,7 +88,7 @@ def _err(text: str) -> None:
               "(in this process; for the virtual bus).")
 @click.option("--reply-every", type=int, default=1, show_default=True,
               help="With --with-joint-sim: joint states every N steps.")
-def stream(run_dir, profile, eds, interface, channel, bitrate, fd, dbc, log_file, speed, fast, with_joint_sim,
+def stream(run_dir, profile, eds, interface, channel, bitrate, fd, dbc, log_file, buses, speed, fast, with_joint_sim,
            reply_every):
     """Replay the joint commands of a stored run on CAN at the recorded control rate."""
     from ..hil import stream_run
@@ -92,11 +97,11 @@ def stream(run_dir, profile, eds, interface, channel, bitrate, fd, dbc, log_file
         refuse_given("a stream without --with-joint-sim (nothing answers)", "reply_every")
     if fast:
         refuse_given("--fast (no pacing)", "speed")
-    result = stream_run(run_dir, can_cli(profile, eds, interface, channel, bitrate, fd, dbc, log_file),
+    result = stream_run(run_dir, can_cli(profile, eds, interface, channel, bitrate, fd, dbc, log_file, buses),
                         None if fast else speed, with_joint_sim, reply_every, report=_err)
-    print_stats(result.title, result.sent)
+    print_stats(result.title, result.sent, result.sent_per_bus)
     if result.emulated is not None:
-        print_stats(result.emulator_title, result.emulated)
+        print_stats(result.emulator_title, result.emulated, result.emulated_per_bus)
 
 
 @cli.command()
@@ -128,7 +133,7 @@ def dbc(robot: str, output: str | None, fd: bool) -> None:
               help="cia402: the control period the drives expect [s] (the run's dt with --run).")
 @click.option("--fault", default=None, metavar="NODE:SYNC[:heartbeat]",
               help="cia402: node NODE faults (or falls silent) at its SYNC-th cycle, to test the error path.")
-def joint_sim(run_dir, robot, profile, eds, interface, channel, bitrate, fd, dbc, log_file, duration, cycles,
+def joint_sim(run_dir, robot, profile, eds, interface, channel, bitrate, fd, dbc, log_file, buses, duration, cycles,
               idle_timeout, reply_every, dt, fault):
     """Emulate the joints: receive commands, apply them on SYNC, answer with joint states."""
     from ..hil import robot_joints, run_joints, serve_joints
@@ -138,11 +143,11 @@ def joint_sim(run_dir, robot, profile, eds, interface, channel, bitrate, fd, dbc
         joints, dt = run_joints(run_dir, report=_err)
     else:
         joints = robot_joints(robot)[0]
-    cli_settings = {**can_cli(profile, eds, interface, channel, bitrate, fd, dbc, log_file),
+    cli_settings = {**can_cli(profile, eds, interface, channel, bitrate, fd, dbc, log_file, buses),
                     "reply_every": reply_every}
-    title, stats = serve_joints(joints, dt, cli_settings, fault=_fault(fault), duration=duration, cycles=cycles,
-                                idle_timeout=idle_timeout, report=_err)
-    print_stats(title, stats)
+    title, stats, buses_stats = serve_joints(joints, dt, cli_settings, fault=_fault(fault), duration=duration,
+                                             cycles=cycles, idle_timeout=idle_timeout, report=_err)
+    print_stats(title, stats, buses_stats)
 
 
 def _fault(text: str | None):

@@ -31,19 +31,19 @@ from .hil import can_cli, can_options
 @can_options
 def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: str | None, quiet: bool,
         stream_can: bool, record_stacks: bool, closed_loop, with_joint_sim: bool, profile, eds, interface, channel,
-        bitrate, fd, dbc, log_file) -> None:
+        bitrate, fd, dbc, log_file, buses) -> None:
     """Run EXPERIMENT (a YAML file, or a shipped experiment by name) and write a new run folder."""
     from ..experiment import load_experiment, run_experiment
     from ..experiment.interrupts import exit_guard
     from ..experiment.shipped import experiment_path
-    from ..hil import hil_facts, open_live_stream
+    from ..hil import hil_facts, open_live_stream, per_bus
 
     if not stream_can:
         refuse_given("a run without --can (nothing is streamed)", "profile", "eds", "interface", "channel", "bitrate",
-                     "fd", "dbc", "log_file", "closed_loop", "with_joint_sim")
+                     "fd", "dbc", "log_file", "buses", "closed_loop", "with_joint_sim")
     config = load_experiment(experiment_path(experiment), overrides(sets))
     live = open_live_stream(config, with_emulator=with_joint_sim, closed_loop=closed_loop,
-                            **can_cli(profile, eds, interface, channel, bitrate, fd, dbc, log_file)) \
+                            **can_cli(profile, eds, interface, channel, bitrate, fd, dbc, log_file, buses)) \
         if stream_can else None
     closed = live is not None and live.closed_loop
     try:
@@ -70,13 +70,13 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
     finally:
         if live is not None:
             live.close()
-            print_stats("CAN stream", live.stats.summary())
+            print_stats("CAN stream", live.stats.summary(), per_bus(live.stats))
             if closed:
                 missing = {n: int(m) for n, m in zip(live.names, live.missing) if m}
                 click.echo("  answers missing per joint: " + (", ".join(f"{n} {m}" for n, m in missing.items())
                                                              or "none"))
             if live.emulator is not None:
-                print_stats("joint emulator", live.emulator.stats.summary())
+                print_stats("joint emulator", live.emulator.stats.summary(), per_bus(live.emulator.stats))
     click.echo(f"run folder: {result.path}")
     click.echo(f"status: {result.status} after {result.steps} of {config.steps} steps")
     gaze = result.summary.get("gaze_deg", {})

@@ -186,7 +186,8 @@ def _obstacle(node: Node) -> dict:
 
 CAN_KEYS = ("profile", "interface", "channel", "bitrate", "data_bitrate", "fd", "dbc", "eds", "mapping", "drives",
             "log", "speed", "reply_every", "allow_coarse", "closed_loop", "max_missing", "answer_timeout",
-            "drive_model", "drive_models", "seed", "drop_rate", "fault")
+            "drive_model", "drive_models", "seed", "drop_rate", "fault", "buses")
+BUS_KEYS = ("channel", "joints")
 DRIVE_KEYS = ("node", "counts_per_rad", "direction", "offset")
 MAPPING_KEYS = ("command", "state", "position", "velocity", "counter")
 
@@ -242,6 +243,18 @@ def can_section(node: Node) -> dict:
         out["fault"] = (int(fault["node"].number(1, 127, integer=True)),
                         int(fault["cycle"].number(1, 10**9, integer=True)),
                         fault["kind"].string(("fault", "heartbeat")) if fault.has("kind") else "fault")
+    if node.has("buses"):  # several buses: each a channel and the joints it carries (fnmatch patterns)
+        out["buses"] = []
+        for bus in node["buses"].items():
+            bus.mapping(BUS_KEYS, required=BUS_KEYS)
+            joints = bus["joints"].items()
+            if not joints:
+                raise bus.error("a bus carries at least one joint (a name or an fnmatch pattern)",
+                                bus.child_key("joints"))
+            out["buses"].append({"channel": bus["channel"].string(max_length=64),
+                                 "joints": [j.string(max_length=200) for j in joints]})
+        if not out["buses"]:
+            raise node.error("give at least one bus, or drop can.buses", node.child_key("buses"))
     if node.has("drive_model"):
         out["drive_model"] = _drive_model(node["drive_model"])
     if node.has("drive_models"):  # fnmatch pattern -> the keys of drive_model, over it
