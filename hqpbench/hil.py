@@ -66,18 +66,6 @@ def open_live_stream(config, with_emulator: bool = False, **cli) -> LiveStream:
                            with_emulator=with_emulator)
 
 
-def hil_facts(live: LiveStream) -> dict | None:
-    """What a closed-loop run's manifest says of its loop (``hil``), None in open loop."""
-    if not live.closed_loop:
-        return None
-    s = live.settings
-    return {"closed_loop": True, "profile": s.profile, "max_missing": s.max_missing,
-            "answer_timeout": s.answer_timeout, "drive_model": dict(s.drive_model),
-            "drive_models": dict(s.drive_models),
-            "free_flyer": "integrated by the controller: no drive measures it",
-            "buses": [{"channel": b.channel, "joints": list(b.joints)} for b in s.buses]}
-
-
 def run_can_section(run_dir: str) -> dict:
     """The can: section of the run's own experiment (its config.yaml), validated again."""
     from .experiment.config import can_section
@@ -125,7 +113,9 @@ def serve_joints(joints: Joints, dt: float, cli: dict, fault: tuple | None = Non
         report(VIRTUAL_NOTE)
     emulator = profile.emulator(log=True, fault=fault)
     try:
-        report(f"{profile.emulator_name} for {len(joints.names)} joints on {settings.bus.describe()}")
+        where = settings.bus.describe() if not settings.buses else \
+            f"interface {settings.bus.interface!r}, buses {', '.join(b.channel for b in settings.buses)}"
+        report(f"{profile.emulator_name} for {len(joints.names)} joints on {where}")
         serve(emulator, duration, cycles, idle_timeout)
     finally:
         emulator.close()

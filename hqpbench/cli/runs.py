@@ -34,9 +34,10 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
         bitrate, fd, dbc, log_file, buses) -> None:
     """Run EXPERIMENT (a YAML file, or a shipped experiment by name) and write a new run folder."""
     from ..experiment import load_experiment, run_experiment
+    from ..experiment.emulated import hil_facts
     from ..experiment.interrupts import exit_guard
     from ..experiment.shipped import experiment_path
-    from ..hil import hil_facts, open_live_stream, per_bus
+    from ..hil import open_live_stream, per_bus
 
     if not stream_can:
         refuse_given("a run without --can (nothing is streamed)", "profile", "eds", "interface", "channel", "bitrate",

@@ -117,12 +117,16 @@ def _streams(exp: Experiment, scene: SceneRecorder, record_stacks: bool, closed_
     return specs
 
 
-def series_columns(config: ExperimentConfig) -> dict[str, list[str]]:
-    """The columns of each series a run of ``config`` will write (builds the robot, runs nothing)."""
+def series_columns(config: ExperimentConfig, closed_loop: bool = False) -> dict[str, list[str]]:
+    """The columns of each series a run of ``config`` will write (builds the robot, runs nothing);
+    ``closed_loop`` adds those of the commanded and measured joints, and their tracking error."""
     exp = build_experiment(config)
     try:
-        specs = _streams(exp, build_scene(exp), False)
-        return {name: list(spec.columns) for name, spec in specs.items()}
+        specs = _streams(exp, build_scene(exp), False, closed_loop)
+        out = {name: list(spec.columns) for name, spec in specs.items()}
+        if closed_loop:
+            out["tracking"] = out["measured"]
+        return out
     finally:
         exp.close()
 

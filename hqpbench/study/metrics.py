@@ -18,7 +18,9 @@ asks for the run's end, which an objective of "how long it held" wants);
 other reducers act on the row's Euclidean norm.
 
 The series are those of the run folder: q, qdot, tasks (residuals), margins (inequality
-tasks), levels (value:, saturated:, worst_margin:, fallback: columns per level), timing [s].
+tasks), levels (value:, saturated:, worst_margin:, fallback: columns per level), timing [s];
+of a closed-loop run (``loop: closed``) also commanded and measured (the actuated joints) and
+tracking, their difference |measured - commanded| per joint.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ import numpy as np
 
 from ..yamlio import Node, show
 
-SERIES = ("q", "qdot", "tasks", "margins", "levels", "timing")
+SERIES = ("q", "qdot", "tasks", "margins", "levels", "timing", "commanded", "measured", "tracking")
 REDUCERS = ("initial", "final", "min", "max", "mean", "integral", "total_variation", "time_to", "time_below",
             "time_above")
 THRESHOLD_REDUCERS = ("time_to", "time_below", "time_above")
@@ -107,13 +109,19 @@ def evaluate(run, items: tuple[Metric, ...]) -> dict[str, float]:
 def _value(run, m: Metric) -> float:
     if m.run is not None:
         return _fact(run, m.run)
-    series = run.series(m.series)
-    t = series.data[:, 0] * (1.0 if m.series != "timing" else run.dt)
-    end = float(t[-1]) if len(t) else math.nan
-    if m.column == "all":
-        x = series.data[:, 1:]
+    if m.series == "tracking":
+        from ..run_folder.derived import tracking
+
+        found = tracking(run)
+        if found is None:  # an open-loop run has no tracking error
+            return math.nan
+        t = found.t
+        x = found.error if m.column == "all" else found.error[:, [found.names.index(m.column)]]
     else:
-        x = series[m.column][:, None]
+        series = run.series(m.series)
+        t = series.data[:, 0] * (1.0 if m.series != "timing" else run.dt)
+        x = series.data[:, 1:] if m.column == "all" else series[m.column][:, None]
+    end = float(t[-1]) if len(t) else math.nan
     v_all = x[:, 0] if x.shape[1] == 1 else np.linalg.norm(x, axis=1)
     if m.reduce in THRESHOLD_REDUCERS:  # a NaN row (e.g. no margin defined there) is not a hit
         with np.errstate(invalid="ignore"):

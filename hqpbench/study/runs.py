@@ -16,7 +16,8 @@ def task_for(spec, index: int, values: dict, digest: str, folder, pack: bool, la
              bundle: tuple | None = None) -> VariantJob:
     vid = f"{label}{index:04d}-{digest[:8]}"
     return VariantJob(index, vid, spec.experiment, (*spec.fixed, *values.items()), str(folder.path / "runs"), pack,
-                       ("hqpbench", spec.kind, str(spec.path), vid), spec.metrics, spec.store, bundle=bundle)
+                       ("hqpbench", spec.kind, str(spec.path), vid), spec.metrics, spec.store, bundle=bundle,
+                       loop=spec.loop)
 
 
 def share_files(spec, engine) -> tuple | None:

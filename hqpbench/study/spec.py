@@ -21,7 +21,9 @@ from . import space
 from .metrics import Metric, metrics
 from .pruning import PrunerSpec, check_objective, pruner_spec
 
-COMMON_KEYS = ("name", "description", "experiment", "set", "parameters", "metrics", "output", "engine", "store")
+COMMON_KEYS = ("name", "description", "experiment", "set", "parameters", "metrics", "output", "engine", "store",
+               "loop")
+LOOPS = ("open", "closed")  # closed: each variant through its can: profile's emulated joints
 #: what a study keeps of each variant: full (streams and CSV copies), series (the streams: every
 #: reader works, `hqpbench export` writes the CSVs), metrics (the results row and summary only)
 STORES = ("full", "series", "metrics")
@@ -79,6 +81,7 @@ class StudySpec:
     engine: Engine
     seed: int = 0
     store: str = "series"
+    loop: str = "open"  # closed: every variant runs closed through emulated joints (experiment.emulated)
 
 
 @dataclass(frozen=True)
@@ -178,7 +181,8 @@ def _common(path: Path, kind: str, keys: tuple[str, ...], need_num: bool, edit=N
                   parameters=params, metrics=found, output_dir=output,
                   engine=_engine(root.get("engine"), path.parent),
                   seed=int(root.get("seed", 0).number(0, 2**32 - 1, integer=True)),
-                  store=root.get("store", "series").string(STORES))
+                  store=root.get("store", "series").string(STORES),
+                  loop=root.get("loop", "open").string(LOOPS))
     _check_experiment(root, common)
     return root, common
 
@@ -202,7 +206,7 @@ def _check_experiment(root: Node, common: dict) -> None:
                 load_experiment(base, [*fixed, (p.key, value)])
             except InputFileError as exc:
                 raise root.error(f"value {show(value)}: {exc}", f"parameters.{p.key}") from None
-    check_columns(common["metrics"], series_columns(config), root["metrics"])
+    check_columns(common["metrics"], series_columns(config, common["loop"] == "closed"), root["metrics"])
 
 
 def load_sweep(path: str | Path, overrides=(), samples: int | None = None, store: str | None = None) -> SweepSpec:

@@ -36,6 +36,7 @@ class VariantJob:
     store: str = "series"  # full, series or metrics (the run folder reduced once its metrics are read)
     prune: object = None  # study.pruning.PruneTask: a tuning's trial that may stop early
     bundle: tuple | None = None  # (digest, client root, rewrites): the files travel in a pack (study.bundle)
+    loop: str = "open"  # closed: through the experiment's can: profile, its joints emulated here
 
 
 _local = threading.local()
@@ -76,9 +77,12 @@ def run_variant(task: VariantJob, bundle_data: bytes | None = None) -> dict:
                 from .pruning import Pruning
 
                 pruning = Pruning(task.prune, config.dt)
+            run = run_experiment
+            if task.loop == "closed":
+                from ..experiment.emulated import run_closed as run
             try:
-                result = run_experiment(config, parent, command=list(task.command), cache=worker_cache(),
-                                        store="full" if task.store == "full" else "series", on_step=pruning)
+                result = run(config, parent, command=list(task.command), cache=worker_cache(),
+                             store="full" if task.store == "full" else "series", on_step=pruning)
             finally:
                 if pruning is not None:  # also for a failed or interrupted run: what it reported stands
                     out.update(intermediate=pruning.reported, pruner_attrs=pruning.attrs())
