@@ -163,3 +163,19 @@ def test_the_can_table_is_the_benchmark_files():
     assert _block("can.md", "can-bench") == docs_table(docs)
     for doc, name in zip(docs, DOCS_FILES):
         assert f"-o docs/data/{name}" in doc["command"] and doc["machine"]["date"]
+
+
+def test_the_lag_sweep_grids_are_the_sweep_file():
+    """docs/can.md's grids are what docs/data/sweep_hil_lag.json (a run of the shipped lag sweep)
+    holds: every variant of the grid, completed."""
+    import json
+
+    from hqpbench.study import load_sweep, tables
+
+    doc = json.loads((ROOT / "docs" / "data" / "sweep_hil_lag.json").read_text())
+    assert _block("can.md", "sweep-hil-lag") == tables.grid_report(doc, *tables.HIL_LAG_GRID)
+    spec = load_sweep(ROOT / "experiments" / "hil" / "sweep_hil_lag.yaml")
+    assert sorted(tuple(sorted(r["params"].items())) for r in doc["rows"]) == \
+        sorted(tuple(sorted(v.items())) for v in spec.variants)
+    assert all(r["status"] == "completed" for r in doc["rows"])
+    assert doc["sweep"]["command"] == ["hqpbench", "sweep", "experiments/hil/sweep_hil_lag.yaml"]
