@@ -37,15 +37,15 @@ def _short_run(tmp_path) -> Path:
 
 
 @contextlib.contextmanager
-def _candump(tmp_path):
-    """``candump -L vcan0`` while the block runs; yields its log's path (None without can-utils),
-    complete once the block has ended."""
+def _candump(tmp_path, *interfaces):
+    """``candump -L vcan0`` (or the ``interfaces`` given) while the block runs; yields its log's
+    path (None without can-utils), complete once the block has ended."""
     if not shutil.which("candump"):
         yield None
         return
     path = tmp_path / "candump.log"
     with open(path, "w") as log:  # -L writes the candump .log format
-        candump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=log)
+        candump = subprocess.Popen(["candump", "-L", *(interfaces or ("vcan0",))], stdout=log)
         try:
             yield path
         finally:
@@ -58,7 +58,8 @@ def test_stream_over_vcan0_to_a_second_process(tmp_path):
     run = _short_run(tmp_path)
     with _candump(tmp_path) as dump:
         receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", "--channel",
-                                         "vcan0", "--cycles", str(STEPS), "--duration", "240", "--reply-every", "0"),
+                                         "vcan0", "--cycles", str(STEPS), "--duration", "240", "--idle-timeout", "20",
+                                         "--reply-every", "0"),
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
         ready = receiver.stderr.readline()  # printed once its bus is open
         assert "joint emulator for 28 joints" in ready, ready + receiver.stderr.read()
@@ -70,7 +71,7 @@ def test_stream_over_vcan0_to_a_second_process(tmp_path):
         out, err = receiver.communicate(timeout=300)
     assert receiver.returncode == 0, err
     stats = {line.split()[0]: line.split()[-1] for line in out.splitlines() if line.startswith("  ")}
-    assert stats["cycles"] == str(STEPS) and stats["frames"] == str(STEPS * 29)
+    assert stats["cycles"] == str(STEPS) and stats["frames"] == str(STEPS * 29), out + err + sender.stderr
     assert stats["missing_steps"] == stats["repeated_steps"] == stats["incomplete_cycles"] == "0"
 
     traj = JointTrajectory.from_run(run)
@@ -105,7 +106,7 @@ def test_fd_profile_over_vcan0_to_a_second_process(tmp_path):
     with _candump(tmp_path) as dump:
         receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", "--channel",
                                          "vcan0", "--fd", "--cycles", str(STEPS), "--duration", "240",
-                                         "--reply-every", "0"),
+                                         "--idle-timeout", "20", "--reply-every", "0"),
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
         ready = receiver.stderr.readline()
         assert "joint emulator for 28 joints" in ready, ready + receiver.stderr.read()
@@ -118,7 +119,7 @@ def test_fd_profile_over_vcan0_to_a_second_process(tmp_path):
         out, err = receiver.communicate(timeout=300)
     assert receiver.returncode == 0, err
     stats = {line.split()[0]: line.split()[-1] for line in out.splitlines() if line.startswith("  ")}
-    assert stats["cycles"] == str(STEPS) and stats["frames"] == str(STEPS * 4)
+    assert stats["cycles"] == str(STEPS) and stats["frames"] == str(STEPS * 4), out + err + sender.stderr
     assert stats["missing_steps"] == stats["repeated_steps"] == stats["incomplete_cycles"] == "0"
     traj = JointTrajectory.from_run(run)
     for log in [tmp_path / "sent.log"] + ([dump] if dump is not None else []):
@@ -141,7 +142,7 @@ def test_cia402_over_vcan0_to_drives_in_a_second_process(tmp_path):
     with _candump(tmp_path) as dump:
         drives = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--profile", "cia402", "--eds", str(eds),
                                        "--interface", "socketcan", "--channel", "vcan0", "--cycles", str(STEPS),
-                                       "--duration", "1200"),
+                                       "--duration", "1200", "--idle-timeout", "30"),
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
         ready = drives.stderr.readline()
         assert "CiA 402 drive emulator for 28 joints" in ready, ready + drives.stderr.read()
@@ -153,6 +154,90 @@ def test_cia402_over_vcan0_to_drives_in_a_second_process(tmp_path):
         out, err = drives.communicate(timeout=1200)  # the VM's emulated CPU makes 28 nodes' SDO start-up slow
     assert drives.returncode == 0, err
     stats = {line.split()[0]: line.split()[-1] for line in out.splitlines() if line.startswith("  ")}
-    assert stats["cycles"] == str(STEPS) and stats["rpdos"] == str(STEPS * 28) and stats["missing_rpdos"] == "0"
+    assert stats["cycles"] == str(STEPS) and stats["rpdos"] == str(STEPS * 28) and stats["missing_rpdos"] == "0", \
+        out + err + master.stderr
     if dump is not None:
         assert_rpdo_stream(list(can.LogReader(str(dump))), JointTrajectory.from_run(run).positions, STEPS)
+
+
+HAVE_VCAN1 = Path("/sys/class/net/vcan1").exists()
+
+
+@pytest.mark.skipif(not HAVE_VCAN1 and not os.environ.get("HQPBENCH_REQUIRE_VCAN"),
+                    reason="no vcan1 interface (CI's VM makes vcan0 and vcan1; there it must not skip)")
+def test_two_buses_over_vcan0_and_vcan1_to_a_second_process(tmp_path):
+    """The legs on vcan0, the rest on vcan1, the emulator in a second process on both; candump
+    records both and cantools decodes every frame with the robot's DBC."""
+    import cantools
+
+    from hqpbench.can.protocol import SYNC_ID, shipped_dbc
+
+    run = _short_run(tmp_path)
+    buses = ["--bus", "vcan0=RLEG_*,LLEG_*", "--bus", "vcan1=*"]
+    with _candump(tmp_path, "vcan0", "vcan1") as dump:
+        receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", *buses,
+                                         "--cycles", str(STEPS), "--duration", "240", "--idle-timeout", "20",
+                                         "--reply-every", "0"),
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        ready = receiver.stderr.readline()
+        assert "joint emulator for 28 joints" in ready, ready + receiver.stderr.read()
+        time.sleep(0.5)
+        sender = subprocess.run(_cli("stream", str(run), "--interface", "socketcan", *buses, "--speed", "0.2",
+                                     "--log", str(tmp_path / "sent.log")),
+                                capture_output=True, text=True, cwd=ROOT, timeout=300)
+        assert sender.returncode == 0, sender.stderr
+        out, err = receiver.communicate(timeout=300)
+    assert receiver.returncode == 0, err
+    traj = JointTrajectory.from_run(run)
+    legs = [j for j in traj.joints if j.startswith(("RLEG_", "LLEG_"))]
+    rest = [j for j in traj.joints if j not in legs]
+    db = cantools.database.load_file(str(shipped_dbc("hrp2_standin")), strict=True)
+    records = {"vcan0": [], "vcan1": []}
+    if dump is not None:  # candump -L names each frame's interface
+        for line in dump.read_text().splitlines():
+            _, channel, frame = line.split()
+            frame_id, data = frame.split("#")
+            records[channel].append((int(frame_id, 16), bytes.fromhex(data)))
+    for channel, names in (("vcan0", legs), ("vcan1", rest)):
+        sent = [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(str(tmp_path / f"sent.{channel}.log"))]
+        for frames in [sent] + ([records[channel]] if dump is not None else []):
+            assert len(frames) == STEPS * (len(names) + 1), (channel, len(frames))
+            for k in range(STEPS):
+                cycle = frames[k * (len(names) + 1):(k + 1) * (len(names) + 1)]
+                assert cycle[-1][0] == SYNC_ID and db.decode_message(SYNC_ID, cycle[-1][1])["step"] == k
+                for (frame_id, data), name in zip(cycle[:-1], names):
+                    assert db.get_message_by_frame_id(frame_id).name == f"JOINT_CMD_{name}"
+                    position = db.decode_message(frame_id, data)["position"]
+                    assert abs(position - traj.positions[k, traj.joints.index(name)]) <= 0.5e-6 + 1e-12
+    assert "joint emulator, bus vcan0" in out and "joint emulator, bus vcan1" in out, out
+
+
+def test_a_receiver_that_stalls_loses_no_frame_on_vcan0():
+    """4000 frames sent while the receiving bus reads nothing: a plain SocketCAN socket keeps
+    about 200 of them (the kernel's default receive buffer), a bus open_bus opened keeps all."""
+    import socket
+
+    from hqpbench.can.bus import BusConfig, open_bus
+
+    n = 4000
+    plain = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+    plain.bind(("vcan0",))
+    plain.setblocking(False)
+    receiver = open_bus(BusConfig("socketcan", "vcan0"))
+    sender = can.Bus(interface="socketcan", channel="vcan0")
+    try:
+        for i in range(n):
+            sender.send(can.Message(arbitration_id=0x100 + i % 28, data=i.to_bytes(4, "little"), is_extended_id=False))
+        got = []
+        while (msg := receiver.recv(timeout=0.5)) is not None:
+            got.append(int.from_bytes(msg.data, "little"))
+        kept_plain = 0
+        with contextlib.suppress(BlockingIOError):
+            while plain.recv(16):
+                kept_plain += 1
+    finally:
+        sender.shutdown()
+        receiver.shutdown()
+        plain.close()
+    assert got == list(range(n))
+    assert kept_plain < n  # the default queue would have dropped frames: the test can fail

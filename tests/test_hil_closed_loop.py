@@ -85,6 +85,14 @@ def test_a_lagging_drive_answers_the_first_order_response_of_its_commands(tmp_pa
     assert any(p.suffix == ".png" for p in drawn)
     table = np.genfromtxt(next(p for p in drawn if p.suffix == ".csv"), delimiter=",", names=True)
     np.testing.assert_allclose(table["largest"], np.abs(y - u).max(axis=1))
+    # and the video writes the error of the step that reached each state under its picture
+    from hqpbench.view.video import caption, main_residuals, tracking_by_state
+
+    by_state = tracking_by_state(run)
+    for k in (1, STEPS // 2, STEPS):
+        line = caption(run, k, main_residuals(run), by_state)[-1]
+        assert line == f"tracking error: {np.abs(y[k - 1] - u[k - 1]).max():.3g} rad"
+    assert not any("tracking" in line for line in caption(run, 0, [], by_state))  # q_0: nothing measured yet
 
 
 def test_the_drive_model_step_response_is_the_closed_form():
@@ -121,7 +129,8 @@ def test_a_joint_that_stops_answering_stops_the_run_naming_it(tmp_path, monkeypa
     from hqpbench.can import joint_sim
     from hqpbench.experiment import load_experiment, run_experiment
     from hqpbench.experiment.shipped import experiment_path
-    from hqpbench.hil import hil_facts, open_live_stream
+    from hqpbench.experiment.emulated import hil_facts
+    from hqpbench.hil import open_live_stream
 
     original = joint_sim.JointSimulator._answered
 
@@ -194,7 +203,25 @@ def test_a_bus_that_loses_answers_degrades_within_max_missing_and_stops_beyond(t
     assert out.returncode == 0 and run.status == "completed", out.stderr
     dropped = int(re.search(r"dropped_answers\s+(\d+)", out.stdout).group(1))
     missing = re.search(r"answers missing per joint: (.*)", out.stdout).group(1)
-    assert dropped > 0 and sum(int(part.split()[-1]) for part in missing.split(", ")) >= dropped
+    counts = re.findall(r"(\w+) (\d+)(?: \((\d+) came late\))?", missing)
+    assert dropped > 0 and sum(int(m) for _, m, _ in counts) >= dropped
     out, run = _run(tmp_path / "strict", *lossy, "--set", "can.max_missing=0")
     assert out.returncode == 3 and run is None, out.stdout  # a failed run: exit 3
     assert re.search(r"closed loop: \w+ has not answered for 1 cycles \(max_missing 0\), at cycle \d+", out.stderr)
+
+
+def test_late_answers_are_told_apart_from_lost_ones(tmp_path):
+    """The emulator answers every SYNC 0.2 s late: each cycle's 0.1 s wait gives up, the answers
+    that come after are counted as late (not lost), and beyond max_missing the run stops saying
+    so. Answers within the wait are no loss at all."""
+    slow = (*CLOSED, "--set", "can.answer_delay=0.2", "--set", "can.max_missing=3")
+    out, run = _run(tmp_path / "late", *slow)
+    assert out.returncode == 3 and run is None, out.stdout
+    stopped = re.search(r"closed loop: (\w+) has not answered for 4 cycles \(max_missing 3\), at cycle (\d+); "
+                        r"(\d+) of its answers came after their cycle's 0.1 s wait \(late, not lost\)", out.stderr)
+    assert stopped, out.stderr
+    assert int(stopped.group(2)) == 3 and 1 <= int(stopped.group(3)) <= 3  # cycles 0-3 waited for, answered late
+    assert re.search(r"answers missing per joint: \w+ 4 \(\d came late\)", out.stdout), out.stdout
+    out, run = _run(tmp_path / "in_time", *CLOSED, "--set", "can.answer_delay=0.02")
+    assert out.returncode == 0 and run.status == "completed", out.stderr
+    assert "answers missing per joint: none" in out.stdout

@@ -37,13 +37,22 @@ def run_benchmark(run_dir: str | None, rate: float, duration: float, reply_every
     (CANopen stacks), in a second process over udp_multicast; ``buses`` > 1 splits the joints
     over that many buses (consecutive joints, as even as can be), each with its own frames,
     SYNC and emulator."""
-    if not get_profile(profile).emulator_in_process:
-        return run_process_benchmark(run_dir, rate, duration, profile, buses)
-    return run_can_benchmark(run_dir, rate, duration, reply_every, reply_joints, profile, buses)
+    def once(threads: bool) -> dict:
+        if not get_profile(profile).emulator_in_process:
+            return run_process_benchmark(run_dir, rate, duration, profile, buses, threads)
+        return run_can_benchmark(run_dir, rate, duration, reply_every, reply_joints, profile, buses, threads)
+
+    result = once(False)
+    if buses > 1:  # the same stream again with a thread per bus, measured in the same run
+        other = once(True)
+        result["threads"] = {k: other[k] for k in ("sent", "received", "headroom", "sustainable",
+                                                   "lost_frames" if result["in_process"] else "lost_rpdos")}
+    return result
 
 
 def run_can_benchmark(run_dir: str | None, rate: float, duration: float, reply_every: int | None,
-                      reply_joints: int | None = 1, profile: str = "dbc", buses: int = 1) -> dict:
+                      reply_joints: int | None = 1, profile: str = "dbc", buses: int = 1,
+                      threads: bool = False) -> dict:
     with tempfile.TemporaryDirectory(prefix="hqpbench-can-") as tmp:
         path, traj = (Path(run_dir), JointTrajectory.from_run(run_dir)) if run_dir else _scenario1_trajectory(tmp)
     name = f"bench-{uuid.uuid4().hex[:8]}"
@@ -53,7 +62,7 @@ def run_can_benchmark(run_dir: str | None, rate: float, duration: float, reply_e
     side = make_profile(Joints.of_trajectory(traj), settings, 1.0 / rate)
     load = side.budget(rate, check=False)  # what a real bus of 1 / 5 Mbit/s would carry
     cycles = int(round(rate * duration))
-    with side.emulator() as sim, side.open() as streamer:
+    with side.emulator() as sim, (side.open(threads=True) if threads else side.open()) as streamer:
         streamer.replay(traj, speed=1.0, cycles=cycles, period=1.0 / rate)
         streamer.wait_for_answers(timeout=5.0)
         for _ in range(100):  # let the emulator drain its queue (5 s at most)
@@ -75,6 +84,36 @@ def run_can_benchmark(run_dir: str | None, rate: float, duration: float, reply_e
 def _buses_text(result: dict) -> str:
     n = result.get("buses", 1)
     return f" split over {n} buses (one thread sends them in turn)" if n > 1 else ""
+
+
+def _limit_line(result: dict) -> list[str]:
+    """When a rate is not kept: what a frame costs this process, against the period."""
+    if result["sustainable"]:
+        return []
+    s = result["sent"]
+    per_cycle = s["frames"] / s["cycles"] if s["cycles"] else 0
+    if not per_cycle:
+        return []
+    cost = s["busy_ms"]["median"] / per_cycle * 1e3
+    line = (f"  what limits it: sending costs {cost:.0f} us a frame in this process (encoding and python-can's "
+            f"send, median), {per_cycle:.0f} frames a cycle need {s['busy_ms']['median']:.2f} ms of a "
+            f"{result['period_ms']:.3f} ms period")
+    if s["busy_ms"]["median"] < result["period_ms"]:
+        line += f"; the median cycle fits, the slow ones do not (p99 {s['busy_ms']['p99']:.2f} ms)"
+    return [line]
+
+
+def _threads_line(result: dict) -> list[str]:
+    """With several buses: the same stream sent from a thread per bus, beside one thread's."""
+    other = result.get("threads")
+    if other is None:
+        return []
+    one, many = result["sent"]["busy_ms"], other["sent"]["busy_ms"]
+    return [f"  a thread per bus instead, the same stream measured after it: sending a cycle median "
+            f"{many['median']:.3f}, p99 {many['p99']:.3f} ms (one thread: {one['median']:.3f}, {one['p99']:.3f}); "
+            f"p99 jitter {other['sent']['jitter_ms']['p99']:.3f} ms; "
+            + ("sustainable" if other["sustainable"] else "not sustainable either" if not result["sustainable"]
+               else "NOT sustainable")]
 
 
 def format_report(result: dict) -> str:
@@ -100,6 +139,8 @@ def format_report(result: dict) -> str:
         lines.append(f"  NOT SUSTAINABLE at {result['rate']:.0f} Hz on this machine: a cycle takes "
                      f"{s['busy_ms']['p99']:.3f} ms at p99 (p99 jitter {j['p99']:.3f} ms); the stream falls "
                      "behind. Lower the rate or the frames per cycle")
+        lines += _limit_line(result)
+    lines += _threads_line(result)
     if lat is not None:
         answered = result["reply_joints"] or result["joints"]
         lines.append(f"  latency SYNC -> {answered} joint state(s) [ms] (every {s['reply_every']} steps): median "
@@ -109,7 +150,7 @@ def format_report(result: dict) -> str:
 
 
 def run_process_benchmark(run_dir: str | None, rate: float, duration: float, profile: str = "cia402",
-                          buses: int = 1) -> dict:
+                          buses: int = 1, threads: bool = False) -> dict:
     """The profile's emulator (28 CiA 402 drives) in a second process (python-can's udp_multicast
     bus joins the two processes without kernel CAN), the master here streaming at ``rate``."""
     import signal
@@ -142,7 +183,7 @@ def run_process_benchmark(run_dir: str | None, rate: float, duration: float, pro
             if "drive emulator" not in ready:
                 raise RuntimeError(f"the drive emulator did not start: {ready}{drives.stderr.read()}")
             stopped = None
-            with side.open() as master:
+            with (side.open(threads=True) if threads else side.open()) as master:
                 try:
                     master.replay(traj, speed=1.0, cycles=cycles, period=period)
                     master.wait_for_answers(timeout=5.0)
@@ -197,6 +238,7 @@ def format_cia402_report(result: dict) -> str:
     if lat is not None:
         lines.append(f"  SYNC -> last drive's TPDO [ms]: median {lat['median']:.3f}, p99 {lat['p99']:.3f}, "
                      f"max {lat['max']:.3f}; cycles answered by every drive {s['answered_cycles']}")
+    lines += _threads_line(result)
     if result["stopped"]:
         lines.append(f"  the master stopped the stream after {s['cycles']} cycles: {result['stopped']}")
     w = result["bus"]
@@ -207,6 +249,7 @@ def format_cia402_report(result: dict) -> str:
     if not result["sustainable"]:
         lines.append(f"  NOT SUSTAINABLE at {result['rate']:.0f} Hz on this machine: a cycle takes {b['p99']:.3f} ms "
                      f"at p99 (p99 jitter {j['p99']:.3f} ms)")
+        lines += _limit_line(result)
     return "\n".join(lines)
 
 

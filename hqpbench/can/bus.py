@@ -95,10 +95,37 @@ def open_bus(config: BusConfig):
         group, port = config.channel.rsplit(":", 1)
         kwargs.update(channel=group, port=int(port))
     try:
-        return can.Bus(**kwargs)
+        bus = can.Bus(**kwargs)
     except (can.CanError, OSError, ImportError, ValueError, NotImplementedError) as exc:
         hint = ""
         if config.interface == "socketcan":
             hint = (f"; is {config.channel} up? (sudo ip link add dev {config.channel} type vcan && "
                     f"sudo ip link set up {config.channel}; this kernel may have no CAN at all)")
         raise CanBusError(f"cannot open CAN {config.describe()}: {exc}{hint}") from None
+    if config.interface == "socketcan":
+        _deepen_receive_queue(bus)
+    return bus
+
+
+RECEIVE_BUFFER = 4 << 20  # [bytes] about 4000 frames of 1 kB of kernel bookkeeping each
+
+
+def _deepen_receive_queue(bus) -> None:
+    """A SocketCAN socket queues about 200 frames by default (net.core.rmem_default 212992
+    bytes, a frame costing about 1 kB of it); past that the kernel drops frames unseen, which a
+    Python emulator starved of CPU on a loaded machine meets within a fraction of a second of
+    a 28-joint stream (tests/test_can_vcan.py). Ask for RECEIVE_BUFFER: beyond rmem_max when
+    privileged (SO_RCVBUFFORCE), else up to it."""
+    import socket
+
+    sock = getattr(bus, "socket", None)
+    if sock is None:
+        return
+    for option in (getattr(socket, "SO_RCVBUFFORCE", None), socket.SO_RCVBUF):
+        if option is None:
+            continue
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, option, RECEIVE_BUFFER)
+            return
+        except OSError:  # not privileged: the plain option, capped at rmem_max
+            continue

@@ -4,9 +4,10 @@
 the first matching bus takes a joint; every joint on exactly one bus). Each bus gets a profile
 of its own for its joints: its own frames, its own SYNC, its own budget (refused above the
 bound like a single bus) and its own statistics. A cycle's frames go out bus after bus from
-one thread, before the next cycle starts; ``bench can --buses N`` measures whether that keeps
-up (docs/can.md). Any profile works: the composite only splits the joint vector and joins
-the answers, so a plugin's profile gets several buses for free.
+one thread, before the next cycle starts, or (``threads``) from a thread per bus started
+together; ``bench can --buses N`` measures both side by side (docs/can.md). Any profile
+works: the composite only splits the joint vector and joins the answers, so a plugin's
+profile gets several buses for free.
 """
 
 from __future__ import annotations
@@ -114,7 +115,9 @@ class MultiBusProfile:
         worst = max(loads, key=lambda load: load["load"])
         return {**worst, "per_bus": loads}
 
-    def open(self, rate: float | None = None) -> MultiLink:
+    def open(self, rate: float | None = None, threads: bool = False) -> MultiLink:
+        """Every bus's link; ``threads``: each bus sends from a thread of its own, all started
+        together each cycle (``bench can --buses`` measures both ways)."""
         if rate is not None:
             self.budget(rate)
         links = []
@@ -125,7 +128,7 @@ class MultiBusProfile:
             for link in links:
                 link.close()
             raise
-        return MultiLink(links, [idx for idx, _ in self.parts], len(self.joints.names), self.channels)
+        return MultiLink(links, [idx for idx, _ in self.parts], len(self.joints.names), self.channels, threads)
 
     def emulator(self, log: bool = False, fault: tuple | None = None) -> MultiEmulator:
         if fault is not None:
@@ -196,17 +199,34 @@ class MultiLink:
     """The links of every bus as one: a step's joint vector split over the buses, the answers
     joined back in the joints' order."""
 
-    def __init__(self, links, indices, joints: int, channels: list[str]):
+    def __init__(self, links, indices, joints: int, channels: list[str], threads: bool = False):
         self.links, self.indices, self.n = list(links), list(indices), joints
         self.stats = MultiStats([link.stats for link in self.links], channels)
+        self._pool = None
+        if threads:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(len(self.links), thread_name_prefix="hqpbench-bus")
 
     def send_step(self, step: int, positions, velocities=None, pacer=None) -> None:
         positions = np.asarray(positions, dtype=float)
         velocities = None if velocities is None else np.asarray(velocities, dtype=float)
+        if self._pool is not None:
+            self._send_together(step, positions, velocities, pacer)
+            return
         for b, (link, idx) in enumerate(zip(self.links, self.indices)):
             # the pacer waits once, before the first bus: the others follow in the same cycle
             link.send_step(step, positions[idx], None if velocities is None else velocities[idx],
                            pacer if b == 0 else None)
+
+    def _send_together(self, step, positions, velocities, pacer) -> None:
+        lateness = pacer.wait(step) if pacer is not None else None
+        if lateness is not None:  # the first bus's record, as when it waits itself
+            self.links[0].stats.jitter.append(lateness)
+        jobs = [self._pool.submit(link.send_step, step, positions[idx], None if velocities is None else velocities[idx])
+                for link, idx in zip(self.links, self.indices)]
+        for job in jobs:
+            job.result()  # a bus's error is raised here, in the loop's thread
 
     def replay(self, trajectory, speed: float | None = 1.0, cycles: int | None = None, period: float | None = None):
         from .streamer import Pacer
@@ -225,12 +245,21 @@ class MultiLink:
             out[idx] = link.measured(step, max(0.0, deadline - time.perf_counter()))
         return out
 
+    @property
+    def late_answers(self) -> np.ndarray:
+        out = np.zeros(self.n, dtype=int)
+        for link, idx in zip(self.links, self.indices):
+            out[idx] = getattr(link, "late_answers", np.zeros(len(idx), dtype=int))
+        return out
+
     def wait_for_answers(self, timeout: float = 2.0) -> None:
         deadline = time.perf_counter() + timeout
         for link in self.links:
             link.wait_for_answers(max(0.0, deadline - time.perf_counter()))
 
     def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
         _close_all(self.links)
 
     def __enter__(self) -> MultiLink:

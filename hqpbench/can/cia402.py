@@ -122,6 +122,8 @@ class Cia402Master(CanopenPeer):
         # a cycle is answered once every drive has sent as many TPDOs as SYNCs up to it: counted so,
         # a TPDO that arrives after the next SYNC is late (its latency says so), not lost
         self._tpdos = {d.node_id: 0 for d in drives}
+        self._given_up = -1  # the newest step measured() has returned: a TPDO answering it or older is late
+        self.late_answers = np.zeros(len(drives), dtype=int)  # per drive, TPDOs after their cycle's wait
         self._unanswered: collections.deque[float] = collections.deque()  # send times of those SYNCs
         self._answered = 0  # cycles every drive has answered
         self._problem: str | None = None
@@ -209,6 +211,8 @@ class Cia402Master(CanopenPeer):
             self._fault(self.drives[index], f"statusword {statusword:#06x} ({state_of(statusword)})")
         now = time.perf_counter()
         with self._lock:
+            if self._tpdos[node_id] <= self._given_up:  # this TPDO answers a cycle the loop left behind
+                self.late_answers[index] += 1
             self._tpdos[node_id] += 1
             while self._unanswered and self._answered < min(self._tpdos.values()):
                 self.stats.latency.append(now - self._unanswered.popleft())
@@ -285,6 +289,7 @@ class Cia402Master(CanopenPeer):
             time.sleep(0.0002)
         with self._lock:
             out = self.position.copy()
+            self._given_up = max(self._given_up, step)
             for node_id, count in self._tpdos.items():
                 if count <= step:
                     out[self._index[node_id]] = np.nan

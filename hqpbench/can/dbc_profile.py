@@ -44,7 +44,7 @@ class DbcProfile(CanProfile):
     name = "dbc"
     summary = "hqpbench's DBC protocol (or your DBC): a command frame per joint, a SYNC, joint-state answers"
     reads = ("dbc", "mapping", "fd", "reply_every", "reply_joints", "allow_coarse", "closed_loop", "drive_model",
-             "drive_models", "drop_rate")
+             "drive_models", "drop_rate", "answer_delay")
 
     def __init__(self, joints: Joints, settings, dt: float):
         if settings.closed_loop:  # the joints answer every cycle with all their states
@@ -91,7 +91,7 @@ class DbcProfile(CanProfile):
         s = self.settings
         return ServingSimulator(JointSimulator(bus, self.protocol, reply_every=s.reply_every or None,
                                                reply_joints=s.reply_joints, models=self.drive_models(), dt=self.dt,
-                                               seed=s.seed, drop_rate=s.drop_rate))
+                                               seed=s.seed, drop_rate=s.drop_rate, answer_delay=s.answer_delay))
 
 
 class FdProfile(DbcProfile):

@@ -36,13 +36,15 @@ class JointSimulator:
     the commanded position itself) and report the measured state."""
 
     def __init__(self, bus, protocol: CommandProtocol, reply_every: int | None = 1, reply_joints: int | None = None,
-                 models: list[DriveModel] | None = None, dt: float = 0.01, seed: int = 0, drop_rate: float = 0.0):
+                 models: list[DriveModel] | None = None, dt: float = 0.01, seed: int = 0, drop_rate: float = 0.0,
+                 answer_delay: float = 0.0):
         """``reply_every``: answer the SYNC of every n-th step (None: never); ``reply_joints``:
         with that many joint states, taken in turn (None: all). 28 state frames per cycle at
         1 kHz would saturate one Python process; one joint per cycle reports each joint every
         28 cycles. ``models``: one drive model per joint (``drive_model``), ``dt`` the period
         [s] it is stepped with, ``seed`` its measurement noise's and its losses': each answer
-        frame is lost with probability ``drop_rate`` (a bus that loses frames)."""
+        frame is lost with probability ``drop_rate`` (a bus that loses frames); ``answer_delay``
+        [s] sends each cycle's answers that long after its SYNC (a slow joint side)."""
         self.bus, self.protocol, self.reply_every = bus, protocol, reply_every
         self.reply_joints = reply_joints
         self._next_joint = 0
@@ -50,6 +52,7 @@ class JointSimulator:
         self.models, self.dt, self.seed = list(models or [DriveModel()] * n), dt, seed
         self._drives: Drives | None = None  # made at the first SYNC, from its commands
         self.drop_rate = drop_rate
+        self.answer_delay = answer_delay
         self._losses = np.random.default_rng(seed + 1)  # its own stream: the noise stays the same
         self.command = np.zeros(n)
         self.command_velocity = np.zeros(n)
@@ -72,14 +75,30 @@ class JointSimulator:
             self._apply(step, counter)
             if self.reply_every and step % self.reply_every == 0:
                 self.stats.answered += 1
+                frames = []
                 for i in self._answered():
                     if self.drop_rate and self._losses.random() < self.drop_rate:
                         self.stats.dropped += 1
                         continue
                     frame_id, payload = self.protocol.encode_state(i, self.position[i], self.velocity[i], counter)
-                    self.bus.send(can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False))
+                    frames.append(can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False))
+                if self.answer_delay:
+                    import threading
+
+                    timer = threading.Timer(self.answer_delay, self._send_all, (frames,))
+                    timer.daemon = True
+                    timer.start()
+                else:
+                    self._send_all(frames)
         elif kind is None:
             self.stats.unknown += 1
+
+    def _send_all(self, frames) -> None:
+        for msg in frames:
+            try:
+                self.bus.send(msg)
+            except Exception:  # noqa: BLE001 - a delayed answer may meet the bus already shut: lost
+                return
 
     def _answered(self) -> list[int]:
         n = len(self.protocol.joints)

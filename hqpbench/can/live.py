@@ -80,13 +80,23 @@ class LiveStream:
         worst = int(np.argmax(self.missing_run))
         if self.missing_run[worst] > self.settings.max_missing:
             name = self.names[worst] if self.names else f"joint {worst}"
+            late = int(self.late[worst])
+            why = f"; {late} of its answers came after their cycle's {self.settings.answer_timeout:g} s wait " \
+                  "(late, not lost)" if late else ""
             raise CanProtocolError(f"closed loop: {name} has not answered for {self.missing_run[worst]} cycles "
-                                   f"(max_missing {self.settings.max_missing}), at cycle {info.step}")
+                                   f"(max_missing {self.settings.max_missing}), at cycle {info.step}{why}")
         measured = np.where(gone, held, measured)
         self.last = measured
         q = np.array(info.q_next, dtype=float)
         q[self.cols] = measured
         return q
+
+    @property
+    def late(self) -> np.ndarray:
+        """Per joint, the answers that came after their cycle's wait (counted among ``missing``
+        when the loop went on without them)."""
+        late = getattr(self.link, "late_answers", None)
+        return np.zeros(len(self.missing), dtype=int) if late is None else np.asarray(late, dtype=int)
 
     def close(self) -> None:
         try:

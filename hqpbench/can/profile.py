@@ -34,7 +34,8 @@ SETTING_NAMES = {"dbc": "--dbc / can.dbc", "mapping": "can.mapping", "fd": "--fd
                  "reply_every": "--reply-every / can.reply_every", "eds": "--eds / can.eds",
                  "drives": "can.drives", "allow_coarse": "can.allow_coarse", "reply_joints": "--reply-joints",
                  "closed_loop": "--closed-loop / can.closed_loop", "drive_model": "can.drive_model",
-                 "drive_models": "can.drive_models", "drop_rate": "can.drop_rate", "fault": "can.fault"}
+                 "drive_models": "can.drive_models", "drop_rate": "can.drop_rate", "answer_delay": "can.answer_delay",
+                 "fault": "can.fault"}
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ class CanSettings:
     drive_models: dict = field(default_factory=dict)  # joint pattern -> drive model keys over it
     seed: int = 0  # the emulator's measurement noise and frame losses
     drop_rate: float = 0.0  # the emulator loses each answer frame with this probability
+    answer_delay: float = 0.0  # [s] the emulator sends each cycle's answers this long after its SYNC
     fault: tuple | None = None  # cia402: (node, cycle, "fault" | "heartbeat") the emulated drives inject
     buses: tuple = ()  # several buses (can.buses): BusGroup(channel, joint patterns) each; () one bus
 
@@ -48,7 +49,8 @@ class CanSettings:
                    closed_loop=section.get("closed_loop", False), max_missing=section.get("max_missing", 3),
                    answer_timeout=section.get("answer_timeout", 0.1), drive_model=section.get("drive_model", {}),
                    drive_models=section.get("drive_models", {}), seed=section.get("seed", 0),
-                   drop_rate=section.get("drop_rate", 0.0), fault=section.get("fault"),
+                   drop_rate=section.get("drop_rate", 0.0), answer_delay=section.get("answer_delay", 0.0),
+                   fault=section.get("fault"),
                    buses=tuple(BusGroup(b["channel"], tuple(b["joints"])) for b in section.get("buses", ())))
         return base.overridden(**overrides).check_profile()
 

@@ -74,6 +74,8 @@ class Streamer:
         self._answered = threading.Condition(self._lock)
         self.keep_states = keep_states
         self._states: dict[int, np.ndarray] = {}  # step -> the positions its answers carried (nan: none yet)
+        self._given_up = -1  # the newest step measured() has returned: an answer to it or older is late
+        self.late_answers = np.zeros(len(protocol.joints), dtype=int)  # per joint, answers after their cycle's wait
         self._notifier = can.Notifier(bus, [self._on_reply], timeout=0.1) if reply_every else None
 
     # -- replies ----------------------------------------------------------------------------
@@ -92,8 +94,11 @@ class Streamer:
             joints.add(joint)
             self.stats.replies[step] = len(joints)
             if self.keep_states:
-                self._states.setdefault(step, np.full(len(self.protocol.joints), np.nan))[joint] = position
-                self._answered.notify_all()
+                if step <= self._given_up:  # the loop went on without it: late, not missing
+                    self.late_answers[joint] += 1
+                else:
+                    self._states.setdefault(step, np.full(len(self.protocol.joints), np.nan))[joint] = position
+                    self._answered.notify_all()
             if len(joints) == self.stats.expected_replies:
                 self.stats.latency.append(now - sent)
                 if self._newest - step >= 256:
@@ -181,7 +186,8 @@ class Streamer:
                     break
                 self._answered.wait(left)
             row = self._states.pop(step, None)
-            for old in [s for s in self._states if s < step]:  # answers to cycles already given up
+            self._given_up = max(self._given_up, step)
+            for old in [s for s in self._states if s < step]:  # cycles never waited for
                 del self._states[old]
         return row if row is not None else np.full(n, np.nan)
 

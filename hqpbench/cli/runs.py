@@ -73,9 +73,11 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
             live.close()
             print_stats("CAN stream", live.stats.summary(), per_bus(live.stats))
             if closed:
+                late = dict(zip(live.names, live.late))
                 missing = {n: int(m) for n, m in zip(live.names, live.missing) if m}
-                click.echo("  answers missing per joint: " + (", ".join(f"{n} {m}" for n, m in missing.items())
-                                                             or "none"))
+                click.echo("  answers missing per joint: " + (", ".join(
+                    f"{n} {m}" + (f" ({late[n]} came late)" if late.get(n) else "") for n, m in missing.items())
+                    or "none"))
             if live.emulator is not None:
                 print_stats("joint emulator", live.emulator.stats.summary(), per_bus(live.emulator.stats))
     click.echo(f"run folder: {result.path}")

@@ -186,7 +186,7 @@ def _obstacle(node: Node) -> dict:
 
 CAN_KEYS = ("profile", "interface", "channel", "bitrate", "data_bitrate", "fd", "dbc", "eds", "mapping", "drives",
             "log", "speed", "reply_every", "allow_coarse", "closed_loop", "max_missing", "answer_timeout",
-            "drive_model", "drive_models", "seed", "drop_rate", "fault", "buses")
+            "drive_model", "drive_models", "seed", "drop_rate", "answer_delay", "fault", "buses")
 BUS_KEYS = ("channel", "joints")
 DRIVE_KEYS = ("node", "counts_per_rad", "direction", "offset")
 MAPPING_KEYS = ("command", "state", "position", "velocity", "counter")
@@ -237,6 +237,8 @@ def can_section(node: Node) -> dict:
         out["seed"] = int(node["seed"].number(0, 2**32 - 1, integer=True))
     if node.has("drop_rate"):  # the emulator loses each answer frame with this probability (seeded)
         out["drop_rate"] = node["drop_rate"].number(0.0, 1.0)
+    if node.has("answer_delay"):  # [s] dbc, fd: the emulator answers each SYNC this late
+        out["answer_delay"] = node["answer_delay"].number(0.0, 10.0)
     if node.has("fault"):  # cia402: node NODE faults (or falls silent) at its CYCLE-th SYNC
         fault = node["fault"]
         fault.mapping(("node", "cycle", "kind"), required=("node", "cycle"))

@@ -2,8 +2,9 @@
 
 Frames are rendered headless by PyBullet's software renderer from the recorded poses (the
 snapshots' ``RenderedScene``: primitive shapes, the robot is never loaded), one per 1/fps of
-run time, with the time and each run's main residuals written under the picture. The MP4 is
-encoded by the ffmpeg binary that the ``imageio-ffmpeg`` wheel carries (nothing downloaded).
+run time, with the time and each run's main residuals (in a closed loop its tracking error
+too) written under the picture. The MP4 is encoded by the ffmpeg binary that the
+``imageio-ffmpeg`` wheel carries (nothing downloaded).
 """
 
 from __future__ import annotations
@@ -58,6 +59,29 @@ def _font(size: int):
         return ImageFont.load_default()
 
 
+def tracking_by_state(run: RunFolder) -> np.ndarray | None:
+    """A closed-loop run's largest |measured - commanded| over the joints at each state (the
+    step that reached it; nan at q_0 and where nothing was measured); None in open loop."""
+    from ..run_folder.derived import tracking
+
+    found = tracking(run)
+    if found is None:
+        return None
+    out = np.full(len(run.q.data), np.nan)
+    largest = found.largest()
+    out[1:1 + len(largest)] = largest
+    return out
+
+
+def caption(run: RunFolder, k: int, residuals: list[str], tracking: np.ndarray | None = None) -> list[str]:
+    """The lines under a run's picture at state k: its main residuals, and in a closed loop the
+    tracking error of the step that reached it."""
+    lines = [f"{name}: {run.tasks[name][k]:.4g}" for name in residuals]
+    if tracking is not None and k < len(tracking) and np.isfinite(tracking[k]):
+        lines.append(f"tracking error: {tracking[k]:.3g} rad")
+    return lines
+
+
 class _Panel:
     """One run: its renderer, its times, the residuals written under it."""
 
@@ -67,12 +91,13 @@ class _Panel:
             self.scene = RenderedScene(run)
         self.t = run.q.data[:, 0]
         self.residuals = main_residuals(run)
+        self.tracking = tracking_by_state(run)
 
     def image(self, time: float) -> tuple[np.ndarray, list[str], np.ndarray]:
         k = state_at(self.t, time)
         self.scene.place(k)
         image = self.scene.image()
-        text = [self.label] + [f"{name}: {self.run.tasks[name][k]:.4g}" for name in self.residuals]
+        text = [self.label] + caption(self.run, k, self.residuals, self.tracking)
         marks = self.scene.project(self.scene.targets) if self.scene.targets else np.zeros((0, 2))
         return image, text, marks
 
