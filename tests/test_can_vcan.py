@@ -226,8 +226,11 @@ def test_a_receiver_that_stalls_loses_no_frame_on_vcan0():
     receiver = open_bus(BusConfig("socketcan", "vcan0"))
     sender = can.Bus(interface="socketcan", channel="vcan0")
     try:
-        for i in range(n):
+        for i in range(n):  # in cycles of 28 frames, as a stream sends them (a burst of 4000 at once
+            # would overflow the kernel's backlog of 1000 frames before any socket queues them)
             sender.send(can.Message(arbitration_id=0x100 + i % 28, data=i.to_bytes(4, "little"), is_extended_id=False))
+            if i % 28 == 27:
+                time.sleep(0.002)
         got = []
         while (msg := receiver.recv(timeout=0.5)) is not None:
             got.append(int.from_bytes(msg.data, "little"))
@@ -239,5 +242,5 @@ def test_a_receiver_that_stalls_loses_no_frame_on_vcan0():
         sender.shutdown()
         receiver.shutdown()
         plain.close()
-    assert got == list(range(n))
-    assert kept_plain < n  # the default queue would have dropped frames: the test can fail
+    assert got == list(range(n)), f"kept {len(got)} of {n} (a plain socket: {kept_plain})"
+    assert kept_plain < n, kept_plain  # the default queue drops frames: the test can fail

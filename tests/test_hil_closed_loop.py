@@ -128,8 +128,8 @@ def test_a_joint_that_stops_answering_stops_the_run_naming_it(tmp_path, monkeypa
     measurement (max_missing 3), the fourth stops the run, failed, naming joint and cycle."""
     from hqpbench.can import joint_sim
     from hqpbench.experiment import load_experiment, run_experiment
-    from hqpbench.experiment.shipped import experiment_path
     from hqpbench.experiment.emulated import hil_facts
+    from hqpbench.experiment.shipped import experiment_path
     from hqpbench.hil import open_live_stream
 
     original = joint_sim.JointSimulator._answered
