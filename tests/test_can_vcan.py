@@ -29,11 +29,13 @@ def _cli(*args):
     return [sys.executable, "-m", "hqpbench.cli", *args]
 
 
-def _short_run(tmp_path) -> Path:
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory) -> Path:
+    """One short run for every test here (computing it costs the VM's emulated CPU a minute)."""
     # direct backend: under the VM's emulated CPU, numpy's sort inside cvxpy's canonicalisation
     # crashed (SIGSEGV in np.unique); the trajectory, not the solver, is under test here
     return run_experiment(load_experiment(ROOT / "experiments" / "scenario1_prioritized.yaml", [("steps", STEPS)]),
-                          out_dir=tmp_path / "runs", backend="direct").path
+                          out_dir=tmp_path_factory.mktemp("runs"), backend="direct").path
 
 
 @contextlib.contextmanager
@@ -54,8 +56,8 @@ def _candump(tmp_path, *interfaces):
             candump.wait(timeout=10)
 
 
-def test_stream_over_vcan0_to_a_second_process(tmp_path):
-    run = _short_run(tmp_path)
+def test_stream_over_vcan0_to_a_second_process(tmp_path, short_run):
+    run = short_run
     with _candump(tmp_path) as dump:
         receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", "--channel",
                                          "vcan0", "--cycles", str(STEPS), "--duration", "240", "--idle-timeout", "20",
@@ -92,7 +94,7 @@ def test_missing_channel_is_a_clear_error_on_a_can_kernel():
     assert "cannot open CAN interface 'socketcan', channel 'vcan9'" in out.stderr
 
 
-def test_fd_profile_over_vcan0_to_a_second_process(tmp_path):
+def test_fd_profile_over_vcan0_to_a_second_process(tmp_path, short_run):
     """The FD profile on real SocketCAN: vcan0 with the CAN FD MTU (72), a second process
     receiving, candump recording; every packed frame decoded here from the documented layout."""
     from test_can_fd import assert_fd_stream
@@ -102,7 +104,7 @@ def test_fd_profile_over_vcan0_to_a_second_process(tmp_path):
         done = subprocess.run(["ip", *args], capture_output=True, text=True)
         if done.returncode != 0:
             pytest.skip(f"cannot give vcan0 the CAN FD MTU: ip {' '.join(args)}: {done.stderr.strip()}")
-    run = _short_run(tmp_path)
+    run = short_run
     with _candump(tmp_path) as dump:
         receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", "--channel",
                                          "vcan0", "--fd", "--cycles", str(STEPS), "--duration", "240",
@@ -126,7 +128,7 @@ def test_fd_profile_over_vcan0_to_a_second_process(tmp_path):
         assert_fd_stream(list(can.LogReader(str(log))), traj.positions, STEPS)
 
 
-def test_cia402_over_vcan0_to_drives_in_a_second_process(tmp_path):
+def test_cia402_over_vcan0_to_drives_in_a_second_process(tmp_path, short_run):
     """The CiA 402 profile on real SocketCAN: the emulated drives in one process, the master in
     another; candump's record decoded here: 28 RPDOs (0x200 + node, int32 counts) then a SYNC
     per cycle, every target within one increment of the run's position."""
@@ -134,7 +136,7 @@ def test_cia402_over_vcan0_to_drives_in_a_second_process(tmp_path):
 
     from hqpbench.can.eds import default_drives, eds_text
 
-    run = _short_run(tmp_path)
+    run = short_run
     # heartbeats every second (3 s of silence stop the stream): the VM's emulated CPU once stalled
     # the 28 emulated drives for 0.34 s, past the default 3 x 100 ms, though nothing was wrong
     eds = tmp_path / "vm.eds"
@@ -165,14 +167,14 @@ HAVE_VCAN1 = Path("/sys/class/net/vcan1").exists()
 
 @pytest.mark.skipif(not HAVE_VCAN1 and not os.environ.get("HQPBENCH_REQUIRE_VCAN"),
                     reason="no vcan1 interface (CI's VM makes vcan0 and vcan1; there it must not skip)")
-def test_two_buses_over_vcan0_and_vcan1_to_a_second_process(tmp_path):
+def test_two_buses_over_vcan0_and_vcan1_to_a_second_process(tmp_path, short_run):
     """The legs on vcan0, the rest on vcan1, the emulator in a second process on both; candump
     records both and cantools decodes every frame with the robot's DBC."""
     import cantools
 
     from hqpbench.can.protocol import SYNC_ID, shipped_dbc
 
-    run = _short_run(tmp_path)
+    run = short_run
     buses = ["--bus", "vcan0=RLEG_*,LLEG_*", "--bus", "vcan1=*"]
     with _candump(tmp_path, "vcan0", "vcan1") as dump:
         receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", *buses,
@@ -214,7 +216,7 @@ def test_two_buses_over_vcan0_and_vcan1_to_a_second_process(tmp_path):
 
 def test_a_receiver_that_stalls_loses_no_frame_on_vcan0():
     """4000 frames sent while the receiving bus reads nothing: a plain SocketCAN socket keeps
-    about 200 of them (the kernel's default receive buffer), a bus open_bus opened keeps all."""
+    about 280 of them (the kernel's default receive buffer), a bus open_bus opened keeps all."""
     import socket
 
     from hqpbench.can.bus import BusConfig, open_bus

@@ -107,23 +107,22 @@ def open_bus(config: BusConfig):
     return bus
 
 
-RECEIVE_BUFFER = 4 << 20  # [bytes] about 4000 frames of 1 kB of kernel bookkeeping each
+RECEIVE_BUFFER = 4 << 20  # [bytes] about 5000 frames at the 770 bytes of kernel bookkeeping each takes
 
 
 def _deepen_receive_queue(bus) -> None:
-    """A SocketCAN socket queues about 200 frames by default (net.core.rmem_default 212992
-    bytes, a frame costing about 1 kB of it); past that the kernel drops frames unseen, which a
-    Python emulator starved of CPU on a loaded machine meets within a fraction of a second of
-    a 28-joint stream (tests/test_can_vcan.py). Ask for RECEIVE_BUFFER: beyond rmem_max when
-    privileged (SO_RCVBUFFORCE), else up to it."""
+    """A SocketCAN socket queues about 280 frames by default (net.core.rmem_default 212992
+    bytes, a frame costing about 770 of them: measured in CI's VM); past that the kernel drops
+    frames unseen, which a Python emulator starved of CPU on a loaded machine meets within a
+    fraction of a second of a 28-joint stream (tests/test_can_vcan.py). Ask for RECEIVE_BUFFER:
+    beyond rmem_max when privileged (SO_RCVBUFFORCE), else up to rmem_max (doubled by Linux)."""
     import socket
 
     sock = getattr(bus, "socket", None)
     if sock is None:
         return
-    for option in (getattr(socket, "SO_RCVBUFFORCE", None), socket.SO_RCVBUF):
-        if option is None:
-            continue
+    # Python's socket module does not name SO_RCVBUFFORCE; Linux (where SocketCAN lives) numbers it 33
+    for option in (getattr(socket, "SO_RCVBUFFORCE", 33), socket.SO_RCVBUF):
         try:
             sock.setsockopt(socket.SOL_SOCKET, option, RECEIVE_BUFFER)
             return
