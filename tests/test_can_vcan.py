@@ -6,6 +6,7 @@ import contextlib
 import json
 import os
 import shutil
+import struct
 import subprocess
 import sys
 import time
@@ -167,51 +168,56 @@ HAVE_VCAN1 = Path("/sys/class/net/vcan1").exists()
 
 @pytest.mark.skipif(not HAVE_VCAN1 and not os.environ.get("HQPBENCH_REQUIRE_VCAN"),
                     reason="no vcan1 interface (CI's VM makes vcan0 and vcan1; there it must not skip)")
-def test_two_buses_over_vcan0_and_vcan1_to_a_second_process(tmp_path, short_run):
-    """The legs on vcan0, the rest on vcan1, the emulator in a second process on both; candump
-    records both and cantools decodes every frame with the robot's DBC."""
-    import cantools
-
-    from hqpbench.can.protocol import SYNC_ID, shipped_dbc
+def test_cia402_over_two_buses_vcan0_and_vcan1_to_drives_in_a_second_process(tmp_path, short_run):
+    """28 CiA 402 drives split over two SocketCAN buses (the legs on vcan0, the rest on vcan1),
+    the drives emulated in a second process on both; candump records both and every RPDO is
+    decoded here (CiA 301 alone: 0x200 + node, int32 counts LE, each bus numbering its drives
+    from node 1 in the joints' order), then a SYNC per cycle on each bus."""
+    from hqpbench.can.eds import COUNTS_PER_RADIAN, default_drives, eds_text
 
     run = short_run
+    traj = JointTrajectory.from_run(run)
+    eds = tmp_path / "vm.eds"  # heartbeats every second: see the single-bus CiA 402 test
+    eds.write_text(eds_text("robot", default_drives(traj.joints), 0.01, heartbeat_ms=1000))
     buses = ["--bus", "vcan0=RLEG_*,LLEG_*", "--bus", "vcan1=*"]
     with _candump(tmp_path, "vcan0", "vcan1") as dump:
-        receiver = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--interface", "socketcan", *buses,
-                                         "--cycles", str(STEPS), "--duration", "240", "--idle-timeout", "20",
-                                         "--reply-every", "0"),
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-        ready = receiver.stderr.readline()
-        assert "joint emulator for 28 joints" in ready, ready + receiver.stderr.read()
-        time.sleep(0.5)
-        sender = subprocess.run(_cli("stream", str(run), "--interface", "socketcan", *buses, "--speed", "0.2",
-                                     "--log", str(tmp_path / "sent.log")),
-                                capture_output=True, text=True, cwd=ROOT, timeout=300)
-        assert sender.returncode == 0, sender.stderr
-        out, err = receiver.communicate(timeout=300)
-    assert receiver.returncode == 0, err
-    traj = JointTrajectory.from_run(run)
+        drives = subprocess.Popen(_cli("joint-sim", "--run", str(run), "--profile", "cia402", "--eds", str(eds),
+                                       "--interface", "socketcan", *buses, "--cycles", str(STEPS),
+                                       "--duration", "1200", "--idle-timeout", "30"),
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        ready = drives.stderr.readline()
+        assert "CiA 402 drive emulator for 28 joints on interface 'socketcan', buses vcan0, vcan1" in ready, \
+            ready + drives.stderr.read()
+        master = subprocess.run(_cli("stream", str(run), "--profile", "cia402", "--eds", str(eds), "--interface",
+                                     "socketcan", *buses, "--speed", "0.5"), capture_output=True, text=True,
+                                cwd=ROOT, timeout=1200)
+        assert master.returncode == 0, master.stderr
+        out, err = drives.communicate(timeout=1200)
+    assert drives.returncode == 0, err
+    assert "drive emulator, bus vcan0" in out and "drive emulator, bus vcan1" in out, out
+    if dump is None:
+        return
     legs = [j for j in traj.joints if j.startswith(("RLEG_", "LLEG_"))]
-    rest = [j for j in traj.joints if j not in legs]
-    db = cantools.database.load_file(str(shipped_dbc("hrp2_standin")), strict=True)
-    records = {"vcan0": [], "vcan1": []}
-    if dump is not None:  # candump -L names each frame's interface
-        for line in dump.read_text().splitlines():
-            _, channel, frame = line.split()
-            frame_id, data = frame.split("#")
-            records[channel].append((int(frame_id, 16), bytes.fromhex(data)))
-    for channel, names in (("vcan0", legs), ("vcan1", rest)):
-        sent = [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(str(tmp_path / f"sent.{channel}.log"))]
-        for frames in [sent] + ([records[channel]] if dump is not None else []):
-            assert len(frames) == STEPS * (len(names) + 1), (channel, len(frames))
-            for k in range(STEPS):
-                cycle = frames[k * (len(names) + 1):(k + 1) * (len(names) + 1)]
-                assert cycle[-1][0] == SYNC_ID and db.decode_message(SYNC_ID, cycle[-1][1])["step"] == k
-                for (frame_id, data), name in zip(cycle[:-1], names):
-                    assert db.get_message_by_frame_id(frame_id).name == f"JOINT_CMD_{name}"
-                    position = db.decode_message(frame_id, data)["position"]
-                    assert abs(position - traj.positions[k, traj.joints.index(name)]) <= 0.5e-6 + 1e-12
-    assert "joint emulator, bus vcan0" in out and "joint emulator, bus vcan1" in out, out
+    on_bus = {"vcan0": legs, "vcan1": [j for j in traj.joints if j not in legs]}
+    frames = {"vcan0": [], "vcan1": []}
+    for line in dump.read_text().splitlines():  # candump -L: (time) interface id#data
+        _, channel, frame = line.split()
+        frame_id, data = frame.split("#")
+        frames[channel].append((int(frame_id, 16), bytes.fromhex(data)))
+    for channel, names in on_bus.items():
+        cycles, pending = 0, {}
+        for cob, data in frames[channel]:
+            if cob == 0x080 and len(pending) == len(names):  # the SYNC closes a cycle of this bus
+                for node, counts in pending.items():
+                    q = traj.positions[cycles, traj.joints.index(names[node - 1])]
+                    assert abs(counts - q * COUNTS_PER_RADIAN) <= 0.5 + 1e-9, (channel, cycles, node)
+                cycles, pending = cycles + 1, {}
+            elif 0x201 <= cob <= 0x200 + len(names) and len(data) == 4:
+                pending[cob - 0x200] = struct.unpack("<i", data)[0]
+            else:  # nothing else on a bus but NMT, SYNC, EMCY, TPDOs, SDO start-up and heartbeats
+                assert cob == 0x000 or 0x080 <= cob <= 0x1FF or 0x581 <= cob <= 0x67F or 0x701 <= cob <= 0x77F, \
+                    (channel, hex(cob))
+        assert cycles == STEPS, (channel, cycles)
 
 
 def test_a_receiver_that_stalls_loses_no_frame_on_vcan0():

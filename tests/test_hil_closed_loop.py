@@ -225,3 +225,32 @@ def test_late_answers_are_told_apart_from_lost_ones(tmp_path):
     out, run = _run(tmp_path / "in_time", *CLOSED, "--set", "can.answer_delay=0.02")
     assert out.returncode == 0 and run.status == "completed", out.stderr
     assert "answers missing per joint: none" in out.stdout
+
+
+def test_a_second_process_emulates_the_drive_model_given_on_its_command_line(tmp_path):
+    """joint-sim --drive-model in its own process (udp_multicast, a port of this test's own),
+    run --can --closed-loop here: every recorded step obeys the first-order response."""
+    import random
+    import subprocess
+    import sys
+
+    from run_cli import stop_processes
+
+    channel = f"239.74.163.2:{random.randint(43200, 43999)}"
+    tau = 0.05
+    sim = subprocess.Popen([sys.executable, "-m", "hqpbench.cli", "joint-sim", "--interface", "udp_multicast",
+                            "--channel", channel, "--drive-model", f"time_constant={tau}", "--idle-timeout", "10",
+                            "--duration", "300"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        ready = sim.stderr.readline()
+        assert "joint emulator for 28 joints" in ready, ready + sim.stderr.read()
+        out, run = _run(tmp_path, "--can", "--closed-loop", "--interface", "udp_multicast", "--channel", channel,
+                        "--set", "can.speed=null", "--set", "can.answer_timeout=2")
+        assert out.returncode == 0, out.stderr
+    finally:
+        stop_processes([sim])
+    u, y = run.series("commanded").data[:, 1:], run.series("measured").data[:, 1:]
+    alpha = 1.0 - math.exp(-run.dt / tau)
+    assert np.abs(y[1:] - (y[:-1] + alpha * (u[1:] - y[:-1]))).max() <= 1.5 * DBC_RESOLUTION
+    assert np.abs(y - u).max() > 100 * DBC_RESOLUTION

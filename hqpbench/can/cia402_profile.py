@@ -82,8 +82,8 @@ class Cia402Profile(CanProfile):
         from .bus import open_bus
         from .drive_sim import DriveEmulator
 
+        models = self.drive_models()  # refused before the bus opens
         bus = open_recorded(self.settings) if log else open_bus(self.settings.bus)
-        models = self.drive_models()
         ideal = all(m.ideal for m in models) and not self.settings.closed_loop
         # open loop keeps the rate-limited drive of before; a model (or a closed loop, whose
         # drives must report what they were told) steps the drive model instead

@@ -87,10 +87,11 @@ class DbcProfile(CanProfile):
 
     def emulator(self, log: bool = False, fault: tuple | None = None) -> ServingSimulator:
         """Answers every ``reply_every``-th SYNC (0 or None: never) with ``reply_joints`` states."""
+        models = self.drive_models()  # refused before the bus opens
         bus = open_recorded(self.settings) if log else open_bus(self.settings.bus)
         s = self.settings
         return ServingSimulator(JointSimulator(bus, self.protocol, reply_every=s.reply_every or None,
-                                               reply_joints=s.reply_joints, models=self.drive_models(), dt=self.dt,
+                                               reply_joints=s.reply_joints, models=models, dt=self.dt,
                                                seed=s.seed, drop_rate=s.drop_rate, answer_delay=s.answer_delay))
 
 

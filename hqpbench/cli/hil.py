@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from ..exceptions import CanConfigError
 from .app import cli
 from .common import finite_option, print_stats, refuse_given
 
@@ -133,8 +134,10 @@ def dbc(robot: str, output: str | None, fd: bool) -> None:
               help="cia402: the control period the drives expect [s] (the run's dt with --run).")
 @click.option("--fault", default=None, metavar="NODE:SYNC[:heartbeat]",
               help="cia402: node NODE faults (or falls silent) at its SYNC-th cycle, to test the error path.")
+@click.option("--drive-model", default=None, metavar="KEY=VALUE[,KEY=VALUE]",
+              help="Every joint's drive model (as can.drive_model), e.g. time_constant=0.05,dead_time=2.")
 def joint_sim(run_dir, robot, profile, eds, interface, channel, bitrate, fd, dbc, log_file, buses, duration, cycles,
-              idle_timeout, reply_every, dt, fault):
+              idle_timeout, reply_every, dt, fault, drive_model):
     """Emulate the joints: receive commands, apply them on SYNC, answer with joint states."""
     from ..hil import robot_joints, run_joints, serve_joints
 
@@ -144,10 +147,27 @@ def joint_sim(run_dir, robot, profile, eds, interface, channel, bitrate, fd, dbc
     else:
         joints = robot_joints(robot)[0]
     cli_settings = {**can_cli(profile, eds, interface, channel, bitrate, fd, dbc, log_file, buses),
-                    "reply_every": reply_every}
+                    "reply_every": reply_every, "drive_model": _drive_model(drive_model)}
     title, stats, buses_stats = serve_joints(joints, dt, cli_settings, fault=_fault(fault), duration=duration,
                                              cycles=cycles, idle_timeout=idle_timeout, report=_err)
     print_stats(title, stats, buses_stats)
+
+
+def _drive_model(text: str | None) -> dict | None:
+    """``time_constant=0.05,dead_time=2`` -> a drive model's keys (checked by the profile)."""
+    if text is None:
+        return None
+    out = {}
+    for part in text.split(","):
+        key, sep, value = part.partition("=")
+        try:
+            out[key.strip()] = float(value) if any(c in value for c in ".eE") else int(value)
+        except ValueError:
+            sep = ""
+        if not sep or not key.strip():
+            raise CanConfigError(f"--drive-model {text!r}: give KEY=NUMBER pairs separated by commas, "
+                                 "e.g. time_constant=0.05,dead_time=2")
+    return out
 
 
 def _fault(text: str | None):
