@@ -1,6 +1,7 @@
 """Streaming on python-can's virtual bus: recorded logs read back equal, the joint emulator
 sees every step once, the statistics are right, and bus problems give one clear error."""
 
+import re
 import subprocess
 import sys
 import threading
@@ -198,8 +199,10 @@ def test_can_section_mistakes_name_the_key(tmp_path):
     data["can"] = {"interface": "virtual", "bitrat": 500000}
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(data))
-    wanted = (r"bad.yaml: can.bitrat: unknown key; did you mean 'bitrate'\? valid keys: allow_coarse, "
-              r"answer_timeout, bitrate")
+    from hqpbench.experiment.config import CAN_KEYS
+
+    wanted = (r"bad.yaml: can.bitrat: unknown key; did you mean 'bitrate'\? valid keys: "
+              + re.escape(", ".join(sorted(CAN_KEYS))) + "$")
     with pytest.raises(InputFileError, match=wanted):
         load_experiment(path)
 

@@ -225,6 +225,44 @@ def format_report(result: dict) -> str:
     return "\n".join(lines)
 
 
+DOCS_FILE = "bench_corpus.json"  # docs/cascade.md's table
+
+
+def docs_table(doc: dict) -> str:
+    """docs/cascade.md's table from a file ``bench corpus -o`` wrote: a row per source and rho,
+    one figure where both configurations agree, "cvxpy / direct" where they differ."""
+    from .machine import describe
+    from .table import markdown
+
+    result = doc["result"]
+    by_key: dict = {}
+    for row in result["rows"]:
+        by_key.setdefault((row["source"], row["rho"]), {})[row["config"]] = row
+    names = list(CONFIGS)
+
+    def both(rows, fmt):
+        cells = [fmt(rows[n]) if n in rows else "-" for n in names]
+        return cells[0] if len(set(cells)) == 1 else " / ".join(cells)
+
+    body = []
+    for (source, rho), rows in sorted(by_key.items()):
+        first = rows[names[0]]
+        body.append([source, f"{rho:g}", str(first["stacks"]), both(rows, lambda r: str(r["failures"])),
+                     both(rows, lambda r: f"{r['fallback_levels']} of {r['levels']}"),
+                     both(rows, lambda r: f"{r['worst_error']:.1e}"), both(rows, lambda r: str(r["above_1e-6"])),
+                     both(rows, lambda r: f"{r['above_1e-6_no_interior']} ({r['no_interior_contradicted']} / "
+                                          f"{r['no_interior_traded']})"),
+                     both(rows, lambda r: str(r["settled"])), both(rows, lambda r: str(r["contradicted"])),
+                     both(rows, lambda r: f"{r['open']}" + (f" ({r['worst_open']:.1e}; {r['kkt_certified']} KKT)"
+                                                            if r["open"] else ""))])
+    head = ["source", "rho", "stacks", "failures", "levels answered by a fallback", "worst rel. error vs reference",
+            "above 1e-6", "no interior (contradicted / traded)", "with interior: settled", "contradicted",
+            "open (worst; KKT-certified)"]
+    return (markdown(head, body) + f"\n\n{result['stacks']} stacks; the reference failed on "
+            f"{result['reference_failures']}, not compared there. Measured {describe(doc['machine'])}: "
+            f"`{doc['command']}`; where two figures stand in a cell they are {' / '.join(names)}.")
+
+
 def run_corpus(steps: int = 40, every: int = 1, random_count: int = 1000) -> dict:
     stacks = recorded_stacks(steps, every) + random_stacks(random_count)
     return evaluate(stacks)

@@ -117,13 +117,15 @@ def bench_solver(repeats: int, seed: int, cvxpy_solver: str | None, output: str 
 @click.option("--steps", default=40, show_default=True, help="Steps recorded per run of the grid.")
 @click.option("--every", default=1, show_default=True, help="Keep every N-th recorded stack.")
 @click.option("--random", "random_count", default=1000, show_default=True, help="Random hard stacks.")
+@OUTPUT
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
-def bench_corpus(steps: int, every: int, random_count: int, as_json: bool) -> None:
+def bench_corpus(steps: int, every: int, random_count: int, output, as_json: bool) -> None:
     """Every solver configuration on real stacks (3 robots, a grid of rho, gains, d_min) and
     random hard ones: failures, fallback share, worst error against the reference."""
     from ..bench.corpus import format_report, run_corpus
 
     result = run_corpus(steps, every, random_count)
+    _write(output, "corpus", result)
     click.echo(json.dumps(result, indent=2) if as_json else format_report(result))
 
 
