@@ -124,18 +124,21 @@ def test_every_synopsis_names_a_command_and_options_it_has(text):
             f"hqpbench {' '.join(path)} has no {flag} (docs synopsis: {text})"
 
 
-@pytest.mark.parametrize("marker, module, name", [("bench-run", "run_bench", "bench_run.json"),
-                                                  ("bench-solver", "solver_bench", "bench_solver.json"),
-                                                  ("bench-scaling", "scaling", "bench_scaling.json")])
-def test_the_benchmark_tables_are_the_benchmark_files(marker, module, name):
-    """docs/benchmarks.md shows what `hqpbench bench ... -o docs/data/NAME` wrote, with its date,
-    machine and command."""
+@pytest.mark.parametrize("page, marker, module, name", [
+    ("benchmarks.md", "bench-run", "run_bench", "bench_run.json"),
+    ("benchmarks.md", "bench-solver", "solver_bench", "bench_solver.json"),
+    ("benchmarks.md", "bench-scaling", "scaling", "bench_scaling.json"),
+    ("cascade.md", "bench-corpus", "corpus", "bench_corpus.json"),
+    ("cascade.md", "bench-accuracy", "accuracy", "bench_accuracy.json")])
+def test_the_benchmark_tables_are_the_benchmark_files(page, marker, module, name):
+    """docs/benchmarks.md and docs/cascade.md show what `hqpbench bench ... -o docs/data/NAME`
+    wrote, with its date, machine and command."""
     import importlib
     import json
 
     doc = json.loads((ROOT / "docs" / "data" / name).read_text())
     table = importlib.import_module(f"hqpbench.bench.{module}").docs_table(doc)
-    assert _block("benchmarks.md", marker) == table
+    assert _block(page, marker) == table
     assert doc["machine"]["date"] and doc["machine"]["cpu"] and doc["command"].startswith("hqpbench bench ")
     assert f"-o docs/data/{name}" in doc["command"]
 

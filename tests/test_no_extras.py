@@ -145,6 +145,7 @@ COMMANDS = {
     "profiles": ["profiles"],
     "bench warm": ["bench", "warm", "--steps", "1", "--random", "2"],
     "bench corpus": ["bench", "corpus", "--steps", "1", "--random", "2"],
+    "bench accuracy": ["bench", "accuracy", "--stacks", "2"],
     "sweep": ["sweep", "{sweep}", "--quiet"],
     "tune": ["tune", "{tune}", "--quiet"],
 }

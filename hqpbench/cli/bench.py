@@ -129,6 +129,21 @@ def bench_corpus(steps: int, every: int, random_count: int, output, as_json: boo
     click.echo(json.dumps(result, indent=2) if as_json else format_report(result))
 
 
+@bench.command("accuracy")
+@click.option("--stacks", type=click.IntRange(1, 100_000), default=200, show_default=True,
+              help="Seeded random stacks (conflicting levels, dependent rows, infeasible pairs; rho = 0).")
+@OUTPUT
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+def bench_accuracy(stacks: int, output, as_json: bool) -> None:
+    """Each backend and QP solver alone (no fallback) against the reference: failures, worst
+    relative error of a level value, time of a level QP."""
+    from ..bench.accuracy import format_report, run_accuracy
+
+    result = run_accuracy(stacks)
+    _write(output, "accuracy", result)
+    click.echo(json.dumps(result, indent=2) if as_json else format_report(result))
+
+
 @bench.command("warm")
 @click.option("--steps", default=40, show_default=True, help="Steps recorded per run of the corpus grid.")
 @click.option("--every", default=1, show_default=True, help="Keep every N-th recorded stack.")
