@@ -129,7 +129,8 @@ def test_every_synopsis_names_a_command_and_options_it_has(text):
     ("benchmarks.md", "bench-solver", "solver_bench", "bench_solver.json"),
     ("benchmarks.md", "bench-scaling", "scaling", "bench_scaling.json"),
     ("cascade.md", "bench-corpus", "corpus", "bench_corpus.json"),
-    ("cascade.md", "bench-accuracy", "accuracy", "bench_accuracy.json")])
+    ("cascade.md", "bench-accuracy", "accuracy", "bench_accuracy.json"),
+    ("robots.md", "bench-kinematics", "kinematics_bench", "bench_kinematics.json")])
 def test_the_benchmark_tables_are_the_benchmark_files(page, marker, module, name):
     """docs/benchmarks.md and docs/cascade.md show what `hqpbench bench ... -o docs/data/NAME`
     wrote, with its date, machine and command."""

@@ -60,6 +60,30 @@ def run_kinematics_benchmark(repeats: int = 2000, seed: int = 0) -> KinematicsTi
         model.close()
 
 
+def as_json(timing: KinematicsTiming) -> dict:
+    """Medians and 95th percentiles [us], total and per part (what ``--json`` and ``-o`` give)."""
+    def stats(values):
+        return {"median_us": float(np.median(values) * 1e6), "p95_us": float(np.percentile(values, 95) * 1e6)}
+
+    return {"pairs": timing.pairs, "repeats": len(timing.total), "total": stats(timing.total),
+            "parts": {name: stats(values) for name, values in timing.parts.items()}}
+
+
+DOCS_FILE = "bench_kinematics.json"  # docs/robots.md's paragraph
+
+
+def docs_table(doc: dict) -> str:
+    """docs/robots.md's paragraph from a file ``bench kinematics -o`` wrote."""
+    from .machine import describe
+
+    r = doc["result"]
+    parts = ", ".join(f"{name} {p['median_us']:.0f} us" for name, p in r["parts"].items())
+    return (f"One full update of the humanoid (set q, six frame Jacobians, CoM and its Jacobian, {r['pairs']}\n"
+            f"closest-point pairs with gradient rows), {r['repeats']} repeats: median {r['total']['median_us']:.0f} "
+            f"us,\n95th percentile {r['total']['p95_us']:.0f} us (target: median <= 500 us). Parts (median): {parts}.\n"
+            f"Measured {describe(doc['machine'])}: `{doc['command']}`.")
+
+
 def format_report(timing: KinematicsTiming) -> str:
     us = 1e6
     lines = [f"kinematics update of hrp2_standin, {len(timing.total)} repeats, {timing.pairs} pairs",

@@ -181,13 +181,16 @@ def bench_scaling(repeats: int, plot_path: str | None, output: str | None, as_js
 @bench.command("kinematics")
 @click.option("--repeats", default=2000, show_default=True, help="Timed updates.")
 @click.option("--seed", default=0, show_default=True)
+@OUTPUT
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
-def bench_kinematics(repeats: int, seed: int, as_json: bool) -> None:
+def bench_kinematics(repeats: int, seed: int, output, as_json: bool) -> None:
     """Time one full kinematics update of the humanoid (FK, Jacobians, CoM, 33 pairs)."""
-    from ..bench.kinematics_bench import format_report, run_kinematics_benchmark
+    from ..bench import kinematics_bench
 
-    result = run_kinematics_benchmark(repeats=repeats, seed=seed)
-    click.echo(json.dumps(result, indent=2, default=float) if as_json else format_report(result))
+    timing = kinematics_bench.run_kinematics_benchmark(repeats=repeats, seed=seed)
+    result = kinematics_bench.as_json(timing)
+    _write(output, "kinematics", result)
+    click.echo(json.dumps(result, indent=2) if as_json else kinematics_bench.format_report(timing))
 
 
 @bench.command("run")
