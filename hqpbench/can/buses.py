@@ -229,13 +229,9 @@ class MultiLink:
             job.result()  # a bus's error is raised here, in the loop's thread
 
     def replay(self, trajectory, speed: float | None = 1.0, cycles: int | None = None, period: float | None = None):
-        from .streamer import Pacer
+        from .streamer import replay_steps
 
-        n = trajectory.steps
-        pacer = Pacer(None if speed is None else (period or trajectory.dt) / speed)
-        for k in range(n if cycles is None else cycles):
-            self.send_step(k, trajectory.positions[k % n], trajectory.velocities[k % n], pacer)
-        return self.stats
+        return replay_steps(self, trajectory, speed, cycles, period)
 
     def measured(self, step: int, timeout: float) -> np.ndarray:
         """Every bus's answers for cycle ``step``, all within ``timeout`` [s] in all."""

@@ -270,13 +270,9 @@ class Cia402Master(CanopenPeer):
         self.stats.cycles += 1
 
     def replay(self, trajectory, speed: float | None = 1.0, cycles: int | None = None, period: float | None = None):
-        from .streamer import Pacer
+        from .streamer import replay_steps
 
-        n = trajectory.steps
-        pacer = Pacer(None if speed is None else (period or trajectory.dt) / speed)
-        for k in range(n if cycles is None else cycles):
-            self.send_step(k, trajectory.positions[k % n], trajectory.velocities[k % n], pacer)
-        return self.stats
+        return replay_steps(self, trajectory, speed, cycles, period)
 
     def measured(self, step: int, timeout: float) -> np.ndarray:
         """The position actual values the drives answered cycle ``step`` with [rad], waiting at

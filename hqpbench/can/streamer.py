@@ -46,6 +46,17 @@ class Pacer:
         return time.perf_counter() - deadline
 
 
+def replay_steps(link, trajectory, speed: float | None = 1.0, cycles: int | None = None,
+                 period: float | None = None):
+    """A stored trajectory through any link's ``send_step``, paced at its period (``period`` or
+    the run's dt) / ``speed`` (None: unpaced); past its end it starts again, steps numbered on."""
+    n = trajectory.steps
+    pacer = Pacer(None if speed is None else (period or trajectory.dt) / speed)
+    for k in range(n if cycles is None else cycles):
+        link.send_step(k, trajectory.positions[k % n], trajectory.velocities[k % n], pacer)
+    return link.stats
+
+
 class Streamer:
     """Streams steps on ``bus``; ``recorders`` are python-can listeners (e.g. can.Logger)."""
 
