@@ -8,7 +8,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 #: Every (backend, solver) the tests run, with the tolerances it honestly reaches
-#: (measured, see README "Choice of solver"): (relative tolerance on level values of the
+#: (measured: hqpbench bench accuracy, docs/cascade.md "Choice of solver"): (relative tolerance on level values of the
 #: seeded random stacks, absolute tolerance on x in the hand-worked cases).
 CONFIGS = {
     ("cvxpy", "CLARABEL"): (1e-6, 1e-5),

@@ -53,7 +53,7 @@ def test_both_formulations_give_the_same_level_values(sample):
     worst = 0.0
     for stack in sample:
         if stack.source == "kuka_iiwa" and stack.rho == 0:
-            continue  # ill-conditioned at rho = 0 (README, "Stack corpus"): values depend on round-off
+            continue  # ill-conditioned at rho = 0 (docs/cascade.md, "Stack corpus"): values depend on round-off
         a, b = cvxpy.solve(stack.levels).values, direct.solve(stack.levels).values
         worst = max(worst, float(np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b)))))
     assert worst <= 1e-6
