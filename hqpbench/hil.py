@@ -44,11 +44,11 @@ def per_bus(stats) -> dict | None:
 
 
 def robot_joints(robot: str) -> tuple[Joints, int]:
-    """The actuated joints of a robot (and the first actuated column of q)."""
-    from .robot import actuated_joints
+    """The actuated joints of a robot, and the first actuated column of q (imported when asked:
+    the experiment package costs ``stream`` and ``joint-sim --run`` a third of a second)."""
+    from .experiment.emulated import robot_joints as of_robot
 
-    names, lower, upper, velocity, first = actuated_joints(robot)
-    return Joints(list(names), lower, upper, velocity), first
+    return of_robot(robot)
 
 
 def profile_reads(profile: str) -> tuple[str, ...]:

@@ -27,20 +27,28 @@ def hil_facts(live) -> dict | None:
             "buses": [{"channel": b.channel, "joints": list(b.joints)} for b in s.buses]}
 
 
+def robot_joints(robot: str):
+    """The actuated joints of a robot as a CAN profile carries them (``can.Joints``), and the
+    first actuated column of q."""
+    from ..can import Joints
+    from ..robot import actuated_joints
+
+    names, lower, upper, velocity, first = actuated_joints(robot)
+    return Joints(list(names), lower, upper, velocity), first
+
+
 def open_emulated(config: ExperimentConfig):
     """The LiveStream of a closed loop through the profile's emulator, on a private virtual bus
     (the file's interface and channels are replaced: nothing leaves this process), unpaced."""
-    from ..can import CanSettings, Joints, LiveStream
+    from ..can import CanSettings, LiveStream
     from ..can.buses import BusGroup
-    from ..robot import actuated_joints
 
-    names, lower, upper, velocity, first = actuated_joints(config.robot)
+    joints, first = robot_joints(config.robot)
     private = f"hqpbench-loop-{uuid.uuid4().hex[:12]}"
     settings = CanSettings.from_section(config.can, interface="virtual", channel=private, closed_loop=True)
     settings = replace(settings, speed=None,  # None is "not given" to overridden(): set here
                        buses=tuple(BusGroup(f"{private}-{b.channel}", b.joints) for b in settings.buses))
-    return LiveStream.open(Joints(list(names), lower, upper, velocity), first, settings, config.dt,
-                           with_emulator=True)
+    return LiveStream.open(joints, first, settings, config.dt, with_emulator=True)
 
 
 def run_closed(config: ExperimentConfig, out_dir=None, on_step=None, **kwargs):
