@@ -120,27 +120,13 @@ class MultiBusProfile:
         together each cycle (``bench can --buses`` measures both ways)."""
         if rate is not None:
             self.budget(rate)
-        links = []
-        try:
-            for _, profile in self.parts:
-                links.append(profile.open())
-        except BaseException:
-            for link in links:
-                link.close()
-            raise
+        links = _all_or_none([profile.open for _, profile in self.parts])
         return MultiLink(links, [idx for idx, _ in self.parts], len(self.joints.names), self.channels, threads)
 
     def emulator(self, log: bool = False, fault: tuple | None = None) -> MultiEmulator:
         if fault is not None:
             raise CanConfigError("--fault with several buses: a node number does not say which bus")
-        emulators = []
-        try:
-            for _, profile in self.parts:
-                emulators.append(profile.emulator(log=log))
-        except BaseException:
-            for emulator in emulators:
-                emulator.close()
-            raise
+        emulators = _all_or_none([lambda p=profile: p.emulator(log=log) for _, profile in self.parts])
         return MultiEmulator(emulators, self.channels)
 
 
@@ -280,6 +266,22 @@ class MultiEmulator:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _all_or_none(openers) -> list:
+    """Every bus's side opened, or none: those already open are closed when one fails."""
+    opened = []
+    try:
+        for open_one in openers:
+            opened.append(open_one())
+    except BaseException:
+        for item in opened:
+            try:
+                item.close()
+            except BaseException:  # noqa: BLE001 - the first failure is the one to report
+                pass
+        raise
+    return opened
 
 
 def _close_all(items) -> None:
