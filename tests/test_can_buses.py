@@ -174,8 +174,9 @@ def test_buses_in_the_experiment_file_and_their_refusals(tmp_path, short_run):
                               timeout=300), "can.buses", "on no bus")
 
 
-def test_bench_can_over_several_buses_reports_each_buss_frames(tmp_path):
-    out = hqpbench("bench", "can", "--buses", "3", "--rate", "200", "--duration", "0.5", "--json", timeout=600)
+def test_bench_can_over_several_buses_reports_each_buss_frames(tmp_path, short_run):
+    out = hqpbench("bench", "can", str(short_run.path), "--buses", "3", "--rate", "200", "--duration", "0.5",
+                   "--json", timeout=600)
     assert out.returncode == 0, out.stderr
     import json
 
@@ -186,3 +187,5 @@ def test_bench_can_over_several_buses_reports_each_buss_frames(tmp_path):
     assert len(result["budget"]["per_bus"]) == 3
     assert sum(b["frames_per_cycle"] for b in result["budget"]["per_bus"]) == 28 + 3 + 3  # one answer a bus
     assert math.isfinite(result["headroom"])
+    threads = result["threads"]  # the same stream from a thread per bus, measured in the same run
+    assert threads["sent"]["frames"] == cycles * (28 + 3) and threads["lost_frames"] == 0
