@@ -309,7 +309,10 @@ def test_a_drive_whose_eds_maps_the_velocity_offset_receives_qdot_beside_each_ta
     bytes: the target within one increment of q_k+1, the velocity offset within one increment/s
     of qdot_k, decoded here from the bus."""
     eds = tmp_path / "offset.eds"
-    eds.write_text(eds_text("robot", default_drives(trajectory.joints), trajectory.dt, velocity_offset=True))
+    # heartbeats every second: the mapping is under test, not the supervision, and on a loaded
+    # machine 28 emulated drives sharing this process once fell silent for 0.3 s (3 x 100 ms)
+    eds.write_text(eds_text("robot", default_drives(trajectory.joints), trajectory.dt, velocity_offset=True,
+                            heartbeat_ms=1000))
     settings = CanSettings(bus=BusConfig("virtual", f"cia402-{uuid.uuid4().hex[:8]}"), profile="cia402", eds=str(eds))
     log = open_bus(settings.bus)
     frames = []
