@@ -174,10 +174,11 @@ def test_the_lag_sweep_grids_are_the_sweep_file():
     holds: every variant of the grid, completed."""
     import json
 
-    from hqpbench.study import load_sweep, tables
+    from hqpbench.bench import table
+    from hqpbench.study import load_sweep
 
     doc = json.loads((ROOT / "docs" / "data" / "sweep_hil_lag.json").read_text())
-    assert _block("can.md", "sweep-hil-lag") == tables.grid_report(doc, *tables.HIL_LAG_GRID)
+    assert _block("can.md", "sweep-hil-lag") == table.grid_report(doc, *table.HIL_LAG_GRID)
     spec = load_sweep(ROOT / "experiments" / "hil" / "sweep_hil_lag.yaml")
     assert sorted(tuple(sorted(r["params"].items())) for r in doc["rows"]) == \
         sorted(tuple(sorted(v.items())) for v in spec.variants)

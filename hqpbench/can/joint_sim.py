@@ -3,6 +3,7 @@ joint states, and counts what arrived (missing, repeated or incomplete cycles)."
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -83,8 +84,6 @@ class JointSimulator:
                     frame_id, payload = self.protocol.encode_state(i, self.position[i], self.velocity[i], counter)
                     frames.append(can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False))
                 if self.answer_delay:
-                    import threading
-
                     timer = threading.Timer(self.answer_delay, self._send_all, (frames,))
                     timer.daemon = True
                     timer.start()

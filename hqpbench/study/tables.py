@@ -97,51 +97,9 @@ def write_parquet(folder: str | Path, params: list[str], metrics: list[str]) -> 
     return path
 
 
-def grid_markdown(rows: list[dict], row_key: str, col_key: str, metric: str, scale: float = 1.0,
-                  fmt: str = ".3g") -> str:
-    """A 2-parameter sweep's metric as a markdown grid: ``row_key`` down, ``col_key`` across,
-    each cell the metric times ``scale`` (blank where a variant has no value)."""
-    def key(v):
-        return float(v)
-
-    rows_v = sorted({key(r[row_key]) for r in rows})
-    cols_v = sorted({key(r[col_key]) for r in rows})
-    cells = {(key(r[row_key]), key(r[col_key])): r.get(metric) for r in rows}
-    body = []
-    for rv in rows_v:
-        line = [f"{rv:g}"]
-        for cv in cols_v:
-            value = cells.get((rv, cv))
-            line.append("" if value in (None, "") or value != value else format(float(value) * scale, fmt))
-        body.append(line)
-    headers = [f"{row_key} \\ {col_key}", *(f"{c:g}" for c in cols_v)]
-    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
-    return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in body])
-
-
 def docs_file(folder: str | Path) -> dict:
     """What the docs keep of a finished sweep: its command, when and where it ran (from its
-    manifest) and its finished rows (``docs/data/*.json``)."""
-
+    manifest) and its finished rows (``docs/data/*.json``; ``bench.table.grid_report`` draws them)."""
     manifest = json.loads((Path(folder) / "manifest.json").read_text())
     keep = ("command", "started", "ended", "platform", "python", "hqpbench_version", "git", "engine", "counts")
     return {"sweep": {k: manifest.get(k) for k in keep}, "rows": finished_rows(folder)}
-
-
-def grid_report(doc: dict, row_key: str, col_key: str, metrics: list[tuple[str, float, str]]) -> str:
-    """The docs' view of a sweep file (``docs_file``): a grid per (metric, scale, unit), and
-    the line saying when, where and with what it ran."""
-    rows = [{**r.get("params", {}), **r.get("metrics", {})} for r in doc["rows"] if r.get("status") == "completed"]
-    parts = []
-    for name, scale, unit in metrics:
-        parts.append(f"{name} [{unit}]:\n\n" + grid_markdown(rows, row_key, col_key, name, scale))
-    s = doc["sweep"]
-    parts.append(f"Measured {s['started'][:10]} on {s['platform']}, Python {s['python']}, "
-                 f"{s['engine']['workers']} workers: `{' '.join(['hqpbench', *s['command'][1:]])}` "
-                 f"({len(rows)} variants completed).")
-    return "\n\n".join(parts)
-
-
-#: docs/can.md's grids of experiments/hil/sweep_hil_lag.yaml (docs/data/sweep_hil_lag.json)
-HIL_LAG_GRID = ("can.drive_model.dead_time", "can.drive_model.time_constant", [("feet", 1e3, "mm"),
-                                                                             ("margin", 1e3, "mm")])
