@@ -1,7 +1,7 @@
 # How Scenario 2's outcome depends on the vision field's epsilon and gain (lambda_3): a 4 x 4
 # grid, 16 runs of 30 s.
 #
-#   hqpbench sweep sweep_scenario2           (about a minute on 2 cores)
+#   hqpbench sweep sweep_scenario2           (docs/studies.md: what it finds, how long it took)
 #
 # held: the time until the hand enters the vision field (its residual first exceeds 1e-4 m);
 # reach: the attractor's potential at the end; shaky: the total variation of qdot [rad/s].

@@ -2,16 +2,15 @@
 # so that the last inequality task, the hand kept out of the vision field, holds as long as
 # possible while the attractor above it still converges fully and without oscillation.
 #
-#   hqpbench tune tune_scenario2            (about 3 minutes on 2 cores)
+#   hqpbench tune tune_scenario2            (docs/studies.md: what it finds, how long it took)
 #
 # - held: the time until the vision-field residual first exceeds 1e-4 m (the hand enters the
 #   field); maximised.
 # - reach: the attractor's potential P_a at the end of the 30 s; "converged fully" is
-#   P_a <= 1e-8 m^2 (the hand within 1 mm of the object; the hand-tuned run ends at 2.5e-13,
-#   5 micrometres).
+#   P_a <= 1e-8 m^2 (with K = 0.02, the hand within 1 mm of the object).
 # - shaky: the total variation of qdot, sum over steps of |qdot_k+1 - qdot_k| [rad/s]: how much
-#   the command jumps (the study's total_variation of all qdot columns); the hand-tuned run has
-#   0.66, the constraint allows 1.0.
+#   the command jumps (the study's total_variation of all qdot columns); the constraint allows
+#   1.0.
 # The first trial is the experiment's own (hand-tuned) values; the direct backend gives the same
 # outcome as cvxpy here, a little faster.
 name: tune_scenario2

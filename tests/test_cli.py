@@ -152,3 +152,13 @@ def test_every_shipped_file_runs_by_the_name_experiments_lists():
         assert out.returncode == 0, (name, out.stderr)
     typo = run("run", "scenaro2")
     assert typo.returncode == 2 and "did you mean 'scenario2'?" in typo.stderr
+
+
+def test_export_summary_takes_one_study_folder(tmp_path):
+    from click.testing import CliRunner
+
+    from hqpbench.cli import cli
+
+    done = CliRunner().invoke(cli, ["export", str(tmp_path), "--summary", str(tmp_path / "s.json")])
+    assert done.exit_code == 2 and "--summary takes one sweep or tuning folder" in done.output
+    assert not (tmp_path / "s.json").exists()

@@ -184,3 +184,48 @@ def test_the_lag_sweep_grids_are_the_sweep_file():
         sorted(tuple(sorted(v.items())) for v in spec.variants)
     assert all(r["status"] == "completed" for r in doc["rows"])
     assert doc["sweep"]["command"] == ["hqpbench", "sweep", "experiments/hil/sweep_hil_lag.yaml"]
+
+
+def test_the_scenario2_sweep_grids_are_the_sweep_file():
+    """docs/studies.md's grids are docs/data/sweep_scenario2.json (`hqpbench export SWEEP --summary`):
+    every variant of the shipped sweep, completed."""
+    import json
+
+    from hqpbench.bench import table
+    from hqpbench.study import load_sweep
+
+    doc = json.loads((ROOT / "docs" / "data" / "sweep_scenario2.json").read_text())
+    assert _block("studies.md", "sweep-scenario2") == table.grid_report(doc, *table.SCENARIO2_GRID)
+    spec = load_sweep(ROOT / "experiments" / "sweep_scenario2.yaml")
+    assert sorted(tuple(sorted(r["params"].items())) for r in doc["rows"]) == \
+        sorted(tuple(sorted(v.items())) for v in spec.variants)
+    assert all(r["status"] == "completed" for r in doc["rows"]) and doc["sweep"]["command"][:2] == ["hqpbench", "sweep"]
+
+
+def test_the_scenario2_tuning_table_is_the_tuning_file():
+    """docs/studies.md's tuning table is docs/data/tune_scenario2.json, and its best trial is the
+    best feasible one of the file's rows, recomputed here from the shipped tuning's constraints."""
+    import json
+
+    import yaml
+
+    from hqpbench.bench import table
+
+    doc = json.loads((ROOT / "docs" / "data" / "tune_scenario2.json").read_text())
+    shown = _block("studies.md", "tune-scenario2")
+    assert shown == table.tuning_report(doc, *table.TUNE_SCENARIO2)
+    spec = yaml.safe_load((ROOT / "experiments" / "tune_scenario2.yaml").read_text())
+    rows = [r for r in doc["rows"] if r["status"] == "completed"]
+    assert len(rows) == spec["trials"] and doc["sweep"]["constraints"] == spec["constraints"]
+    ok = [r for r in rows if r["metrics"]["reach"] <= 1e-8 and r["metrics"]["shaky"] <= 1.0]
+    best = max(ok, key=lambda r: r["metrics"]["held"])
+    assert f"best: trial {best['trial']} |" in shown and f"{len(ok)} feasible" in shown
+    first = min(rows, key=lambda r: r["trial"])
+    scenario2 = yaml.safe_load((ROOT / "experiments" / "scenario2.yaml").read_text())
+    (a, _, v) = scenario2["levels"]  # the experiment's own values
+    assert first["params"] == {"levels[0].rho": a["rho"], "levels[0].tasks[0].gain": a["tasks"][0]["gain"],
+                               "levels[2].rho": v["rho"], "levels[2].tasks[0].gain": v["tasks"][0]["gain"],
+                               "levels[2].tasks[0].epsilon": v["tasks"][0]["epsilon"]}
+    stiffness = [t.get("stiffness", 2e-2) for lv in scenario2["levels"] for t in lv["tasks"]
+                 if t["type"] == "attractor"]
+    assert stiffness == [table.TUNE_SCENARIO2[1][1]]  # the K the report turns P_a into a distance with

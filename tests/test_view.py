@@ -131,6 +131,20 @@ def test_gif_is_a_loop_at_ten_frames_a_second(runs, tmp_path):
     assert count == 41 and width == 480  # two runs side by side at half size
 
 
+def test_cli_video_ends_with_the_frames_it_wrote(runs, tmp_path):
+    import re
+
+    from PIL import Image
+
+    out = tmp_path / "one.gif"
+    done = subprocess.run([sys.executable, "-m", "hqpbench.cli", "video", str(runs["single"]), "--gif", "-o", str(out),
+                           "--quiet"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    said = re.search(r"(\d+) frames in ([\d.]+) s, (\d+) ms a frame", done.stdout)
+    with Image.open(out) as gif:
+        assert said and int(said.group(1)) == gif.n_frames, done.stdout
+
+
 def test_cli_video_refuses_a_bad_rate(runs):
     done = subprocess.run([sys.executable, "-m", "hqpbench.cli", "video", str(runs["single"]), "--fps", "0"],
                           capture_output=True, text=True)

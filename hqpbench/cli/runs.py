@@ -173,9 +173,11 @@ def video(run_dirs: tuple[str, ...], output: str | None, fps: float, gif: bool, 
                              "`hqpbench view FOLDER`")
     run_dirs = tuple(map(str, expanded))
     tty = sys.stderr.isatty()
-    shown = {"at": time.monotonic()}
+    shown = {"at": time.monotonic(), "frames": 0}
+    started = time.monotonic()
 
     def progress(done: int, total: int) -> None:  # a live line on a terminal, a line every 5 s in a log
+        shown["frames"] = total
         if quiet:
             return
         if tty:
@@ -186,7 +188,9 @@ def video(run_dirs: tuple[str, ...], output: str | None, fps: float, gif: bool, 
             click.echo(f"frame {done}/{total}", err=True)
 
     path = write_video(run_dirs, output, fps=fps, gif=gif, progress=progress)
-    click.echo(f"{path} ({path.stat().st_size / 1e6:.2f} MB)")
+    seconds, frames = time.monotonic() - started, shown["frames"]
+    speed = f", {frames} frames in {seconds:.1f} s, {1e3 * seconds / frames:.0f} ms a frame" if frames else ""
+    click.echo(f"{path} ({path.stat().st_size / 1e6:.2f} MB{speed})")
 
 
 @cli.command()
@@ -211,11 +215,22 @@ def paper(out_dir: str, runs_dir: str, experiments_dir: str, fmt: str, rerun: bo
 @cli.command()
 @click.argument("run_dirs", nargs=-1, required=True, type=click.Path(file_okay=False))
 @click.option("--csv", "as_csv", is_flag=True, default=True, help="The CSV copies of the streams (the only form yet).")
-def export(run_dirs: tuple[str, ...], as_csv: bool) -> None:
+@click.option("--summary", "summary", type=click.Path(dir_okay=False), default=None,
+              help="Instead, write one sweep or tuning folder's command, times and finished rows as JSON "
+                   "(what docs/data keeps of a study).")
+def export(run_dirs: tuple[str, ...], as_csv: bool, summary: str | None) -> None:
     """Write the CSV copies of RUN_DIRS' streams (a sweep's variants keep the streams only, store:
     series); a sweep or tuning folder stands for its completed variants."""
-    from ..run_folder import expand_studies, export_csv
+    from ..run_folder import expand_studies, export_csv, study_kind
 
+    if summary is not None:
+        from ..study.tables import docs_file
+
+        if len(run_dirs) != 1 or study_kind(Path(run_dirs[0])) is None:
+            raise click.UsageError(f"--summary takes one sweep or tuning folder, got {' '.join(run_dirs)}")
+        Path(summary).write_text(json.dumps(docs_file(run_dirs[0]), indent=1) + "\n")
+        click.echo(summary)
+        return
     for run in expand_studies(run_dirs):
         for path in export_csv(run):
             click.echo(str(path))

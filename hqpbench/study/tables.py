@@ -101,5 +101,14 @@ def docs_file(folder: str | Path) -> dict:
     """What the docs keep of a finished sweep: its command, when and where it ran (from its
     manifest) and its finished rows (``docs/data/*.json``; ``bench.table.grid_report`` draws them)."""
     manifest = json.loads((Path(folder) / "manifest.json").read_text())
-    keep = ("command", "started", "ended", "platform", "python", "hqpbench_version", "git", "engine", "counts")
-    return {"sweep": {k: manifest.get(k) for k in keep}, "rows": finished_rows(folder)}
+    keep = ("kind", "name", "command", "started", "ended", "status", "platform", "python", "hqpbench_version", "git",
+            "engine", "counts")
+    study = {k: manifest.get(k) for k in keep}
+    if study["command"]:  # the program as a user types it, not the path it ran from
+        study["command"] = [Path(study["command"][0]).name, *study["command"][1:]]
+    if study["kind"] == "tune":  # what a trial is scored by, from the folder's copy of the file
+        import yaml
+
+        spec = yaml.safe_load((Path(folder) / "tune.yaml").read_text()) or {}
+        study["objectives"], study["constraints"] = spec.get("objectives", []), spec.get("constraints", [])
+    return {"sweep": study, "rows": finished_rows(folder)}
