@@ -30,6 +30,8 @@ FORBIDDEN = {
     # the paper's figures: experiments through the library, never the command line
     "hqpbench.paper": ("hqpbench.cli", "pybullet", "cvxpy", "daqp", "osqp", "can"),
     "hqpbench.bench": ("hqpbench.cli",),
+    # the HQP benchmark: problems and solvers; robots only to build the robots set
+    "hqpbench.benchmark": ("hqpbench.cli", "hqpbench.study", "hqpbench.can", "hqpbench.paper"),
     # hardware-in-the-loop sessions join a robot or a run folder to a CAN profile, below the command line
     "hqpbench.hil": ("hqpbench.cli", "hqpbench.study", "hqpbench.paper", "cvxpy", "daqp", "osqp"),
     # the contract itself: nothing of hqpbench but its exceptions

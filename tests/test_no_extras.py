@@ -148,6 +148,7 @@ COMMANDS = {
     "bench accuracy": ["bench", "accuracy", "--stacks", "2"],
     "sweep": ["sweep", "{sweep}", "--quiet"],
     "tune": ["tune", "{tune}", "--quiet"],
+    "benchmark": ["benchmark", "--set", "closed_form", "-o", "bm", "--quiet"],
 }
 
 

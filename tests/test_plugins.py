@@ -185,3 +185,24 @@ def test_a_plugins_can_profile_streams_live_and_replays_from_yaml(env, tmp_path)
         assert np.allclose(got[:len(traj.joints)], traj.positions[k], atol=0.5e-6 + 1e-12)
     refused = _cli(python, "stream", folder, "--fast", "--eds", "x.eds")
     assert refused.returncode == 2 and "not read by the pairs profile" in refused.stderr
+
+
+def test_a_third_partys_solver_and_a_plugins_backend_enter_the_benchmark(env, tmp_path):
+    """The plugin's benchmark entrant (an entry point of hqpbench.benchmark_solvers) and its
+    cascade backend (hqpbench.backends, entered as hqpbench-qpsolvers) are listed and scored; the
+    entrant's refusals of stacks with inequalities are recorded as failures, and it succeeds on
+    the equality-only closed forms."""
+    import csv
+
+    _, python = env
+    listed = _cli(python, "benchmark", "--list")
+    assert "solver keepout-pinv" in listed.stdout and "solver hqpbench-qpsolvers" in listed.stdout, listed.stdout
+    out = _cli(python, "benchmark", "--set", "closed_form", "--solvers", "keepout-pinv,hqpbench-qpsolvers",
+               "-o", str(tmp_path / "bm"), "--quiet")
+    assert out.returncode == 0, out.stderr
+    rows = list(csv.DictReader(open(tmp_path / "bm" / "results.csv")))
+    pinv = {r["problem"]: r for r in rows if r["solver"] == "keepout-pinv"}
+    assert all(pinv[p]["verdict"] == "success" for p in pinv if p.startswith("pinv"))
+    assert pinv["fig3"]["status"] == "failed" and "inequalities" in pinv["fig3"]["message"]
+    assert pinv["ridge0"]["verdict"] == "different problem"
+    assert sum(r["verdict"] == "success" for r in rows if r["solver"] == "hqpbench-qpsolvers") >= 12

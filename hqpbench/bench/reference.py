@@ -136,7 +136,7 @@ def _handed_down(lv, x, threshold):
     return E, np.array([row @ x for row in E]), lv.C[met], lv.d[met]
 
 
-def algorithm1_polished(levels, min_norm=True, threshold=1e-7):
+def algorithm1_polished(levels, min_norm=True, threshold=1e-7, with_optima=False):
     """:func:`algorithm1_literal` with every QP solved by OSQP and polished, or None when no
     rung of ``OSQP_LADDER`` (ADMM's tolerance) certifies every level (``Uncertified``).
 
@@ -147,15 +147,17 @@ def algorithm1_polished(levels, min_norm=True, threshold=1e-7):
     """
     for eps in OSQP_LADDER:  # the first rung on which every level is certified
         try:
-            return algorithm1_literal(levels, min_norm, threshold, solver="OSQP", eps=eps)
+            return algorithm1_literal(levels, min_norm, threshold, solver="OSQP", eps=eps, with_optima=with_optima)
         except (Uncertified, AssertionError, cp.error.SolverError):
             continue
     return None
 
 
-def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False, solver="CLARABEL", eps=1e-12):
+def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False, solver="CLARABEL", eps=1e-12,
+                       with_optima=False):
     """Algorithm 1 of the paper with eq. (49) regularisation; returns (x, values), and with
-    ``with_margins`` the :func:`interior_margin` of the set each level is solved in.
+    ``with_margins`` the :func:`interior_margin` of the set each level is solved in, with
+    ``with_optima`` (after them) each level's own optimum, one row per level.
 
     Frozen equalities are eliminated with an SVD null-space basis, as hqpbench now does too,
     but here every row is classified at x* with a threshold (hqpbench keeps every row in a
@@ -163,7 +165,7 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False
     """
     n = levels[0].A.shape[1]
     Abar, bbar, Cbar, dbar = [], [], [], []
-    values, margins = [], []
+    values, margins, optima = [], [], []
     x_star = None
     for lv in levels:
         if with_margins:
@@ -180,6 +182,7 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False
             return cost, cons
 
         x_star = _solve_in(Abar, bbar, Cbar, dbar, n, make_cost, solver, eps, lv)
+        optima.append(np.asarray(x_star, dtype=float))
         values.append(level_cost(lv, x_star))
         E, e, G, g = _handed_down(lv, x_star, threshold)
         Abar += list(E)
@@ -188,9 +191,12 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False
         dbar += list(g)
     if min_norm:
         x_star = _solve_in(Abar, bbar, Cbar, dbar, n, lambda x: (cp.sum_squares(x), []), solver, eps)
+    out = (np.asarray(x_star), np.array(values))
     if with_margins:
-        return np.asarray(x_star), np.array(values), np.array(margins)
-    return np.asarray(x_star), np.array(values)
+        out += (np.array(margins),)
+    if with_optima:
+        out += (np.array(optima),)
+    return out
 
 
 #: kkt_gaps that certify a cascade: 1e-12 on every level that hands its set down, 1e-9 on the
@@ -211,7 +217,8 @@ def kkt_gaps(levels, optima, threshold=1e-7) -> list[tuple[float, float]]:
     with the slack eliminated) is convex and differentiable, so x is optimal in that set iff
     ``grad + E' mu + G_a' lam = 0`` with lam >= 0 on the rows of G active at x. Stationarity
     is the least residual of that system (scipy's NNLS, mu split into two signs), relative to
-    the norms of the gradient's three terms; feasibility the largest violation of the set's
+    the size of the gradient's terms (each row's norm times its residual, and rho^2 |x|);
+    feasibility the largest violation of the set's
     rows, relative to max(1, |rhs|).
     """
     from scipy.optimize import nnls
@@ -228,10 +235,13 @@ def kkt_gaps(levels, optima, threshold=1e-7) -> list[tuple[float, float]]:
                          np.max(-room / np.maximum(1.0, np.abs(g)), initial=0.0))
         active = room <= 1e-9 * np.maximum(1.0, np.abs(g))
         M = np.hstack([E.T, -E.T, G[active].T])
-        # relative to the size of the gradient's terms, which cancel at an interior optimum
-        scale = 2.0 * sum(float(np.linalg.norm(part)) for part in parts)
-        if scale == 0.0:
-            stationary = 0.0
+        # relative to the size of the gradient's terms row by row, which cancel at an interior
+        # optimum: a pair of mirrored violated rows cancels inside C' max(0, C x - d) itself
+        residual, violation = np.abs(lv.A @ x - lv.b), np.maximum(lv.C @ x - lv.d, 0.0)
+        scale = 2.0 * (float(np.linalg.norm(lv.A, axis=1) @ residual) + float(np.linalg.norm(lv.C, axis=1) @ violation)
+                       + float(np.linalg.norm(parts[2])))
+        if scale == 0.0 or (lv.rho == 0.0 and level_cost(lv, x) <= MET):
+            stationary = 0.0  # the objective's least value, 0, is attained: optimal with no multiplier
         elif M.shape[1]:
             stationary = float(nnls(M, -grad, maxiter=50 * M.shape[1])[1]) / scale
         else:
