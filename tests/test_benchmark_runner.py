@@ -78,6 +78,7 @@ def test_the_report_scores_the_fakes(fakes, tmp_path):
     text = (tmp_path / "REPORT.md").read_text()
     assert "| exact | 100 % | 100 % |" in text and "| wrong | 0 % | 0 % | 0 % |" in text
     assert "wrong: 18 not within the tier" in text and (tmp_path / "profile_closed_form_cold.png").is_file()
+    assert (tmp_path / "accuracy_closed_form_cold.png").is_file() and "accuracy_closed_form_cold.png" in text
 
 
 def test_a_sequence_is_timed_cold_and_warm_in_order(fakes, tmp_path):

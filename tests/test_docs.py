@@ -229,3 +229,19 @@ def test_the_scenario2_tuning_table_is_the_tuning_file():
     stiffness = [t.get("stiffness", 2e-2) for lv in scenario2["levels"] for t in lv["tasks"]
                  if t["type"] == "attractor"]
     assert stiffness == [table.TUNE_SCENARIO2[1][1]]  # the K the report turns P_a into a distance with
+
+
+def test_the_benchmark_results_are_the_benchmark_file():
+    """docs/benchmark.md's results are docs/data/benchmark_summary.json, the summary.json of a
+    `hqpbench benchmark` run over every shipped set, with its date, machine and command."""
+    import json
+
+    from hqpbench.benchmark.problem import set_names
+    from hqpbench.benchmark.report import docs_table
+
+    doc = json.loads((ROOT / "docs" / "data" / "benchmark_summary.json").read_text())
+    assert _block("benchmark.md", "benchmark") == docs_table(doc)
+    assert doc["machine"]["date"] and doc["machine"]["cpu"]
+    assert doc["settings"]["command"].startswith("hqpbench benchmark")
+    assert set(doc["settings"]["sets"]) == set(set_names())
+    assert {line["solver"] for line in doc["summary"]} >= {"hqpbench-direct", "hqpbench-cvxpy-daqp", "weighted"}

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..bench.table import markdown
-from .scoring import TIERS, TIME_SHIFT, errors, performance_profile, verdict
+from .scoring import ERROR_SHIFT, TIERS, TIME_SHIFT, errors, performance_profile, verdict
 
 
 def _fmt(value, spec=".3g") -> str:
@@ -36,6 +36,23 @@ def write_csv(path: Path, rows: list[dict], problems: dict, tol: float) -> None:
                           "" if hard is None else repr(hard), r.get("message", "")])
 
 
+def accuracy_profiles(rows: list[dict], problems: dict, set_name: str, mode: str = "cold"):
+    """Per solver, the shifted value error (error + 1e-12) of every certified problem of the set
+    (inf when it gave no answer): a performance profile of accuracy."""
+    chosen = [r for r in rows if r["set"] == set_name and r["mode"] == mode]
+    names = sorted({r["problem"] for r in chosen if problems[(set_name, r["problem"])].certified})
+    by = {(r["solver"], r["problem"]): r for r in chosen}
+    out = {}
+    for s in sorted({r["solver"] for r in chosen}):
+        line = []
+        for name in names:
+            r = by.get((s, name))
+            err = errors(r, problems[(set_name, name)])[0] if r is not None else None
+            line.append(math.inf if err is None else err + ERROR_SHIFT)
+        out[s] = line
+    return out
+
+
 def profiles(rows: list[dict], problems: dict, tol: float, time_limit: float, set_name: str, mode: str = "cold"):
     """Per solver, the time of every problem of the set (inf when not a success), same order."""
     chosen = [r for r in rows if r["set"] == set_name and r["mode"] == mode]
@@ -53,7 +70,8 @@ def profiles(rows: list[dict], problems: dict, tol: float, time_limit: float, se
     return times
 
 
-def write_figure(path: Path, times: dict[str, list[float]], title: str) -> Path | None:
+def write_figure(path: Path, times: dict[str, list[float]], title: str,
+                 xlabel: str = "tau: time within a factor tau of the fastest solver") -> Path | None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -61,14 +79,14 @@ def write_figure(path: Path, times: dict[str, list[float]], title: str) -> Path 
 
     if not times or not any(math.isfinite(t) for line in times.values() for t in line):
         return None
-    taus = np.logspace(0, 4, 200, base=2.0)
+    taus = np.logspace(0, 4 if "time" in xlabel else 40, 400, base=2.0)  # errors span decades
     prof = performance_profile(times, taus)
     fig, ax = plt.subplots(figsize=(5.0, 3.4))
     for name, share in prof.items():
         ax.step(taus, share, where="post", label=name)
     ax.set_xscale("log", base=2)
     ax.set_ylim(0, 1.02)
-    ax.set_xlabel("tau: time within a factor tau of the fastest solver")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("share of problems solved")
     ax.set_title(title, fontsize=9)
     ax.grid(True, alpha=0.3)
@@ -145,6 +163,8 @@ def tables(summary: list[dict], settings: dict, figures: dict | None = None, lev
             lines += [markdown(head, body), ""]
             if figures and (set_name, mode) in figures:
                 lines += [f"![performance profile]({figures[(set_name, mode)].name})", ""]
+            if figures and (set_name, mode, "accuracy") in figures:
+                lines += [f"![accuracy profile]({figures[(set_name, mode, 'accuracy')].name})", ""]
     return lines
 
 
@@ -172,6 +192,12 @@ def write(folder: Path, summary, rows, problems, settings, info) -> dict[str, Pa
                                 f"{set_name} ({mode}), tier {settings['tier']}")
             if path is not None:
                 figures[(set_name, mode)] = path
+            accuracy = accuracy_profiles(rows, problems, set_name, mode)
+            path = write_figure(folder / f"accuracy_{set_name}_{mode}.png", accuracy,
+                                f"{set_name} ({mode}): value error (+1e-12)", "tau: error within a factor tau of "
+                                "the least")
+            if path is not None:
+                figures[(set_name, mode, "accuracy")] = path
     worst = worst_failures(rows, problems, tol)
     (folder / "summary.json").write_text(json.dumps({"machine": info, "settings": settings, "summary": summary,
                                                      "worst": worst}, indent=1, default=str) + "\n")
