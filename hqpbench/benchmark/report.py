@@ -97,9 +97,9 @@ def write_figure(path: Path, times: dict[str, list[float]], title: str,
     return path
 
 
-def worst_failures(rows: list[dict], problems: dict, tol: float, keep: int = 3) -> dict[str, dict]:
-    """Per solver: how many rows are not within the tier, and the ``keep`` worst (failures
-    first, then the largest value errors)."""
+def worst_failures(rows: list[dict], problems: dict, tol: float, keep: int = 4) -> dict[str, dict]:
+    """Per solver: how many rows are not within the tier, and the ``keep`` worst: failures of
+    different kinds (half of them at most), then the largest value errors."""
     out = {}
     for solver in sorted({r["solver"] for r in rows}):
         bad = []
@@ -115,7 +115,15 @@ def worst_failures(rows: list[dict], problems: dict, tol: float, keep: int = 3) 
                         {"set": r["set"], "problem": r["problem"], "mode": r["mode"], "verdict": v,
                          "why": r.get("message") or f"value error {_fmt(err)}"}))
         if bad:
-            out[solver] = {"count": len(bad), "worst": [b[2] for b in sorted(bad, key=lambda b: (b[0], b[1]))[:keep]]}
+            # the failures with different messages first, then the largest value errors
+            failures, seen = [], set()
+            for b in sorted(bad, key=lambda b: (b[0], b[1])):
+                key = b[2]["why"].split(":")[0] + b[2]["verdict"]
+                if b[0] == 0 and key not in seen and len(failures) < (keep + 1) // 2:
+                    seen.add(key)
+                    failures.append(b[2])
+            inaccurate = [b[2] for b in sorted(bad, key=lambda b: b[1]) if b[0] == 1][:keep - len(failures)]
+            out[solver] = {"count": len(bad), "worst": failures + inaccurate}
     return out
 
 

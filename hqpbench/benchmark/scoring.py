@@ -78,7 +78,8 @@ def shifted_geometric_mean(values, shift: float) -> float:
     values = np.asarray(values, dtype=float)
     if values.size == 0:
         return math.nan
-    return float(np.exp(np.mean(np.log(values + shift))) - shift)
+    mean = float(np.exp(np.mean(np.log(values + shift))) - shift)
+    return 0.0 if abs(mean) < 1e-9 * shift else mean  # all zeros: round-off of exp(log(shift)), not a value
 
 
 def performance_profile(times: dict[str, list[float]], taus) -> dict[str, list[float]]:
@@ -104,7 +105,8 @@ def summarize(rows: list[dict], problems: dict, tier: str, time_limit: float) ->
         scored = [(r, problems[(set_name, r["problem"])]) for r in group]
         for name, tol in TIERS.items():
             verdicts = [verdict(r, p, tol) for r, p in scored]
-            counted = [v for v in verdicts if v not in ("uncertified", "different problem")]
+            # an uncertified problem cannot be judged, whatever the solver answered
+            counted = [v for v, (_, p) in zip(verdicts, scored) if p.certified and v != "different problem"]
             line[f"success_{name}"] = (sum(v == "success" for v in counted) / len(counted)) if counted else None
             if name == tier:
                 for v in set(verdicts):
