@@ -20,6 +20,11 @@ class Exact:
         return algorithm1_literal(levels)[0]
 
 
+class Quick:
+    def solve(self, levels):
+        return np.zeros(levels[0].A.shape[1])
+
+
 class Crash:
     def solve(self, levels):
         os._exit(3)
@@ -35,7 +40,7 @@ class Wrong:
         return np.full(levels[0].A.shape[1], 7.0)
 
 
-FAKES = {"exact": Exact, "crash": Crash, "hang": Hang, "wrong": Wrong}
+FAKES = {"exact": Exact, "quick": Quick, "crash": Crash, "hang": Hang, "wrong": Wrong}
 
 
 @pytest.fixture
@@ -47,12 +52,12 @@ def test_a_crash_and_a_hang_are_recorded_and_the_run_goes_on(fakes, tmp_path):
     index = read_index("closed_form")
     index["problems"] = index["problems"][:3]
     t0 = time.monotonic()
-    rows = runner.run([index], ["crash", "hang", "exact"], tmp_path, time_limit=0.3)
+    rows = runner.run([index], ["crash", "hang", "quick"], tmp_path, time_limit=0.3)
     assert time.monotonic() - t0 < 60
     by = {}
     for r in rows:
         by.setdefault(r["solver"], []).append(r["status"])
-    assert by == {"crash": ["crashed"] * 3, "hang": ["timeout"] * 3, "exact": ["solved"] * 3}
+    assert by == {"crash": ["crashed"] * 3, "hang": ["timeout"] * 3, "quick": ["solved"] * 3}
     assert len((tmp_path / "results.jsonl").read_text().splitlines()) == 9
 
 

@@ -17,6 +17,8 @@ import multiprocessing
 import time
 from pathlib import Path
 
+from ..jsonl import drop_cut_line, read_records
+
 log = logging.getLogger(__name__)
 GRACE = 1.0  # [s] beyond the time limit for an answer to come back
 STARTUP = 120.0  # [s] for a worker to import its entrant
@@ -121,28 +123,7 @@ def jobs(indexes: list[dict]) -> list[tuple[dict, dict, str]]:
 
 
 def read_rows(folder: Path) -> list[dict]:
-    rows = []
-    try:
-        text = (folder / "results.jsonl").read_text()
-    except OSError:
-        return rows
-    for line in text.splitlines():
-        try:
-            rows.append(json.loads(line))
-        except ValueError:
-            continue  # a line cut by a kill
-    return rows
-
-
-def _drop_cut_line(path: Path) -> None:
-    """A kill can leave the last line half written: cut it, so the next row starts a line."""
-    try:
-        data = path.read_bytes()
-    except OSError:
-        return
-    if data and not data.endswith(b"\n"):
-        with open(path, "r+b") as f:
-            f.truncate(data.rfind(b"\n") + 1)
+    return read_records(folder / "results.jsonl")
 
 
 def run(indexes: list[dict], solvers: list[str], folder: Path, time_limit: float, progress=None) -> list[dict]:
@@ -153,7 +134,7 @@ def run(indexes: list[dict], solvers: list[str], folder: Path, time_limit: float
     todo = [(s, j) for s in solvers for j in jobs(indexes)
             if (j[0]["set"], j[1]["name"], s, j[2]) not in done]
     total, count = len(todo), 0
-    _drop_cut_line(folder / "results.jsonl")
+    drop_cut_line(folder / "results.jsonl")
     with open(folder / "results.jsonl", "a") as out:
         for solver in solvers:
             worker = None

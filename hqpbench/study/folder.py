@@ -152,16 +152,10 @@ class StudyFolder:
         return folder
 
     def _cut_partial_line(self) -> None:
-        """A kill mid-write leaves a last line without its newline: drop it (that variant reruns),
-        so that the next row starts on a line of its own."""
-        log = self.path / "results.jsonl"
-        try:
-            data = log.read_bytes()
-        except FileNotFoundError:
-            return
-        if data and not data.endswith(b"\n"):
-            with open(log, "r+b") as f:
-                f.truncate(data.rfind(b"\n") + 1)
+        """A kill mid-write leaves a last line cut: drop it (that variant reruns)."""
+        from ..jsonl import drop_cut_line
+
+        drop_cut_line(self.path / "results.jsonl")
 
     def read_rows(self) -> dict[str, dict]:
         rows = {}
