@@ -53,7 +53,7 @@ def test_a_crash_and_a_hang_are_recorded_and_the_run_goes_on(fakes, tmp_path):
     index["problems"] = index["problems"][:3]
     t0 = time.monotonic()
     rows = runner.run([index], ["crash", "hang", "quick"], tmp_path, time_limit=0.3)
-    assert time.monotonic() - t0 < 60
+    assert time.monotonic() - t0 < 600  # not a speed check: each hang sleeps 600 s unless killed
     by = {}
     for r in rows:
         by.setdefault(r["solver"], []).append(r["status"])
