@@ -75,3 +75,36 @@ def test_the_summary_of_a_fake_solver_with_known_errors_and_times():
     assert lines["rough"]["sgm_time"] == pytest.approx(1.0)
     assert lines["exact"]["sgm_time"] == pytest.approx(2e-3)
     assert lines["exact"]["sgm_time_rel"] == 1.0 and lines["rough"]["sgm_time_rel"] == pytest.approx(1.0 / 2e-3)
+
+
+def test_a_point_better_below_but_off_within_the_tier_above_is_traded():
+    # level 2 gives up 1e-7 (within the default tier) and level 3 gains 1: traded, not a success
+    levels = (Level(C=[[1.0, 0.0, 0.0]], d=[1.0]), Level(A=[[0.0, 1.0, 0.0]], b=[1.0]),
+              Level(A=[[0.0, 0.0, 1.0]], b=[2.0]))
+    p = Problem("t", levels, np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 4.0]), None, "kkt")
+    better_below = [0.0, 1.0 + 3e-4, 1.0]  # level 2: (3e-4)^2 = 9e-8; level 3: 1
+    assert verdict(row(better_below), p, TIERS["default"]) == "traded"
+    assert verdict(row(better_below), p, TIERS["low"]) == "traded"
+    worse_below = [0.0, 1.0, -0.5]  # level 3: 6.25, worse than 4
+    assert verdict(row(worse_below), p, TIERS["default"]) == "inaccurate"
+    off_above = [0.0, 1.1, 1.0]  # level 2 off by 0.01, beyond the tier: inaccurate whatever comes below
+    assert verdict(row(off_above), p, TIERS["default"]) == "inaccurate"
+
+
+def test_daqps_hierarchical_solve_is_the_reference_where_no_level_trades():
+    """DAQP's hierarchical solve on the rho = 0 closed forms whose rows are independent: the
+    certified values within 1e-6; on a stack with rho > 0 it solves another problem."""
+    from hqpbench.benchmark.entrants import DaqpHierarchical
+    from hqpbench.benchmark.problem import load_set
+    from hqpbench.benchmark.scoring import level_values
+
+    checked = 0
+    for p in load_set("closed_form"):
+        if any(lv.rho for lv in p.levels):
+            assert verdict(row(DaqpHierarchical().solve(p.levels), solves=DaqpHierarchical.solves), p,
+                           TIERS["default"]) == "different problem"
+        elif "dependent" not in p.tags:
+            values = level_values(p.levels, DaqpHierarchical().solve(p.levels))
+            assert np.allclose(values, p.values, rtol=1e-6, atol=1e-6), p.name
+            checked += 1
+    assert checked >= 12

@@ -244,4 +244,5 @@ def test_the_benchmark_results_are_the_benchmark_file():
     assert doc["machine"]["date"] and doc["machine"]["cpu"]
     assert doc["settings"]["command"].startswith("hqpbench benchmark")
     assert set(doc["settings"]["sets"]) == set(set_names())
-    assert {line["solver"] for line in doc["summary"]} >= {"hqpbench-direct", "hqpbench-cvxpy-daqp", "weighted"}
+    entered = {line["solver"] for line in doc["summary"]}
+    assert entered >= {"hqpbench-direct", "hqpbench-cvxpy-daqp", "daqp-h", "weighted"}

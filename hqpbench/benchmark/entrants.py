@@ -8,9 +8,9 @@ benchmark's problem (the lexicographic optimum of eq. 49, then the least-norm po
 anything else (``"weighted"``, ``"rho = 0 only"``) is scored as a different problem where the
 levels' rho or priorities make it one.
 
-Entered here: hqpbench's own backends (every one the backend registry lists, plugins too), a
-naive cascade over each QP solver qpsolvers finds, and a weighted single QP (level k weighted
-10^(3 (p - 1 - k))). A third party enters with an entry point of the group
+Entered here: hqpbench's own backends (every one the backend registry lists, plugins too),
+DAQP's hierarchical solve, a naive cascade over each QP solver qpsolvers finds, and a weighted
+single QP (level k weighted 10^(3 (p - 1 - k))). A third party enters with an entry point of the group
 ``hqpbench.benchmark_solvers`` naming a factory: ``mine = "mypkg.bench:make"``.
 """
 
@@ -114,6 +114,46 @@ class Weighted:
         return _qp(self.solver, P, q, np.vstack(rows), np.concatenate(h))[:n]
 
 
+class DaqpHierarchical:
+    """DAQP's own hierarchical solve (``break_points``): every level soft (an empty first level),
+    equalities as two-sided rows, min 1/2 |x|^2 below the last level. DAQP normalises each row
+    and hands each level's slacks down as ``C x <= d + w*``; with the soft weights all equal to
+    its ``rho_soft`` (1e-8: its |x|^2 term then weighs 1e-8 against the slacks), the slacks'
+    perturbation of the bounds and the weights agree. No rho: a stack with rho > 0 is another
+    problem for it."""
+
+    solves = "rho = 0 only"
+    RHO_SOFT = 1e-8
+
+    def __init__(self):
+        import daqp
+
+        self.daqp = daqp
+
+    def solve(self, levels) -> np.ndarray:
+        n = levels[0].A.shape[1]
+        rows = [np.vstack([lv.A, lv.C]) for lv in levels]
+        A = np.ascontiguousarray(np.vstack(rows))
+        upper = np.concatenate([np.concatenate([lv.b, lv.d]) for lv in levels])
+        lower = np.concatenate([np.concatenate([lv.b, np.full(lv.C.shape[0], -1e30)]) for lv in levels])
+        breaks = np.cumsum([0] + [r.shape[0] for r in rows]).astype(np.int32)
+        settings = {"primal_tol": 1e-9, "rho_soft": self.RHO_SOFT}
+        model = self.daqp.Model()
+        model.settings = settings
+        sense = np.zeros(A.shape[0], dtype=np.int32)
+        flag, _ = model.setup(np.eye(n), None, A, upper, lower, sense, breaks)
+        model.settings = settings  # kept only by a second setup (hqp.backends.daqp_model)
+        flag, _ = model.setup(np.eye(n), None, A, upper, lower, sense.copy(), breaks)
+        if flag < 0:
+            raise RuntimeError(f"daqp: setup exit flag {flag}")
+        weights = np.full(A.shape[0], self.RHO_SOFT)
+        model.soft_weights(rho_l=weights, rho_u=weights, w_l=np.zeros_like(weights), w_u=np.zeros_like(weights))
+        x, _, flag, _ = model.solve()
+        if flag <= 0:
+            raise RuntimeError(f"daqp: exit flag {flag}")
+        return np.asarray(x, dtype=float)
+
+
 def _qpsolvers() -> list[str]:
     try:
         import qpsolvers
@@ -132,6 +172,7 @@ def builtin() -> dict[str, Callable[[], object]]:
                 out[f"hqpbench-cvxpy-{s.lower()}"] = lambda s=s: Backend("cvxpy", s)
         else:
             out[f"hqpbench-{backend}"] = lambda backend=backend: Backend(backend)
+    out["daqp-h"] = DaqpHierarchical
     for s in _qpsolvers():
         out[f"cascade-{s}"] = lambda s=s: NaiveCascade(s)
     if "daqp" in _qpsolvers() or "clarabel" in _qpsolvers():
@@ -162,4 +203,4 @@ def registry() -> dict[str, Callable[[], object]]:
     return dict(out)
 
 
-DEFAULT = ("hqpbench-direct", "hqpbench-cvxpy-daqp", "cascade-daqp", "weighted")
+DEFAULT = ("hqpbench-direct", "hqpbench-cvxpy-daqp", "daqp-h", "cascade-daqp", "weighted")

@@ -161,11 +161,11 @@ def tables(summary: list[dict], settings: dict, figures: dict | None = None, lev
                       f"{table[0]['problems']} problems, {scored} scored for accuracy (certified, and the same "
                       "problem for the solver).", ""]
             head = ["solver", *(f"success {k}" for k in TIERS), "time (sgm, rel.)", "median ms",
-                    "value error (sgm)", "hard residual (sgm)", "failed / timeout / crashed"]
+                    "value error (sgm)", "hard residual (sgm)", "traded", "failed / timeout / crashed"]
             body = [[s["solver"], *(_fmt(None if s[f"success_{k}"] is None else 100 * s[f"success_{k}"], ".0f") + " %"
                                     for k in TIERS),
                      _fmt(s.get("sgm_time_rel")), _fmt(s.get("median_ms")), _fmt(s.get("sgm_error"), ".2g"),
-                     _fmt(s.get("sgm_hard"), ".2g"),
+                     _fmt(s.get("sgm_hard"), ".2g"), str(s.get("n_traded", 0)),
                      f"{s.get('n_failed', 0)} / {s.get('n_timeout', 0)} / {s.get('n_crashed', 0)}"]
                     for s in sorted(table, key=lambda s: (-(s[f"success_{settings['tier']}"] or 0), s["sgm_time"]))]
             lines += [markdown(head, body), ""]

@@ -5,8 +5,10 @@
 - Value error: the largest over levels of |v_k - v_k*| / max(1, |v_k*|).
 - Hard residual: how much more the first level's rows are violated at x than at the
   reference, max(0, r(x) - r(x*)) with r the largest row violation, relative to max(1, |rhs|).
-- Success at a tier: solved, value error and hard residual within the tier. Only certified
-  problems are scored for accuracy; a solver that solves a different problem (a weighted QP, a
+- Success at a tier: solved, value error and hard residual within the tier. Not a success, but
+  told apart from "inaccurate": "traded", where the first level off by more than the tier is
+  one the solver did better on (it gave up, within the tier, a little of a level above). Only
+  certified problems are scored for accuracy; a solver that solves a different problem (a weighted QP, a
   rho = 0 solver on a stack with rho > 0) is scored "different problem" there, not wrong.
 - Shifted geometric means, as qpbenchmark computes them: exp(mean(log(v + s))) - s, a failure
   counted at the time limit for runtimes; the table divides each by the best solver's, so the
@@ -63,7 +65,7 @@ def errors(row: dict, problem) -> tuple[float | None, float | None]:
 
 
 def verdict(row: dict, problem, tol: float) -> str:
-    """"success", "inaccurate", "different problem", "uncertified" or the row's failure."""
+    """"success", "traded", "inaccurate", "different problem", "uncertified" or the row's failure."""
     if row["status"] != "solved":
         return row["status"]
     if different_problem(row.get("solves", "hqp"), problem):
@@ -71,7 +73,21 @@ def verdict(row: dict, problem, tol: float) -> str:
     if not problem.certified:
         return "uncertified"
     err, hard = errors(row, problem)
-    return "success" if err <= tol and hard <= tol else "inaccurate"
+    if err <= tol and hard <= tol:
+        return "success"
+    return "traded" if hard <= tol and traded(row, problem, tol) else "inaccurate"
+
+
+def traded(row: dict, problem, tol: float) -> bool:
+    """Whether the first level whose value is off by more than ``tol`` is one the solver did
+    better on than the reference: every level above it within ``tol``, so the solver gave up a
+    little priority above (as the reference is optimal there) to gain below. On an ill-conditioned
+    stack a change within the tier above moves the values below by orders more."""
+    values = level_values(problem.levels, row["x"])
+    for v, ref in zip(values, problem.values):
+        if abs(v - ref) > tol * max(1.0, abs(ref)):
+            return bool(v < ref)
+    return False
 
 
 def shifted_geometric_mean(values, shift: float) -> float:

@@ -18,7 +18,7 @@ from .app import EXIT_SOLVE_FAILED, cli
                    "several [default: all shipped sets].")
 @click.option("--solvers", default=None, metavar="A,B,...",
               help="Entrants to run, separated by commas [default: hqpbench-direct, hqpbench-cvxpy-daqp, "
-                   "cascade-daqp, weighted]; --list shows them all.")
+                   "daqp-h, cascade-daqp, weighted]; --list shows them all.")
 @click.option("--tier", default="default", show_default=True, type=click.Choice(["low", "default", "high"]),
               help="Tolerance of success: low 1e-3, default 1e-6, high 1e-9 (relative to max(1, |value|)).")
 @click.option("--time-limit", default=10.0, show_default=True, type=click.FloatRange(0.001, 3600),
