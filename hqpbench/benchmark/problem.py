@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import re
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -116,31 +117,92 @@ def set_names() -> list[str]:
     return sorted(p.parent.name for p in SETS_DIR.glob("*/index.json"))
 
 
+MAX_INDEX_BYTES = 64 * 2**20
+MAX_MEMBER_BYTES = 256 * 2**20  # one array, uncompressed: 1000 rows x 30000 variables
+MAX_PROBLEM_BYTES = 1024 * 2**20
+MAX_LEVELS = 1000
+_MEMBER = re.compile(r"^(n|levels|x|values|optima|[AbCd]\d{1,4}|rho\d{1,4})\.npy$")
+_FILE = re.compile(r"^[A-Za-z0-9_.+=-]{1,200}\.npz$")
+_ENTRY_KEYS = {"name": str, "file": str, "digest": str, "certificate": str}
+
+
 def read_index(name_or_path: str | Path) -> dict:
     folder = _folder(name_or_path)
+    where = str(folder / "index.json")
     try:
+        if (folder / "index.json").stat().st_size > MAX_INDEX_BYTES:
+            raise InputFileError(where, None, f"larger than {MAX_INDEX_BYTES >> 20} MB; not a benchmark index")
         index = json.loads((folder / "index.json").read_text())
     except (OSError, ValueError) as exc:
-        raise InputFileError(str(folder / "index.json"), None, f"not a benchmark index: {exc}") from None
-    if index.get("format") != FORMAT:
-        raise InputFileError(str(folder / "index.json"), "format", f"format {index.get('format')!r}; this hqpbench "
-                             f"reads format {FORMAT}")
+        raise InputFileError(where, None, f"not a benchmark index: {exc}") from None
+    if not isinstance(index, dict) or index.get("format") != FORMAT:
+        found = index.get("format") if isinstance(index, dict) else type(index).__name__
+        raise InputFileError(where, "format", f"format {found!r}; this hqpbench reads format {FORMAT}")
+    problems = index.get("problems")
+    if not isinstance(problems, list):
+        raise InputFileError(where, "problems", "must be a list of problem entries")
+    for i, entry in enumerate(problems):
+        for key, kind in _ENTRY_KEYS.items():
+            if not isinstance(entry, dict) or not isinstance(entry.get(key), kind):
+                raise InputFileError(where, f"problems[{i}].{key}", f"missing or not a {kind.__name__}")
+        if not _FILE.match(entry["file"]):
+            raise InputFileError(where, f"problems[{i}].file", f"{entry['file']!r}: a file name in the set's folder "
+                                 "(letters, digits, _.+=-, ending .npz), no path")
+        if entry["certificate"] not in CERTIFICATES:
+            raise InputFileError(where, f"problems[{i}].certificate", f"{entry['certificate']!r}; valid: "
+                                 f"{', '.join(CERTIFICATES)}")
+    index["set"] = str(index.get("set", folder.name))
     index["folder"] = str(folder)
     return index
 
 
+def _read_arrays(path: Path) -> dict[str, np.ndarray]:
+    """The arrays of a problem file, after checking its members' names and sizes (no pickle is
+    loaded, no member larger than the limits is inflated)."""
+    with zipfile.ZipFile(path) as zf:
+        members = zf.infolist()
+        for info in members:
+            if not _MEMBER.match(info.filename):
+                raise InputFileError(str(path), info.filename, "not an array of a problem (n, levels, A{k}, b{k}, "
+                                     "C{k}, d{k}, rho{k}, x, values, optima)")
+            if info.file_size > MAX_MEMBER_BYTES:
+                raise InputFileError(str(path), info.filename, f"{info.file_size} bytes inflated, above the "
+                                     f"{MAX_MEMBER_BYTES >> 20} MB an array may take")
+        if sum(info.file_size for info in members) > MAX_PROBLEM_BYTES:
+            raise InputFileError(str(path), None, f"above the {MAX_PROBLEM_BYTES >> 20} MB a problem may take")
+    with np.load(path, allow_pickle=False) as z:  # a pickled object array is refused, never run
+        return {k: z[k] for k in z.files}
+
+
 def load_problem(folder: str | Path, entry: dict) -> Problem:
+    from ..exceptions import InvalidStackError
     from ..hqp import Level
 
     path = Path(folder) / entry["file"]
     try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+        data = _read_arrays(path)
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        if isinstance(exc, InputFileError):
+            raise
         raise InputFileError(str(path), None, f"not a benchmark problem: {exc}") from None
-    names = entry.get("level_names") or [f"L{k}" for k in range(int(data["levels"]))]
-    levels = tuple(Level(A=data[f"A{k}"], b=data[f"b{k}"], C=data[f"C{k}"], d=data[f"d{k}"], rho=float(data[f"rho{k}"]),
-                         name=names[k]) for k in range(int(data["levels"])))
+    count = data.get("levels")
+    if count is None or count.shape != () or not 1 <= int(count) <= MAX_LEVELS:
+        raise InputFileError(str(path), "levels", f"{None if count is None else count.tolist()!r}; a count of "
+                             f"levels in [1, {MAX_LEVELS}]")
+    count = int(count)
+    missing = [f"{key}{k}" for k in range(count) for key in ("A", "b", "C", "d", "rho") if f"{key}{k}" not in data]
+    if missing:
+        raise InputFileError(str(path), missing[0], f"missing: the file says {count} levels")
+    names = entry.get("level_names")
+    names = names if isinstance(names, list) and len(names) == count else [f"L{k}" for k in range(count)]
+    try:
+        levels = tuple(Level(A=data[f"A{k}"], b=data[f"b{k}"], C=data[f"C{k}"], d=data[f"d{k}"],
+                             rho=float(np.asarray(data[f"rho{k}"]).reshape(-1)[0]), name=str(names[k]))
+                       for k in range(count))
+        if len({lv.A.shape[1] for lv in levels}) != 1:
+            raise InvalidStackError("the levels have different numbers of variables")
+    except (InvalidStackError, IndexError, TypeError, ValueError) as exc:
+        raise InputFileError(str(path), None, f"not a valid stack: {exc}") from None
     if problem_digest(levels) != entry["digest"]:
         raise InputFileError(str(path), "digest", "its arrays are not those the index names (edited or damaged)")
     return Problem(entry["name"], levels, data.get("x"), data.get("values"), data.get("optima"), entry["certificate"],

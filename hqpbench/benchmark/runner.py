@@ -46,8 +46,8 @@ def _worker(conn, name: str) -> None:  # runs in the worker process
         if job is None:
             return
         folder, entry, mode = job
-        problem = load_problem(folder, entry)
         try:
+            problem = load_problem(folder, entry)
             if mode == "warm":
                 entrant = warm.setdefault(entry["sequence"], factory())
             else:

@@ -43,8 +43,9 @@ def run_benchmark(sets: list[str], solvers: list[str] | None, out_dir: str | Pat
     names = [i["set"] for i in indexes]
     if len(set(names)) != len(names):
         raise InputFileError("--set", None, f"a set is named twice: {', '.join(names)}")
-    rows = runner.run(indexes, chosen, folder, time_limit, progress)
+    # every problem read (and refused, in one line) here, before any worker reads it
     problems = {(i["set"], e["name"]): load_problem(i["folder"], e) for i in indexes for e in i["problems"]}
+    rows = runner.run(indexes, chosen, folder, time_limit, progress)
     rows = [r for r in rows if (r["set"], r["problem"]) in problems and r["solver"] in chosen]
     summary = scoring.summarize(rows, problems, tier, time_limit)
     settings = {"command": command, "sets": {i["set"]: i.get("version") for i in indexes}, "tier": tier,
