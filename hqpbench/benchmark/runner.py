@@ -18,19 +18,19 @@ import time
 from pathlib import Path
 
 from ..jsonl import drop_cut_line, read_records
+from .problem import load_problem
 
 log = logging.getLogger(__name__)
 GRACE = 1.0  # [s] beyond the time limit for an answer to come back
 STARTUP = 120.0  # [s] for a worker to import its entrant
 
 
-def _worker(conn, name: str) -> None:  # runs in the worker process
+def _worker(conn, name: str, problems: dict) -> None:  # runs in the worker process, forked: it has the problems
     import warnings
 
     import numpy as np
 
     from .entrants import registry
-    from .problem import load_problem
 
     warnings.simplefilter("ignore")
     logging.getLogger("hqpbench").setLevel(logging.CRITICAL)
@@ -45,11 +45,13 @@ def _worker(conn, name: str) -> None:  # runs in the worker process
         job = conn.recv()
         if job is None:
             return
-        folder, entry, mode = job
+        key, sequence, mode = job
+        problem = problems[key]
         try:
-            problem = load_problem(folder, entry)
-            if mode == "warm":
-                entrant = warm.setdefault(entry["sequence"], factory())
+            if mode == "warm":  # one entrant along the sequence, made at its first step
+                if sequence not in warm:
+                    warm[sequence] = factory()
+                entrant = warm[sequence]
             else:
                 entrant = factory()
             t0 = time.perf_counter()
@@ -67,10 +69,10 @@ def _worker(conn, name: str) -> None:  # runs in the worker process
 
 
 class _Worker:
-    def __init__(self, name: str):
+    def __init__(self, name: str, problems: dict):
         ctx = multiprocessing.get_context("fork")
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_worker, args=(child, name), daemon=True)
+        self.proc = ctx.Process(target=_worker, args=(child, name, problems), daemon=True)
         self.proc.start()
         child.close()
         self.ready = self.conn.poll(STARTUP) and self._recv() == "ready"
@@ -126,8 +128,13 @@ def read_rows(folder: Path) -> list[dict]:
     return read_records(folder / "results.jsonl")
 
 
-def run(indexes: list[dict], solvers: list[str], folder: Path, time_limit: float, progress=None) -> list[dict]:
-    """Solve, append each row to ``folder/results.jsonl``, and return every row (kept and new)."""
+def run(indexes: list[dict], solvers: list[str], folder: Path, time_limit: float, progress=None,
+        problems: dict | None = None) -> list[dict]:
+    """Solve, append each row to ``folder/results.jsonl``, and return every row (kept and new).
+    ``problems``: every problem of the indexes by (set, name), read once here when not given;
+    the workers, forked, inherit them."""
+    if problems is None:
+        problems = {(i["set"], e["name"]): load_problem(i["folder"], e) for i in indexes for e in i["problems"]}
     folder.mkdir(parents=True, exist_ok=True)
     rows = read_rows(folder)
     done = {(r["set"], r["problem"], r["solver"], r["mode"]) for r in rows}
@@ -142,8 +149,8 @@ def run(indexes: list[dict], solvers: list[str], folder: Path, time_limit: float
                 if s != solver:
                     continue
                 if worker is None:
-                    worker = _Worker(solver)
-                answer = worker.ask((index["folder"], entry, mode), time_limit)
+                    worker = _Worker(solver, problems)
+                answer = worker.ask(((index["set"], entry["name"]), entry.get("sequence"), mode), time_limit)
                 if answer["status"] in ("timeout", "crashed"):
                     worker = None
                 if answer["seconds"] is not None and answer["seconds"] > time_limit:

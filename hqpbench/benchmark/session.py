@@ -45,7 +45,7 @@ def run_benchmark(sets: list[str], solvers: list[str] | None, out_dir: str | Pat
         raise InputFileError("--set", None, f"a set is named twice: {', '.join(names)}")
     # every problem read (and refused, in one line) here, before any worker reads it
     problems = {(i["set"], e["name"]): load_problem(i["folder"], e) for i in indexes for e in i["problems"]}
-    rows = runner.run(indexes, chosen, folder, time_limit, progress)
+    rows = runner.run(indexes, chosen, folder, time_limit, progress, problems)
     rows = [r for r in rows if (r["set"], r["problem"]) in problems and r["solver"] in chosen]
     summary = scoring.summarize(rows, problems, tier, time_limit)
     settings = {"command": command, "sets": {i["set"]: i.get("version") for i in indexes}, "tier": tier,
