@@ -14,7 +14,26 @@ CONFIGS = {
     ("cvxpy", "CLARABEL"): (1e-6, 1e-5),
     ("cvxpy", "DAQP"): (1e-6, 1e-5),
     ("direct", "daqp"): (1e-6, 1e-5),
+    ("compiled", "daqp"): (1e-6, 1e-5),
 }
+
+
+@pytest.fixture(params=["python", "compiled"])
+def both_cores(request, monkeypatch):
+    """Runs a test of the direct backend twice: as written, and with the name "direct" served by
+    the compiled backend (the compiled core, and the Python cascade where it declines), so that
+    every direct-backend test holds both (``pytestmark = pytest.mark.usefixtures("both_cores")``)."""
+    if request.param == "compiled":
+        from hqpbench.hqp import solver as solver_module
+        from hqpbench.hqp.backends.compiled_backend import CompiledBackend
+
+        class CompiledAsDirect(CompiledBackend):
+            name = "direct"
+
+        real = solver_module.get_backend_class
+        monkeypatch.setattr(solver_module, "get_backend_class",
+                            lambda name: CompiledAsDirect if name == "direct" else real(name))
+    return request.param
 
 
 @pytest.fixture(autouse=True)

@@ -11,6 +11,8 @@ from hqpbench.bench.reference import algorithm1_literal, level_cost, pinv_cascad
 from hqpbench.exceptions import LevelSolveError, SolverNotAvailableError
 from hqpbench.hqp import HierarchicalSolver, Level
 
+pytestmark = pytest.mark.usefixtures("both_cores")  # every test on both cores (conftest)
+
 CONFIG_IDS = [f"{b}-{s}" for b, s in CONFIGS]
 
 
@@ -175,7 +177,7 @@ def test_both_backends_same_answer_on_hand_cases():
 
 
 def test_unknown_backend_and_solver_list_the_valid_ones():
-    with pytest.raises(SolverNotAvailableError, match="valid backends: cvxpy, direct"):
+    with pytest.raises(SolverNotAvailableError, match="valid backends: compiled, cvxpy, direct"):
         HierarchicalSolver(backend="nope")
     with pytest.raises(SolverNotAvailableError, match="installed: .*CLARABEL"):
         HierarchicalSolver(backend="cvxpy", solver="NOPE").solve([Level(A=[[1.0]], b=[1.0])])
@@ -439,8 +441,11 @@ class _NaNModel:
 
 
 @pytest.mark.parametrize("backend", ["direct", "cvxpy"])
-def test_a_warm_start_that_returns_nan_is_solved_again_from_a_fresh_model(backend):
+def test_a_warm_start_that_returns_nan_is_solved_again_from_a_fresh_model(backend, both_cores):
     from hqpbench.bench.solver_bench import hrp2_sized_stack
+
+    if both_cores == "compiled" and backend == "direct":
+        pytest.skip("breaks the Python path's daqp.Model objects, which the compiled core does not use")
 
     hqp = HierarchicalSolver(backend=backend)
     hqp.solve(hrp2_sized_stack(0, 0))

@@ -13,6 +13,8 @@ import hqpbench.exceptions as exceptions
 from hqpbench import hqp
 from hqpbench.hqp import HierarchicalSolver, InvalidStackError, Level, LevelSolveError, SolverNotAvailableError
 
+pytestmark = pytest.mark.usefixtures("both_cores")  # every test on both cores (conftest)
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

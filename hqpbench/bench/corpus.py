@@ -28,7 +28,8 @@ from ..run_folder import RunFolder
 from .reference import KKT_TOL, KKT_TOL_LAST, algorithm1_literal, algorithm1_polished, kkt_certified, level_cost
 
 log = logging.getLogger(__name__)
-CONFIGS = {"cvxpy (DAQP)": {"backend": "cvxpy"}, "direct (daqp)": {"backend": "direct"}}
+CONFIGS = {"cvxpy (DAQP)": {"backend": "cvxpy"}, "direct (daqp)": {"backend": "direct"},
+           "compiled (daqp)": {"backend": "compiled"}}
 RHOS = (0.0, 1e-3, 0.1)
 NO_INTERIOR = 1e-7  # reference.interior_margin below this: the set has no interior a solver can see
 #: experiment -> (robot label, [(key path, values)] varied on top of rho)

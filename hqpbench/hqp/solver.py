@@ -288,6 +288,11 @@ class HierarchicalSolver:
         """
         levels = validate_stack(levels, n)
         backend = self.backend_for(stack_shape(levels))
+        whole = getattr(backend, "solve_stack", None)  # a backend that runs the cascade itself
+        if whole is not None:
+            done = whole(levels, self.min_norm)
+            if done is not None:
+                return self._solution(levels, backend, *done)
         n = levels[0].n
         x = np.zeros(n)
         Z = _eye(n)  # orthonormal basis of the directions the levels above leave free
@@ -322,11 +327,14 @@ class HierarchicalSolver:
         if self.min_norm:
             out, x, *_ = self._solve_level(backend, len(levels), "min-norm", x, Z, prior, None)
             min_norm_time = out.build_time + out.solve_time
+        return self._solution(levels, backend, x, [(x_k, out) for out, x_k in outcomes], min_norm_time)
+
+    def _solution(self, levels, backend, x, outcomes, min_norm_time: float) -> Solution:
         # the reports read x when asked, later: a read-only copy, shared with Solution.x
         x_kept = x.copy()
         x_kept.setflags(write=False)
         reports = [self._report(level, out, x_kept if x_k is x else x_k, x_kept)
-                   for level, (out, x_k) in zip(levels, outcomes)]
+                   for level, (x_k, out) in zip(levels, outcomes)]
         return Solution(x=x_kept, levels=tuple(reports), backend=backend.name, solver=backend.solver,
                         min_norm_time=min_norm_time)
 

@@ -11,6 +11,7 @@ from .plugins import problems as _plugin_problems
 
 #: backend name -> "module:Class", relative to this package
 _BACKENDS = {
+    "compiled": "compiled_backend:CompiledBackend",
     "cvxpy": "cvxpy_backend:CvxpyBackend",
     "direct": "direct_backend:DirectBackend",
 }

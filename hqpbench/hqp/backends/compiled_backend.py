@@ -1,0 +1,89 @@
+"""The compiled backend: the direct backend's cascade with its usual path in C.
+
+``HierarchicalSolver`` hands it the whole stack (``solve_stack``); the compiled core
+(``hqp._core``) runs the cascade's loop and DAQP's C API without a Python call inside a level.
+Whenever that path declines (DAQP fails on a level, a decomposition does not converge, an
+option it does not read: ``band``, ``soft_rows=False``, another primary solver), the stack is
+solved again by the Python cascade with this backend's ``solve_qp``, the direct backend's, so
+the fallback policy, the reports and the answers are the direct backend's. Without the
+extension it is the direct backend, said once in the log.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from .. import core
+from .base import LevelOutcome
+from .direct_backend import DirectBackend
+
+log = logging.getLogger(__name__)
+
+
+class CompiledBackend(DirectBackend):
+    """The direct backend with its cascade compiled (same options, same answers)."""
+
+    name = "compiled"
+
+    def __init__(self, shape, min_norm, solver, options):
+        super().__init__(shape, min_norm, solver, options)
+        self._core = core.compiled_module()
+        self._soft: dict = {}
+        self._plain: dict = {}
+        self._settings = None
+        why = None
+        if self._core is None:
+            why = "the extension is not built"
+        elif self._impl.name != "daqp":
+            why = f"solver {self._impl.name!r} (the compiled path is DAQP's)"
+        elif not self.soft_rows:
+            why = "soft_rows=False"
+        elif self.band:
+            why = f"band={self.band}"
+        if why is not None and self._core is not None:
+            log.info("compiled backend: %s; the Python cascade solves every level", why)
+        self._usable = why is None
+        self._settings_seen: dict | None = None
+        #: how many solves fell back to the Python cascade (tests and benchmarks read it)
+        self.declined = 0
+
+    def reset(self) -> None:
+        super().reset()
+        self._soft.clear()
+        self._plain.clear()
+
+    def solve_stack(self, levels, min_norm: bool):
+        """(x, [(x_k*, LevelOutcome)], min-norm time) by the compiled core, or None."""
+        if not self._usable:
+            return None
+        core = self._core
+        assert core is not None  # _usable says so
+        settings = self._impl.settings
+        if settings != self._settings_seen:  # read again when changed after construction
+            self._settings_seen = dict(settings)
+            try:
+                self._settings = core.DaqpSettings(settings)
+            except (KeyError, TypeError, ValueError, OverflowError) as exc:
+                log.info("compiled backend: DAQP setting %s is not one the compiled core reads; the Python "
+                         "cascade solves the stack", exc)
+                self._settings = None
+        if self._settings is None:
+            return None
+        result = core.solve_stack([(lv.A, lv.b, lv.C, lv.d, float(lv.rho)) for lv in levels], min_norm,
+                                        self._settings, self._soft, self._plain, self.warm)
+        if result is None:
+            self.declined += 1
+            log.debug("compiled core declined a stack; the Python cascade solves it")
+            return None
+        x, steps = result
+        empty = np.zeros(0)
+        outcomes = [(x_k, LevelOutcome(z=empty, w=empty, status="optimal", solver=solver, fallback=False,
+                                       build_time=build, solve_time=solve))
+                    for x_k, solver, build, solve in steps]
+        min_norm_time = 0.0
+        if min_norm:
+            _, last = outcomes.pop()
+            min_norm_time = last.build_time + last.solve_time
+        return x, outcomes, min_norm_time
