@@ -106,6 +106,9 @@ def daqp_hierarchical(levels) -> np.ndarray:
     return np.asarray(x)
 
 
+_BACKENDS = ("cvxpy", "direct", "compiled")
+
+
 def _median_ms(samples):
     return 1e3 * statistics.median(samples)
 
@@ -118,7 +121,7 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
     alike and their ratios stay meaningful; the naive cascade, 30x slower, runs after them.
     """
     stacks = [hrp2_sized_stack(seed, step) for step in range(repeats)]
-    methods = (("cvxpy", "cvxpy", cvxpy_solver), ("direct", "direct", None))
+    methods = (("cvxpy", "cvxpy", cvxpy_solver), ("direct", "direct", None), ("compiled", "compiled", None))
     solvers = {label: HierarchicalSolver(backend=backend, solver=solver) for label, backend, solver in methods}
     # a second direct solver with DAQP's calls timed, apart, so that the timers' own cost stays
     # out of the direct backend's figures
@@ -190,7 +193,7 @@ def format_report(results: dict) -> str:
         "",
         f"{'method':<22}{'solver':<10}{'L1':>8}{'L2':>8}{'L3':>8}{'min-norm':>10}{'total':>9}{'max|dx| vs cvxpy':>19}",
     ]
-    for label in ("cvxpy", "direct"):
+    for label in _BACKENDS:
         r = results[label]
         lv = "".join(f"{t:>8.3f}" for t in r["levels_ms"])
         lines.append(f"{label:<22}{r['solver']:<10}{lv}{r['min_norm_ms']:>10.3f}{r['total_ms']:>9.3f}"
@@ -203,6 +206,10 @@ def format_report(results: dict) -> str:
         f"naive rebuild / cvxpy backend (same solver): {naive['total_ms'] / cv['total_ms']:.1f}x",
         f"cvxpy backend / direct backend:              {cv['total_ms'] / di['total_ms']:.1f}x",
         f"direct backend / DAQP hierarchical:          {di['total_ms'] / hier['total_ms']:.2f}x",
+        f"compiled backend / DAQP hierarchical:        {results['compiled']['total_ms'] / hier['total_ms']:.2f}x"
+        " (floor 1.2x)",
+        f"direct backend / compiled backend:           {di['total_ms'] / results['compiled']['total_ms']:.2f}x",
+        f"cvxpy backend / direct backend:              {cv['total_ms'] / di['total_ms']:.2f}x (floor 1.5x)",
         "(DAQP hierarchical normalises rows and is not regularised like eq. 49: its max|dx| is a "
         "difference of problem, not of accuracy)",
         "",
@@ -223,7 +230,7 @@ def docs_table(doc: dict) -> str:
     r = doc["result"]
     levels = len(r["direct"]["levels_ms"])
     rows = []
-    for label in ("cvxpy", "direct"):
+    for label in (b for b in _BACKENDS if b in r):  # files written before the compiled core have two
         rows.append([label, r[label]["solver"], *[f"{t:.3f}" for t in r[label]["levels_ms"]],
                      f"{r[label]['min_norm_ms']:.3f}", f"**{r[label]['total_ms']:.3f}**"])
     for label in ("naive cvxpy", "DAQP hierarchical"):
@@ -233,7 +240,8 @@ def docs_table(doc: dict) -> str:
     return "\n".join([
         f"`{doc['command']}` ({describe(doc['machine'])}), medians:", "",
         markdown(headers, rows), "",
-        f"- cvxpy / direct: {cv / di:.2f}x; direct / DAQP hierarchical: {di / hier:.2f}x",
+        f"- cvxpy / direct: {cv / di:.2f}x; direct / DAQP hierarchical: {di / hier:.2f}x"
+        + (f"; compiled / DAQP hierarchical: {r['compiled']['total_ms'] / hier:.2f}x" if "compiled" in r else ""),
         f"- DAQP's own calls inside a direct solve: {r['direct']['daqp_calls_ms']:.3f} ms = "
         f"{r['direct']['daqp_calls_ms'] / hier:.2f}x DAQP's whole hierarchical solve; the rest of the direct "
         f"solve (null spaces, projections, QP assembly): {di - r['direct']['daqp_calls_ms']:.3f} ms",

@@ -137,8 +137,12 @@ def solvers(as_json: bool) -> None:
                      "protocol": protocol, "solvers": {k: v for k, v in found.items() if v is not None},
                      "missing": sorted(k for k, v in found.items() if v is None), "problem": problem})
     left_out = backend_problems()
+    from ..hqp import core
+
+    compiled = core.compiled_module() is not None
     if as_json:
-        click.echo(json.dumps({"protocols": list(PROTOCOLS), "backends": rows, "left_out": left_out}, indent=2))
+        click.echo(json.dumps({"protocols": list(PROTOCOLS), "backends": rows, "left_out": left_out,
+                               "core": {"compiled": compiled, "description": core.describe()}}, indent=2))
         return
     from ..bench.table import render
 
@@ -147,6 +151,7 @@ def solvers(as_json: bool) -> None:
               ", ".join(r["missing"])] for r in rows]
     click.echo(render(["backend", "from", "protocol", "QP solvers (version)", "not installed"], table, ["s"] * 5,
                       indent=""))
+    click.echo(f"cascade core: {core.describe()}" + ("" if compiled else "; backend 'compiled' runs the Python cascade"))
     for line in left_out:
         click.echo(f"warning: {line}", err=True)
 

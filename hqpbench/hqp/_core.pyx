@@ -18,8 +18,8 @@ one, which is how the BLAS and LAPACK calls below read them.
 """
 
 from libc.math cimport fabs, sqrt, isfinite
-from libc.stdlib cimport free, malloc
-from libc.string cimport memcpy, memset
+from cpython.mem cimport PyMem_Free, PyMem_Malloc, PyMem_Realloc
+from libc.string cimport memcmp, memcpy, memset
 from posix.time cimport clock_gettime, timespec, CLOCK_MONOTONIC
 from scipy.linalg.cython_blas cimport dgemm, dgemv, dsyrk
 from scipy.linalg.cython_lapack cimport dgelsd, dgeqp3, dgesdd, dorgqr, dtrtri
@@ -131,18 +131,6 @@ cdef void mm(int r, int c, int k, const double* A, const double* B, double* C) n
     dgemm(&N, &N, &c, &r, &k, &one, <double*>B, &c, <double*>A, &k, &zero, C, &c)
 
 
-cdef void mtm(int r, int c, int k, const double* A, const double* B, double* C) noexcept nogil:
-    """C (r x c) = A' B, A (k x r), B (k x c)."""
-    cdef double one = 1.0, zero = 0.0
-    cdef char N = b'N', T = b'T'
-    if r == 0 or c == 0:
-        return
-    if k == 0:
-        memset(C, 0, r * c * sizeof(double))
-        return
-    dgemm(&N, &T, &c, &r, &k, &one, <double*>B, &c, <double*>A, &r, &zero, C, &c)
-
-
 cdef void mv(int r, int c, const double* A, const double* x, double* y, double beta) noexcept nogil:
     """y = A x + beta y, A (r x c)."""
     cdef double one = 1.0
@@ -194,142 +182,6 @@ cdef double frobenius(int n, const double* a) noexcept nogil:
     return sqrt(s)
 
 
-cdef inline double* P(double[::1] a):
-    return NULL if a.shape[0] == 0 else &a[0]
-
-
-cdef inline double* P2(double[:, ::1] a):
-    return NULL if a.shape[0] == 0 or a.shape[1] == 0 else &a[0, 0]
-
-
-cdef inline const double* C1(const double[::1] a):
-    return NULL if a.shape[0] == 0 else &a[0]
-
-
-cdef inline const double* C2(const double[:, ::1] a):
-    return NULL if a.shape[0] == 0 or a.shape[1] == 0 else &a[0, 0]
-
-
-# ---------------------------------------------------------------------- rank splits
-cdef object split_rank(object AZ_obj, double scale):
-    """solver.split_rank: (AZ without its round-off rank, orthonormal null basis) or None when
-    a LAPACK call reports failure (the Python cascade then decides)."""
-    cdef const double[:, ::1] AZ = AZ_obj
-    cdef int m = AZ.shape[0], p = AZ.shape[1]
-    cdef double tol = ZERO_ROW * (scale if scale > 1.0 else 1.0)
-    if m == 0 or p == 0:
-        return AZ_obj, np.eye(p)
-    if m >= QR_MIN_ROWS and p >= m:
-        split = _split_qr(AZ_obj, tol)
-        if split is not None:
-            return split
-    return _split_svd(AZ_obj, tol)
-
-
-cdef object _split_svd(object AZ_obj, double tol):
-    cdef const double[:, ::1] AZ = AZ_obj
-    cdef int m = AZ.shape[0], p = AZ.shape[1]
-    cdef int k = m if m < p else p
-    cdef double[::1] X = np.empty(m * p), s = np.empty(k if k else 1), work1 = np.empty(1)
-    cdef double[::1] U = np.empty(p * p), VT = np.empty(m * m)
-    cdef int[::1] iwork = np.empty(8 * (k if k else 1), dtype=np.intc)
-    cdef int lwork = -1, info = 0, rank, i, j, r
-    cdef char A = b'A'
-    memcpy(&X[0], &AZ[0, 0], m * p * sizeof(double))
-    # X (column-major p x m) = AZ' = U S VT: AZ's right singular vectors are U's columns
-    dgesdd(&A, &p, &m, &X[0], &p, &s[0], &U[0], &p, &VT[0], &m, &work1[0], &lwork, &iwork[0], &info)
-    lwork = <int>work1[0]
-    cdef double[::1] work = np.empty(lwork)
-    dgesdd(&A, &p, &m, &X[0], &p, &s[0], &U[0], &p, &VT[0], &m, &work[0], &lwork, &iwork[0], &info)
-    if info != 0:
-        return None
-    rank = 0
-    for i in range(k):
-        if s[i] > tol:
-            rank += 1
-    null = np.empty((p, p - rank))
-    cdef double[:, ::1] N = null
-    for i in range(p):
-        for j in range(p - rank):
-            N[i, j] = U[i + (rank + j) * p]
-    if rank == m:
-        return AZ_obj, null
-    clean = np.zeros((m, p))
-    cdef double[:, ::1] Cl = clean
-    for i in range(m):  # AZ = VT' S U': row i is sum_r VT[r, i] s_r U[:, r]'
-        for r in range(rank):
-            for j in range(p):
-                Cl[i, j] += VT[r + i * m] * s[r] * U[j + r * p]
-    return clean, null
-
-
-cdef object _split_qr(object AZ_obj, double tol):
-    """AZ' P = Q R, or None when R does not certify the SVD's rank (solver._split_by_pivoted_qr)."""
-    cdef const double[:, ::1] AZ = AZ_obj
-    cdef int m = AZ.shape[0], p = AZ.shape[1]
-    cdef double[::1] X = np.empty(p * m), tau = np.empty(m), work1 = np.empty(1)
-    cdef int[::1] jpvt = np.zeros(m, dtype=np.intc)
-    cdef int lwork = -1, info = 0, rank, i, j, r
-    cdef double s, t
-    cdef char U = b'U', N = b'N'
-    memcpy(&X[0], &AZ[0, 0], m * p * sizeof(double))
-    dgeqp3(&p, &m, &X[0], &p, &jpvt[0], &tau[0], &work1[0], &lwork, &info)
-    lwork = <int>work1[0]
-    cdef double[::1] work = np.empty(lwork if lwork > p * p else p * p)
-    lwork = work.shape[0]
-    dgeqp3(&p, &m, &X[0], &p, &jpvt[0], &tau[0], &work[0], &lwork, &info)
-    if info != 0:
-        return None
-    rank = m if fabs(X[(m - 1) + (m - 1) * p]) > tol else 0
-    if rank == 0:
-        for i in range(m):
-            if fabs(X[i + i * p]) > tol:
-                rank += 1
-    if rank < m:
-        s = 0.0
-        for j in range(rank, m):
-            for i in range(rank, j + 1):
-                s += X[i + j * p] * X[i + j * p]
-        if sqrt(s) > tol:
-            return None
-    cdef double[::1] T11
-    if rank:
-        T11 = np.zeros(rank * rank)
-        for j in range(rank):
-            for i in range(j + 1):
-                T11[i + j * rank] = X[i + j * p]
-        dtrtri(&U, &N, &rank, &T11[0], &rank, &info)
-        if info != 0:
-            return None
-        s = 0.0
-        for j in range(rank):
-            for i in range(j + 1):
-                s += T11[i + j * rank] * T11[i + j * rank]
-        if not s * tol * tol < 1.0:
-            return None
-    cdef double[::1] Q = np.zeros(p * p)
-    memcpy(&Q[0], &X[0], p * m * sizeof(double))
-    lwork = work.shape[0]
-    dorgqr(&p, &p, &m, &Q[0], &p, &tau[0], &work[0], &lwork, &info)
-    if info != 0:
-        return None
-    null = np.empty((p, p - rank))
-    cdef double[:, ::1] Nl = null
-    for i in range(p):
-        for j in range(p - rank):
-            Nl[i, j] = Q[i + (rank + j) * p]
-    if rank == m:
-        return AZ_obj, null
-    clean = np.zeros((m, p))
-    cdef double[:, ::1] Cl = clean
-    for j in range(m):  # column j of Q1 R1 is row jpvt[j] - 1 of the clean AZ
-        for r in range(rank if rank < j + 1 else j + 1):
-            t = X[r + j * p]
-            for i in range(p):
-                Cl[jpvt[j] - 1, i] += Q[i + r * p] * t
-    return clean, null
-
-
 # ---------------------------------------------------------------------- DAQP
 cdef class DaqpSettings:
     """DAQP's settings struct, filled once from the policy's dict (``policy.settings_for``)."""
@@ -362,349 +214,615 @@ cdef class DaqpSettings:
             elif name == "presolve": self.s.presolve = value
 
 
+# ---------------------------------------------------------------------- scratch
+cdef enum:
+    S_Z, S_ZN, S_G, S_g, S_GN, S_FL2, S_ROOM, S_T2, S_DZ, S_Q, S_BZ, S_TMP, S_X0, S_AZ, S_GZ, S_CZ
+    S_H, S_F, S_M, S_HI, S_LO, S_LIVE, S_Z_OUT, S_SX, S_SS, S_SU, S_SVT, S_WORK, S_IWORK, S_TAU, S_JPVT
+    S_SQ, S_ST, S_NULL, S_CLEAN, S_CX, S_FROZEN, S_CF, S_CFZ, S_LF, S_LB, S_LS
+    S_COUNT
+
+
+cdef class Buffers:
+    """Scratch arrays reused from one solve to the next, grown when a stack needs more (a slot's
+    pointer stays valid until that slot is asked for a larger size)."""
+    cdef double** ptr
+    cdef Py_ssize_t* cap
+
+    def __cinit__(self):
+        self.ptr = <double**>PyMem_Malloc(S_COUNT * sizeof(double*))
+        self.cap = <Py_ssize_t*>PyMem_Malloc(S_COUNT * sizeof(Py_ssize_t))
+        if self.ptr == NULL or self.cap == NULL:
+            raise MemoryError()
+        for i in range(S_COUNT):
+            self.ptr[i] = NULL
+            self.cap[i] = 0
+
+    def __dealloc__(self):
+        if self.ptr != NULL:
+            for i in range(S_COUNT):
+                PyMem_Free(self.ptr[i])
+            PyMem_Free(self.ptr)
+        PyMem_Free(self.cap)
+
+    cdef double* get(self, int slot, Py_ssize_t size) except NULL:
+        cdef double* grown
+        if size < 1:
+            size = 1
+        if size > self.cap[slot]:
+            grown = <double*>PyMem_Realloc(self.ptr[slot], size * sizeof(double))
+            if grown == NULL:
+                raise MemoryError()
+            self.ptr[slot], self.cap[slot] = grown, size
+        return self.ptr[slot]
+
+    cdef int* ints(self, int slot, Py_ssize_t size) except NULL:
+        return <int*>self.get(slot, (size * sizeof(int)) // sizeof(double) + 1)
+
+
+# ---------------------------------------------------------------------- rank splits
+cdef int split_rank(Buffers bf, const double* AZ, int m, int p, double scale, int* rank_out,
+                    double** null_out, double** clean_out) except -2:
+    """solver.split_rank: the null basis of AZ (m x p) as p x (p - rank) in null_out, AZ
+    without its round-off rank in clean_out (NULL when it has full row rank). -1 when a LAPACK
+    call reports failure (the Python cascade then decides)."""
+    cdef double tol = ZERO_ROW * (scale if scale > 1.0 else 1.0)
+    cdef int i, flag
+    clean_out[0] = NULL
+    if m == 0 or p == 0:  # nothing to split (solver.split_rank: AZ itself, the identity of size p)
+        null_out[0] = bf.get(S_NULL, p * p)
+        memset(null_out[0], 0, p * p * sizeof(double))
+        for i in range(p):
+            null_out[0][i * p + i] = 1.0
+        rank_out[0] = 0
+        return 0
+    if m >= QR_MIN_ROWS and p >= m:
+        flag = _split_qr(bf, AZ, m, p, tol, rank_out, null_out, clean_out)
+        if flag == 0:
+            return 0
+    return _split_svd(bf, AZ, m, p, tol, rank_out, null_out, clean_out)
+
+
+cdef int _split_svd(Buffers bf, const double* AZ, int m, int p, double tol, int* rank_out, double** null_out,
+                    double** clean_out) except -2:
+    cdef int k = m if m < p else p
+    cdef double* X = bf.get(S_SX, m * p)
+    cdef double* s = bf.get(S_SS, k)
+    cdef double* U = bf.get(S_SU, p * p)
+    cdef double* VT = bf.get(S_SVT, m * m)
+    cdef int* iwork = bf.ints(S_IWORK, 8 * k)
+    cdef double query
+    cdef int lwork = -1, info = 0, rank = 0, i, j, r, q
+    cdef char A = b'A'
+    memcpy(X, AZ, m * p * sizeof(double))
+    # X (column-major p x m) = AZ' = U S VT: AZ's right singular vectors are U's columns
+    dgesdd(&A, &p, &m, X, &p, s, U, &p, VT, &m, &query, &lwork, iwork, &info)
+    lwork = <int>query
+    cdef double* work = bf.get(S_WORK, lwork)
+    dgesdd(&A, &p, &m, X, &p, s, U, &p, VT, &m, work, &lwork, iwork, &info)
+    if info != 0:
+        return -1
+    for i in range(k):
+        if s[i] > tol:
+            rank += 1
+    q = p - rank
+    cdef double* N = bf.get(S_NULL, p * q)
+    for i in range(p):
+        for j in range(q):
+            N[i * q + j] = U[i + (rank + j) * p]
+    rank_out[0], null_out[0] = rank, N
+    if rank == m:
+        return 0
+    cdef double* Cl = bf.get(S_CLEAN, m * p)
+    memset(Cl, 0, m * p * sizeof(double))
+    for i in range(m):  # AZ = VT' S U': row i is sum_r VT[r, i] s_r U[:, r]'
+        for r in range(rank):
+            for j in range(p):
+                Cl[i * p + j] += VT[r + i * m] * s[r] * U[j + r * p]
+    clean_out[0] = Cl
+    return 0
+
+
+cdef int _split_qr(Buffers bf, const double* AZ, int m, int p, double tol, int* rank_out, double** null_out,
+                   double** clean_out) except -2:
+    """AZ' P = Q R; 1 when R does not certify the SVD's rank (solver._split_by_pivoted_qr)."""
+    cdef double* X = bf.get(S_SX, p * m)
+    cdef double* tau = bf.get(S_TAU, m)
+    cdef int* jpvt = bf.ints(S_JPVT, m)
+    cdef double query, s, t
+    cdef int lwork = -1, info = 0, rank, i, j, r, q
+    cdef char U = b'U', N = b'N'
+    memcpy(X, AZ, m * p * sizeof(double))
+    memset(jpvt, 0, m * sizeof(int))
+    dgeqp3(&p, &m, X, &p, jpvt, tau, &query, &lwork, &info)
+    lwork = <int>query
+    if lwork < p * p:
+        lwork = p * p
+    cdef double* work = bf.get(S_WORK, lwork)
+    dgeqp3(&p, &m, X, &p, jpvt, tau, work, &lwork, &info)
+    if info != 0:
+        return 1
+    rank = m if fabs(X[(m - 1) + (m - 1) * p]) > tol else 0
+    if rank == 0:
+        for i in range(m):
+            if fabs(X[i + i * p]) > tol:
+                rank += 1
+    if rank < m:
+        s = 0.0
+        for j in range(rank, m):
+            for i in range(rank, j + 1):
+                s += X[i + j * p] * X[i + j * p]
+        if sqrt(s) > tol:
+            return 1
+    cdef double* T11
+    if rank:
+        T11 = bf.get(S_ST, rank * rank)
+        memset(T11, 0, rank * rank * sizeof(double))
+        for j in range(rank):
+            for i in range(j + 1):
+                T11[i + j * rank] = X[i + j * p]
+        dtrtri(&U, &N, &rank, T11, &rank, &info)
+        if info != 0:
+            return 1
+        s = 0.0
+        for j in range(rank):
+            for i in range(j + 1):
+                s += T11[i + j * rank] * T11[i + j * rank]
+        if not s * tol * tol < 1.0:
+            return 1
+    cdef double* Q = bf.get(S_SQ, p * p)
+    memcpy(Q, X, p * m * sizeof(double))
+    dorgqr(&p, &p, &m, Q, &p, tau, work, &lwork, &info)
+    if info != 0:
+        return 1
+    q = p - rank
+    cdef double* Nl = bf.get(S_NULL, p * q)
+    for i in range(p):
+        for j in range(q):
+            Nl[i * q + j] = Q[i + (rank + j) * p]
+    rank_out[0], null_out[0] = rank, Nl
+    if rank == m:
+        return 0
+    cdef double* Cl = bf.get(S_CLEAN, m * p)
+    memset(Cl, 0, m * p * sizeof(double))
+    for j in range(m):  # column j of Q1 R1 is row jpvt[j] - 1 of the clean AZ
+        for r in range(rank if rank < j + 1 else j + 1):
+            t = X[r + j * p]
+            for i in range(p):
+                Cl[(jpvt[j] - 1) * p + i] += Q[i + r * p] * t
+    clean_out[0] = Cl
+    return 0
+
+
+cdef int lstsq(Buffers bf, const double* Az, int me, int p, const double* b, double rho, const double* q,
+               double* z) except -2:
+    """z = argmin ||Az z - b||^2 + rho^2 ||z + q / (2 rho^2)||^2 of minimal norm (numpy's
+    lstsq with rcond None, as direct_backend does); -1 on a LAPACK failure."""
+    cdef int rows = me + (p if rho != 0.0 else 0)
+    cdef int ld = rows if rows > p else p, one = 1, rank = 0, info = 0, lwork = -1, i, j, iquery = 0
+    cdef double query, rcond = 2.220446049250313e-16 * (rows if rows > p else p)
+    if rows == 0:
+        memset(z, 0, p * sizeof(double))
+        return 0
+    cdef double* F = bf.get(S_LF, rows * p)
+    cdef double* B = bf.get(S_LB, ld)
+    cdef double* S = bf.get(S_LS, rows if rows < p else p)
+    memset(F, 0, rows * p * sizeof(double))
+    memset(B, 0, ld * sizeof(double))
+    for i in range(me):  # column-major [Az; rho I]
+        for j in range(p):
+            F[i + j * rows] = Az[i * p + j]
+        B[i] = b[i]
+    if rho != 0.0:
+        for j in range(p):
+            F[me + j + j * rows] = rho
+            B[me + j] = -q[j] / (2.0 * rho)
+    dgelsd(&rows, &p, &one, F, &rows, B, &ld, S, &rcond, &rank, &query, &lwork, &iquery, &info)
+    lwork = <int>query
+    cdef double* work = bf.get(S_WORK, lwork)
+    cdef int* iwork = bf.ints(S_IWORK, iquery if iquery > 1 else 1)
+    dgelsd(&rows, &p, &one, F, &rows, B, &ld, S, &rcond, &rank, work, &lwork, iwork, &info)
+    if info != 0:
+        return -1
+    memcpy(z, B, p * sizeof(double))
+    return 0
+
+
+# ---------------------------------------------------------------------- DAQP
 cdef class DaqpQP:
-    """One level's DAQP workspace, kept across control steps while the level's shape stays
-    (direct_backend._Daqp with daqp_model.warm_or_fresh, without the Python wrapper). DAQP
-    keeps pointers to the arrays: they are held here until the next update."""
+    """One level's DAQP workspace and the QP's numbers, kept across control steps while the
+    level's shape stays (direct_backend._Daqp with daqp_model.warm_or_fresh, without the Python
+    wrapper). DAQP reads H, f, M and the bounds through pointers: they live here."""
     cdef DAQPWorkspace work
     cdef DAQPSettings settings
     cdef DAQPProblem qp
-    cdef object arrays
-    cdef double[::1] x
-    cdef int[::1] sense
+    cdef double* H
+    cdef double* f
+    cdef double* M
+    cdef double* hi
+    cdef double* lo
+    cdef double* x
+    cdef int* sense
+    cdef int n, m, m_soft, changed
     cdef bint ready, solved
-    cdef public object shape
+
+    def __cinit__(self, int n, int m, int m_soft):
+        self.n, self.m, self.m_soft = n, m, m_soft
+        self.H = <double*>PyMem_Malloc(n * n * sizeof(double))
+        self.f = <double*>PyMem_Malloc(n * sizeof(double))
+        self.M = <double*>PyMem_Malloc(m * n * sizeof(double))
+        self.hi = <double*>PyMem_Malloc(m * sizeof(double))
+        self.lo = <double*>PyMem_Malloc(m * sizeof(double))
+        self.x = <double*>PyMem_Malloc(n * sizeof(double))
+        self.sense = <int*>PyMem_Malloc(m * sizeof(int))
+        if not (self.H and self.f and self.M and self.hi and self.lo and self.x and self.sense):
+            raise MemoryError()
+        memset(self.H, 0, n * n * sizeof(double))
+        memset(self.M, 0, m * n * sizeof(double))
+        for i in range(m):
+            self.sense[i] = DAQP_SOFT if i >= m - m_soft else 0  # DAQP keeps its working set here
 
     def __dealloc__(self):
         self.work.settings = NULL  # ours, not DAQP's to free
         if self.ready:
             free_daqp_workspace(&self.work)
             free_daqp_ldp(&self.work)
+        PyMem_Free(self.H)
+        PyMem_Free(self.f)
+        PyMem_Free(self.M)
+        PyMem_Free(self.hi)
+        PyMem_Free(self.lo)
+        PyMem_Free(self.x)
+        PyMem_Free(self.sense)
 
-    cdef int setup(self, double[:, ::1] H, double[::1] f, double[:, ::1] M, double[::1] hi, double[::1] lo,
-                   int m_soft, DaqpSettings settings):
-        cdef int n = H.shape[0], m = M.shape[0], i
-        self.x = np.zeros(n)
-        self.sense = np.zeros(m, dtype=np.intc)
-        for i in range(m - m_soft, m):
-            self.sense[i] = DAQP_SOFT
+    cdef void load(self, const double* H, const double* f, const double* M, const double* hi) noexcept:
+        """The QP's numbers; what is bit for bit as before (H = I of the min-norm step, rows
+        that did not move) is not factorised or transformed again at the update."""
+        cdef int i
+        self.changed = 0
+        if memcmp(self.H, H, self.n * self.n * sizeof(double)) != 0:
+            memcpy(self.H, H, self.n * self.n * sizeof(double))
+            self.changed |= DAQP_UPDATE_Rinv | DAQP_UPDATE_M
+        if memcmp(self.M, M, self.m * self.n * sizeof(double)) != 0:
+            memcpy(self.M, M, self.m * self.n * sizeof(double))
+            self.changed |= DAQP_UPDATE_M
+        memcpy(self.f, f, self.n * sizeof(double))
+        memcpy(self.hi, hi, self.m * sizeof(double))
+        for i in range(self.m):
+            self.lo[i] = -INF
+
+    cdef int setup(self, DaqpSettings settings) except? -1000:
+        cdef double* ones
+        cdef double* zeros
+        cdef int i, flag
         self.settings = settings.s
         self.work.settings = &self.settings
-        self.arrays = (H, f, M, hi, lo)
-        self.qp.n, self.qp.m, self.qp.ms = n, m, 0
-        self.qp.H, self.qp.f, self.qp.A = &H[0, 0], &f[0], &M[0, 0]
-        self.qp.bupper, self.qp.blower, self.qp.sense = &hi[0], &lo[0], &self.sense[0]
-        self.qp.break_points, self.qp.nh, self.qp.problem_type = NULL, 0, 0
+        self.qp.n, self.qp.m, self.qp.ms = self.n, self.m, 0
+        self.qp.H, self.qp.f, self.qp.A, self.qp.bupper, self.qp.blower = self.H, self.f, self.M, self.hi, self.lo
+        self.qp.sense, self.qp.break_points, self.qp.nh, self.qp.problem_type = self.sense, NULL, 0, 0
         flag = setup_daqp_main(&self.qp, &self.work, NULL, 0)
         if flag < 0:
             self.work.settings = NULL
             return flag
         self.ready = True
-        cdef double[::1] ones, zeros
-        if m_soft:
-            ones, zeros = np.ones(m), np.zeros(m)
-            daqp_set_soft_weights(&self.work, &ones[0], &ones[0], &zeros[0], &zeros[0])
+        if self.m_soft:
+            ones = <double*>PyMem_Malloc(2 * self.m * sizeof(double))
+            if ones == NULL:
+                raise MemoryError()
+            zeros = ones + self.m
+            for i in range(self.m):
+                ones[i], zeros[i] = 1.0, 0.0
+            daqp_set_soft_weights(&self.work, ones, ones, zeros, zeros)
+            PyMem_Free(ones)
         return flag
 
-    cdef int update(self, double[:, ::1] H, double[::1] f, double[:, ::1] M, double[::1] hi, double[::1] lo):
-        self.arrays = (H, f, M, hi, lo)
-        self.qp.H, self.qp.f, self.qp.A = &H[0, 0], &f[0], &M[0, 0]
-        self.qp.bupper, self.qp.blower = &hi[0], &lo[0]
-        self.qp.sense = self.work.sense if self.solved else &self.sense[0]  # the last working set
-        return daqp_update_ldp(DAQP_UPDATE_Rinv | DAQP_UPDATE_M | DAQP_UPDATE_v | DAQP_UPDATE_d | DAQP_UPDATE_sense,
-                               &self.work, &self.qp)
+    cdef int update(self) noexcept:
+        cdef int mask = self.changed | DAQP_UPDATE_v | DAQP_UPDATE_d
+        if self.changed:  # as daqp.Model.update: a new LDP starts from the last working set
+            self.qp.sense = self.work.sense if self.solved else self.sense
+            mask |= DAQP_UPDATE_sense
+        return daqp_update_ldp(mask, &self.work, &self.qp)
 
-    cdef int solve(self):
+    cdef int solve(self) noexcept:
         """DAQP's exit flag; an x with a non-finite entry is -100 (daqp_model.NON_FINITE)."""
         cdef DAQPResult res
         cdef int i
         memset(&res, 0, sizeof(DAQPResult))
-        res.x = &self.x[0]
-        res.lam = NULL
+        res.x = self.x
         daqp_solve(&res, &self.work)
         self.solved = True
         if res.exitflag > 0:
-            for i in range(self.x.shape[0]):
+            for i in range(self.n):
                 if not isfinite(self.x[i]):
                     return -100
         return res.exitflag
 
 
-cdef object daqp_level(dict store, object key, object H, object f, object M, object hi, object lo, int m_soft,
-                       DaqpSettings settings, bint warm):
-    """z, or None when DAQP fails warm and cold (daqp_model.warm_or_fresh)."""
-    cdef DaqpQP model = None
+cdef int daqp_level(dict store, int key, bint warm, int p, int m, int m_soft, const double* H, const double* f,
+                    const double* M, const double* hi, DaqpSettings settings, double* z) except -2:
+    """0 with DAQP's answer in z, -1 when it fails warm and cold (daqp_model.warm_or_fresh)."""
+    cdef DaqpQP model
     cdef int flag
-    shape = (M.shape[0], M.shape[1])
     entry = store.get(key) if warm else None
-    if entry is not None and (<DaqpQP>entry).shape == shape:
+    if entry is not None:
         model = entry
-        model.update(H, f, M, hi, lo)
-        flag = model.solve()
-        if flag == 1 or (m_soft and flag == 2):
-            return np.asarray(model.x).copy()
-    model = DaqpQP()
-    model.shape = shape
-    flag = model.setup(H, f, M, hi, lo, m_soft, settings)
-    if flag < 0:
+        if model.n == p and model.m == m and model.m_soft == m_soft:
+            model.load(H, f, M, hi)
+            model.update()
+            flag = model.solve()
+            if flag == 1 or (m_soft and flag == 2):
+                memcpy(z, model.x, p * sizeof(double))
+                return 0
+    model = DaqpQP(p, m, m_soft)
+    model.load(H, f, M, hi)
+    if model.setup(settings) < 0:
         store.pop(key, None)
-        return None
+        return -1
     flag = model.solve()
     if flag == 1 or (m_soft and flag == 2):
         if warm:
             store[key] = model
-        return np.asarray(model.x).copy()
+        memcpy(z, model.x, p * sizeof(double))
+        return 0
     store.pop(key, None)
-    return None
-
-
-cdef object lstsq(object Az_obj, object b_obj, double rho, object q_obj):
-    """min ||Az z - b||^2 + rho^2 ||z + q / (2 rho^2)||^2, minimal norm (numpy's lstsq, rcond None)."""
-    cdef const double[:, ::1] Az = Az_obj
-    cdef const double[::1] b = b_obj, q = q_obj
-    cdef int me = Az.shape[0], p = Az.shape[1]
-    cdef int rows = me + (p if rho != 0.0 else 0), ld = rows if rows > p else p, one = 1, rank, info = 0
-    cdef int lwork = -1, i, j
-    z = np.zeros(p)
-    if rows == 0:
-        return z
-    cdef double[::1] S = np.empty(rows if rows < p else p), work1 = np.empty(1), F = np.zeros(rows * p)
-    cdef double[::1] B = np.zeros(ld)
-    cdef int[::1] iwork1 = np.empty(1, dtype=np.intc)
-    cdef double rcond = 2.220446049250313e-16 * (rows if rows > p else p)
-    for i in range(me):  # column-major stacked [Az; rho I]
-        for j in range(p):
-            F[i + j * rows] = Az[i, j]
-        B[i] = b[i]
-    if rho != 0.0:
-        for j in range(p):
-            F[me + j + j * rows] = rho
-            B[me + j] = -q[j] / (2.0 * rho)
-    dgelsd(&rows, &p, &one, &F[0], &rows, &B[0], &ld, &S[0], &rcond, &rank, &work1[0], &lwork, &iwork1[0], &info)
-    lwork = <int>work1[0]
-    cdef double[::1] work = np.empty(lwork)
-    cdef int[::1] iwork = np.empty(iwork1[0] if iwork1[0] > 1 else 1, dtype=np.intc)
-    dgelsd(&rows, &p, &one, &F[0], &rows, &B[0], &ld, &S[0], &rcond, &rank, &work[0], &lwork, &iwork[0], &info)
-    if info != 0:
-        return None
-    cdef double[::1] zv = z
-    for j in range(p):
-        zv[j] = B[j]
-    return z
+    return -1
 
 
 # ---------------------------------------------------------------------- the cascade
-def solve_stack(list levels, bint min_norm, DaqpSettings settings, dict soft_store, dict plain_store, bint warm):
-    """Solve a validated stack (``levels``: (A, b, C, d, rho) per level, C-contiguous).
+cdef inline const double* rows_of(const double[:, ::1] a):
+    return NULL if a.shape[0] == 0 or a.shape[1] == 0 else &a[0, 0]
 
-    Returns (x, outcomes) with one (x_k*, solver, build_time, solve_time) per level and the
-    min-norm step's (when asked) last, or None when the Python cascade must solve the stack.
-    """
-    cdef int L = len(levels), n = (<object>levels[0][0]).shape[1]
-    cdef int k, i, j, me, mi, mg = 0, mg_live, p = n, nf
-    cdef bint identity = True, is_mn
-    cdef double rho, t0, t1, t2, scale, s, bound_i
-    cdef double[:, ::1] Zv, Gv, Gzv, Mv, Czv
-    cdef double[::1] xv, x0v, roomv, dzv, gv, fl2v, Cxv
-    cdef unsigned char[::1] frv
-    cdef const double[:, ::1] Av, Cv, Azv, Cfv
-    cdef const double[::1] bv, dv, bzv
-    x = np.zeros(n)
-    Z = None  # n x p basis; None while it is the identity
-    G, g, gnorm, floor2 = np.zeros((0, n)), np.zeros(0), np.zeros(0), np.zeros(0)
-    empty_n, empty = np.zeros((0, n)), np.zeros(0)
-    outcomes = []
-    for k in range(L + (1 if min_norm else 0)):
-        t0 = now()
-        is_mn = k == L
-        if is_mn:
-            A, b, C, d, rho = empty_n, empty, empty_n, empty, 1.0
-        else:
-            A, b, C, d, rho = levels[k]
-        Av, bv, Cv, dv = A, b, C, d
-        me, mi = Av.shape[0], Cv.shape[0]
-        Gv, gv = G, g
-        xv = x
-        # anchoring (solver._solve_reduced, band 0)
-        room = np.empty(mg)
-        roomv = room
-        if not is_mn:
-            x0 = x
-            mv(mg, n, P2(Gv), &xv[0], P(roomv), 0.0)
-            for i in range(mg):
-                s = gv[i] - roomv[i]
-                roomv[i] = s if s > 0.0 else 0.0
-        else:
-            if Z is None:
-                x0 = np.zeros(n)
+
+cdef inline const double* entries_of(const double[::1] a):
+    return NULL if a.shape[0] == 0 else &a[0]
+
+
+cdef class Cascade:
+    """The cascade of one backend: its scratch and its DAQP workspaces (soft-row and plain QPs
+    per level, as the direct backend keeps them)."""
+    cdef Buffers bf
+    cdef dict soft, plain
+    cdef public DaqpSettings settings
+
+    def __init__(self, DaqpSettings settings):
+        self.bf = Buffers()
+        self.soft, self.plain = {}, {}
+        self.settings = settings
+
+    def reset(self):
+        """Forget the warm starts."""
+        self.soft.clear()
+        self.plain.clear()
+
+    def solve(self, list levels, bint min_norm, bint warm):
+        """Solve a validated stack (``levels``: (A, b, C, d, rho) per level, C-contiguous).
+
+        Returns (x, outcomes), one (x_k*, solver, build_time, solve_time) per level and the
+        min-norm step's (when asked) last, or None when the Python cascade must solve it.
+        """
+        cdef Buffers bf = self.bf
+        cdef int L = len(levels), n = (<object>levels[0][0]).shape[1]
+        cdef int k, i, j, r, me, mi, mg = 0, mg_live, p = n, p2, rank, nf, total = 0, m_tot, row
+        cdef bint ident = True, is_mn
+        cdef double rho, t0, t1, t2, s, c
+        cdef const double[:, ::1] Av, Cv
+        cdef const double[::1] bv, dv
+        cdef const double* Ap
+        cdef const double* bp
+        cdef const double* Cp
+        cdef const double* dp
+        cdef const double* Azp
+        cdef const double* Gzp
+        cdef const double* Czp
+        cdef double* null
+        cdef double* clean
+        cdef double* swap
+        cdef double[::1] xk_v
+        cdef double* dz
+        cdef double* bz
+        cdef double* H
+        cdef double* f
+        cdef double* M
+        cdef double* hi
+        cdef double* Cx
+        cdef double* Cf
+        cdef double* CfZ
+        cdef int* frozen
+        for k in range(L):
+            total += (<object>levels[k][2]).shape[0]
+        cdef double* Z = bf.get(S_Z, n * n)
+        cdef double* ZN = bf.get(S_ZN, n * n)
+        cdef double* G = bf.get(S_G, total * n)
+        cdef double* g = bf.get(S_g, total)
+        cdef double* gn = bf.get(S_GN, total)
+        cdef double* fl2 = bf.get(S_FL2, total)
+        cdef double* room = bf.get(S_ROOM, total)
+        cdef double* t2v = bf.get(S_T2, total)
+        cdef double* x0 = bf.get(S_X0, n)
+        cdef double* tmp = bf.get(S_TMP, n)
+        cdef double* q = bf.get(S_Q, n)
+        cdef double* zz = bf.get(S_Z_OUT, n)
+        cdef int* live = bf.ints(S_LIVE, total)
+        cdef double* xp
+        x = np.zeros(n)
+        xk_v = x
+        xp = &xk_v[0]
+        outcomes = []
+        for k in range(L + (1 if min_norm else 0)):
+            t0 = now()
+            is_mn = k == L
+            if is_mn:
+                me = mi = 0
+                rho = 1.0
+                Ap = bp = Cp = dp = NULL
             else:
-                Zv = Z
-                zt = np.empty(p)
-                mtv(n, p, P2(Zv), &xv[0], P(zt), 0.0)
-                tmp = np.empty(n)
-                mv(n, p, P2(Zv), P(zt), P(tmp), 0.0)
-                x0 = x - tmp
-            x0v = x0
-            Gx0 = np.empty(mg)
-            mv(mg, n, P2(Gv), &x0v[0], P(Gx0), 0.0)
-            mv(mg, n, P2(Gv), &xv[0], P(roomv), 0.0)
-            fl2v = Gx0
-            for i in range(mg):
-                s = gv[i] if gv[i] > roomv[i] else roomv[i]  # max(g, G x_last)
-                roomv[i] = s - fl2v[i]
-        x0v = x0
-        dz = np.empty(mi)
-        dzv = dz
-        if mi:
-            mv(mi, n, C2(Cv), &x0v[0], P(dzv), 0.0)
-            for i in range(mi):
-                dzv[i] = dv[i] - dzv[i]
-        if p == 0:
-            x_k = x0
-            outcomes.append((x_k, "none", now() - t0, 0.0))
-        else:
-            if Z is None:
-                Az = A
+                A, b, C, d, rho = levels[k]
+                Av, bv, Cv, dv = A, b, C, d
+                me, mi = Av.shape[0], Cv.shape[0]
+                Ap, bp, Cp, dp = rows_of(Av), entries_of(bv), rows_of(Cv), entries_of(dv)
+            dz = bf.get(S_DZ, mi)
+            # anchoring (solver._solve_reduced with band 0): z = 0 lies in the kept set exactly
+            mv(mg, n, G, xp, room, 0.0)
+            if not is_mn:
+                memcpy(x0, xp, n * sizeof(double))
+                for i in range(mg):
+                    s = g[i] - room[i]
+                    room[i] = s if s > 0.0 else 0.0
             else:
-                Zv = Z
-                Az = np.empty((me, p))
-                mm(me, p, n, C2(Av), P2(Zv), P2(Az))
-            Z_next = Z
-            if me:
-                scale = frobenius(me * n, C2(Av))
-                split = split_rank(np.ascontiguousarray(Az), scale)
-                if split is None:
-                    return None
-                Az, null = split
-                if Z is None:
-                    Z_next = null
+                if ident:
+                    memset(x0, 0, n * sizeof(double))
                 else:
-                    Z_next = np.empty((n, (<object>null).shape[1]))
-                    mm(n, null.shape[1], p, P2(Zv), P2(null), P2(Z_next))
-            # kept rows in z, those with a part left in z only
-            if Z is None:
-                Gz = G
+                    mtv(n, p, Z, xp, tmp, 0.0)
+                    mv(n, p, Z, tmp, x0, 0.0)
+                    for i in range(n):
+                        x0[i] = xp[i] - x0[i]
+                mv(mg, n, G, x0, t2v, 0.0)
+                for i in range(mg):
+                    s = g[i] if g[i] > room[i] else room[i]  # max(g, G x_last)
+                    room[i] = s - t2v[i]
+            mv(mi, n, Cp, x0, dz, 0.0)
+            for i in range(mi):
+                dz[i] = dp[i] - dz[i]
+            xk = np.empty(n)
+            xk_v = xk
+            if p == 0:
+                memcpy(&xk_v[0], x0, n * sizeof(double))
+                outcomes.append((xk, "none", now() - t0, 0.0))
             else:
-                Gz = np.empty((mg, p))
-                mm(mg, p, n, P2(Gv), P2(Zv), P2(Gz))
-            Gzv = Gz
-            fl2v = floor2
-            mg_live = 0
-            for i in range(mg):
-                s = 0.0
-                for j in range(p):
-                    s += Gzv[i, j] * Gzv[i, j]
-                if s > fl2v[i]:
-                    mg_live += 1
-            if mg_live < mg:
-                keep = np.empty(mg, dtype=bool)
+                p2 = p
+                if ident:
+                    Azp = Ap
+                else:
+                    Azp = bf.get(S_AZ, me * p)
+                    mm(me, p, n, Ap, Z, <double*>Azp)
+                if me:
+                    if split_rank(bf, Azp, me, p, frobenius(me * n, Ap), &rank, &null, &clean) < 0:
+                        return None
+                    if clean != NULL:
+                        Azp = clean
+                    p2 = p - rank
+                    if ident:
+                        memcpy(ZN, null, n * p2 * sizeof(double))
+                    else:
+                        mm(n, p2, p, Z, null, ZN)
+                # kept rows with a part left in z (a row of 0 z <= 0 leaves an interior-point solver no interior)
+                if ident:
+                    Gzp = G
+                else:
+                    Gzp = bf.get(S_GZ, mg * p)
+                    mm(mg, p, n, G, Z, <double*>Gzp)
+                mg_live = 0
                 for i in range(mg):
                     s = 0.0
                     for j in range(p):
-                        s += Gzv[i, j] * Gzv[i, j]
-                    keep[i] = s > fl2v[i]
-                Gz, room = np.ascontiguousarray(Gz[keep]), room[keep]
-            if Z is None:
-                Cz = C
-            else:
-                Cz = np.empty((mi, p))
-                mm(mi, p, n, C2(Cv), P2(Zv), P2(Cz))
-            q = np.zeros(p)
-            if rho != 0.0:
-                if Z is None:
-                    q = (2.0 * rho * rho) * x0
+                        s += Gzp[i * p + j] * Gzp[i * p + j]
+                    if s > fl2[i]:
+                        live[mg_live] = i
+                        mg_live += 1
+                if ident:
+                    Czp = Cp
                 else:
-                    mtv(n, p, P2(Zv), &x0v[0], P(q), 0.0)
-                    q *= 2.0 * rho * rho
-            bz = np.empty(me)
-            if me:
-                mv(me, n, C2(Av), &x0v[0], P(bz), 0.0)
-                bz = b - bz
-            # the level QP (direct_backend.solve_qp)
-            t1 = now()
-            if mi == 0 and mg_live == 0:
-                z = lstsq(np.ascontiguousarray(Az), bz, rho, q)
-                solver = "lstsq"
-            else:
-                Az = np.ascontiguousarray(Az)
-                Azv = Az
-                bzv = bz
-                H = np.empty((p, p))
-                gram(me, p, C2(Azv), rho * rho, P2(H))
-                f = np.empty(p)
-                mtv(me, p, C2(Azv), C1(bzv), P(f), 0.0)
+                    Czp = bf.get(S_CZ, mi * p)
+                    mm(mi, p, n, Cp, Z, <double*>Czp)
                 if rho != 0.0:
-                    f = 0.5 * q - f
+                    if ident:
+                        for i in range(n):
+                            q[i] = 2.0 * rho * rho * x0[i]
+                    else:
+                        mtv(n, p, Z, x0, q, 0.0)
+                        for i in range(p):
+                            q[i] *= 2.0 * rho * rho
                 else:
-                    f = -f
-                if mi:
-                    M = np.empty((mg_live + mi, p))
-                    M[:mg_live] = Gz
-                    M[mg_live:] = Cz
-                    hi = np.concatenate([room, dz])
-                    lo = np.full(mg_live + mi, -INF)
+                    memset(q, 0, p * sizeof(double))
+                bz = bf.get(S_BZ, me)
+                mv(me, n, Ap, x0, bz, 0.0)
+                for i in range(me):
+                    bz[i] = bp[i] - bz[i]
+                t1 = now()
+                if mi == 0 and mg_live == 0:
+                    # no inequality at all: least squares in closed form (direct_backend.solve_qp)
+                    if lstsq(bf, Azp, me, p, bz, rho, q, zz) < 0:
+                        return None
+                    solver = "lstsq"
+                else:
+                    m_tot = mg_live + mi
+                    H = bf.get(S_H, p * p)
+                    f = bf.get(S_F, p)
+                    M = bf.get(S_M, m_tot * p)
+                    hi = bf.get(S_HI, m_tot)
+                    gram(me, p, Azp, rho * rho, H)
+                    mtv(me, p, Azp, bz, f, 0.0)
+                    for i in range(p):
+                        f[i] = (0.5 * q[i] - f[i]) if rho != 0.0 else -f[i]
+                    for r in range(mg_live):
+                        memcpy(M + r * p, Gzp + live[r] * p, p * sizeof(double))
+                        hi[r] = room[live[r]]
+                    if mi:
+                        memcpy(M + mg_live * p, Czp, mi * p * sizeof(double))
+                        memcpy(hi + mg_live, dz, mi * sizeof(double))
                     t1 = now()
-                    z = daqp_level(soft_store, k, H, f, M, hi, lo, mi, settings, warm)
+                    if daqp_level(self.soft if mi else self.plain, k, warm, p, m_tot, mi, H, f, M, hi,
+                                  self.settings, zz) < 0:
+                        return None
+                    solver = "daqp"
+                t2 = now()
+                memcpy(&xk_v[0], x0, n * sizeof(double))
+                if ident:
+                    for i in range(n):
+                        xk_v[i] += zz[i]
                 else:
-                    lo = np.full(mg_live, -INF)
-                    t1 = now()
-                    z = daqp_level(plain_store, k, H, f, np.ascontiguousarray(Gz), np.ascontiguousarray(room), lo,
-                                   0, settings, warm)
-                solver = "daqp"
-            if z is None:
-                return None
-            t2 = now()
-            if Z is None:
-                x_k = x0 + z
-            else:
-                x_k = x0.copy()
-                mv(n, p, P2(Zv), P(z), P(x_k), 1.0)
-            outcomes.append((x_k, solver, t1 - t0, t2 - t1))
-            Z = Z_next
-            p = n if Z is None else (<object>Z).shape[1]
-        # frozen rows and the rows kept for the levels below (solver.solve)
-        if not is_mn and mi:
-            Cx = np.empty(mi)
-            Cxv = Cx
-            xv = x_k
-            mv(mi, n, C2(Cv), &xv[0], &Cxv[0], 0.0)
-            frozen = np.empty(mi, dtype=np.uint8)
-            frv = frozen
-            nf = 0
-            for i in range(mi):
-                frv[i] = Cxv[i] - dv[i] > FROZEN * (fabs(dv[i]) if fabs(dv[i]) > 1.0 else 1.0)
-                nf += frv[i]
-            frozen = frozen.view(bool)
-            bound = np.maximum(d, Cx)
-            if nf:
-                Cf = C[frozen]
-                if Z is None:
-                    CfZ = np.ascontiguousarray(Cf)
-                else:
-                    Zv = Z
-                    CfZ = np.empty((nf, p))
-                    Cfv = Cf
-                    mm(nf, p, n, C2(Cfv), P2(Zv), P2(CfZ))
-                split = split_rank(CfZ, float(np.linalg.norm(Cf)))
-                if split is None:
-                    return None
-                null = split[1]
-                if Z is None:
-                    Z = null
-                else:
-                    Znew = np.empty((n, (<object>null).shape[1]))
-                    mm(n, null.shape[1], p, P2(Zv), P2(null), P2(Znew))
-                    Z = Znew
-                p = (<object>Z).shape[1]
-                kept = ~frozen
-                Ck, bound = C[kept], bound[kept]
-            else:
-                Ck = C
-            norms = np.sqrt(np.einsum("ij,ij->i", Ck, Ck))
-            G = np.vstack([G, Ck]) if mg else np.array(Ck)
-            g = np.concatenate([g, bound])
-            gnorm = np.concatenate([gnorm, norms])
-            floor2 = np.square(ZERO_ROW * np.maximum(1.0, gnorm))
-            mg = G.shape[0]
-        x = x_k
-    return x, outcomes
+                    mv(n, p, Z, zz, &xk_v[0], 1.0)
+                outcomes.append((xk, solver, t1 - t0, t2 - t1))
+                if me:
+                    swap = Z
+                    Z = ZN
+                    ZN = swap
+                    ident, p = False, p2
+            xp = &xk_v[0]
+            # frozen rows and the rows kept for the levels below (solver.solve)
+            if not is_mn and mi:
+                Cx = bf.get(S_CX, mi)
+                frozen = bf.ints(S_FROZEN, mi)
+                mv(mi, n, Cp, xp, Cx, 0.0)
+                nf = 0
+                for i in range(mi):
+                    c = fabs(dp[i])
+                    frozen[i] = Cx[i] - dp[i] > FROZEN * (c if c > 1.0 else 1.0)
+                    nf += frozen[i]
+                if nf:
+                    Cf = bf.get(S_CF, nf * n)
+                    r = 0
+                    for i in range(mi):
+                        if frozen[i]:
+                            memcpy(Cf + r * n, Cp + i * n, n * sizeof(double))
+                            r += 1
+                    if ident:
+                        CfZ = Cf
+                    else:
+                        CfZ = bf.get(S_CFZ, nf * p)
+                        mm(nf, p, n, Cf, Z, CfZ)
+                    if split_rank(bf, CfZ, nf, p, frobenius(nf * n, Cf), &rank, &null, &clean) < 0:
+                        return None
+                    p2 = p - rank
+                    if ident:
+                        memcpy(ZN, null, n * p2 * sizeof(double))
+                    else:
+                        mm(n, p2, p, Z, null, ZN)
+                    swap = Z
+                    Z = ZN
+                    ZN = swap
+                    ident, p = False, p2
+                for i in range(mi):
+                    if frozen[i]:
+                        continue
+                    row = mg
+                    memcpy(G + row * n, Cp + i * n, n * sizeof(double))
+                    g[row] = dp[i] if dp[i] > Cx[i] else Cx[i]
+                    s = 0.0
+                    for j in range(n):
+                        s += Cp[i * n + j] * Cp[i * n + j]
+                    gn[row] = sqrt(s)
+                    c = ZERO_ROW * (gn[row] if gn[row] > 1.0 else 1.0)
+                    fl2[row] = c * c
+                    mg += 1
+            x = xk
+        return x, outcomes

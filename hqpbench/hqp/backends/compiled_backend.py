@@ -30,9 +30,7 @@ class CompiledBackend(DirectBackend):
     def __init__(self, shape, min_norm, solver, options):
         super().__init__(shape, min_norm, solver, options)
         self._core = core.compiled_module()
-        self._soft: dict = {}
-        self._plain: dict = {}
-        self._settings = None
+        self._cascade = None  # the core's scratch and DAQP workspaces, made with the settings
         why = None
         if self._core is None:
             why = "the extension is not built"
@@ -51,8 +49,8 @@ class CompiledBackend(DirectBackend):
 
     def reset(self) -> None:
         super().reset()
-        self._soft.clear()
-        self._plain.clear()
+        if self._cascade is not None:
+            self._cascade.reset()
 
     def solve_stack(self, levels, min_norm: bool):
         """(x, [(x_k*, LevelOutcome)], min-norm time) by the compiled core, or None."""
@@ -64,15 +62,15 @@ class CompiledBackend(DirectBackend):
         if settings != self._settings_seen:  # read again when changed after construction
             self._settings_seen = dict(settings)
             try:
-                self._settings = core.DaqpSettings(settings)
+                self._cascade = core.Cascade(core.DaqpSettings(settings))
             except (KeyError, TypeError, ValueError, OverflowError) as exc:
                 log.info("compiled backend: DAQP setting %s is not one the compiled core reads; the Python "
                          "cascade solves the stack", exc)
-                self._settings = None
-        if self._settings is None:
+                self._cascade = None
+        if self._cascade is None:
             return None
-        result = core.solve_stack([(lv.A, lv.b, lv.C, lv.d, float(lv.rho)) for lv in levels], min_norm,
-                                        self._settings, self._soft, self._plain, self.warm)
+        result = self._cascade.solve([(lv.A, lv.b, lv.C, lv.d, float(lv.rho)) for lv in levels], min_norm,
+                                     self.warm)
         if result is None:
             self.declined += 1
             log.debug("compiled core declined a stack; the Python cascade solves it")
