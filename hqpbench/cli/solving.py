@@ -151,7 +151,8 @@ def solvers(as_json: bool) -> None:
               ", ".join(r["missing"])] for r in rows]
     click.echo(render(["backend", "from", "protocol", "QP solvers (version)", "not installed"], table, ["s"] * 5,
                       indent=""))
-    click.echo(f"cascade core: {core.describe()}" + ("" if compiled else "; backend 'compiled' runs the Python cascade"))
+    note = "" if compiled else "; backend 'compiled' runs the Python cascade"
+    click.echo(f"cascade core: {core.describe()}{note}")
     for line in left_out:
         click.echo(f"warning: {line}", err=True)
 
