@@ -22,7 +22,10 @@ from .timed_calls import calls_timed
 PARTS = TIMING_COLUMNS  # the timing stream's columns, from the run folder's own record
 
 
-def run_step_benchmark(experiment: str | Path, steps: int, backends=("direct", "cvxpy")) -> dict[str, dict]:
+DEFAULT_BACKENDS = ("compiled", "direct", "cvxpy")
+
+
+def run_step_benchmark(experiment: str | Path, steps: int, backends=DEFAULT_BACKENDS) -> dict[str, dict]:
     """Each backend's recorded per-step timings, and DAQP's own hierarchical solve of the very
     stack the first backend solved at each step.
 
@@ -196,13 +199,16 @@ def format_report(experiment: str, results: dict[str, dict]) -> str:
                      f"{100 * record_share(r):.1f} % of a step (median; target < 5 % with direct)")
     if {"direct", "cvxpy"} <= set(results):
         ratio = np.median(results["cvxpy"]["timing"]["total"]) / np.median(results["direct"]["timing"]["total"])
-        lines.append(f"  cvxpy / direct total: {ratio:.2f}x   (target <= 1.5x; direct median <= 2 ms)")
+        lines.append(f"  cvxpy / direct total: {ratio:.2f}x   (target <= 1.5x)")
+    if "compiled" in results:
+        ms = np.median(results["compiled"]["timing"]["total"]) * 1e3
+        lines.append(f"  compiled step: {ms:.3f} ms median   (target <= 1.0 ms: 1 kHz)")
     daqp = results.get("daqp hierarchical")
     if daqp is not None:
         ms = np.median(daqp["timing"]["solve"]) * 1e3
         lines.append(f"  DAQP's hierarchical solve of the same steps' stacks: {ms:.3f} ms median")
         for backend, r in _backends(results).items():
-            target = "   (target <= 4x)" if backend == "direct" else ""
+            target = "   (target <= 4x)" if backend == "compiled" else ""
             lines.append(f"  {backend} total step / DAQP hierarchical solve: "
                          f"{np.median(r['timing']['total']) * 1e3 / ms:.1f}x{target}")
         if "pybullet" in results:

@@ -1,5 +1,5 @@
 """How the solve cost grows: variables (1, 2, 4 humanoids' worth of joints in one stack),
-collision rows (33, 100, 300) and levels (2 to 8), for both backends and DAQP's own
+collision rows (33, 100, 300) and levels (2 to 8), for the backends and DAQP's own
 hierarchical solve, on stacks shaped like the HRP-2 one (``solver_bench.hrp2_sized_stack``):
 per humanoid 12 equalities (feet, CoM) and 56 joint-limit rows in level 1, collision rows
 shared, then task levels of 3 equalities each. The growth rate is the slope of a least-squares
@@ -61,7 +61,7 @@ STUDIES = {
     "collision rows": ("rows", [dict(collisions=c) for c in (33, 100, 300)], lambda kw: kw["collisions"]),
     "levels": ("levels", [dict(levels=k) for k in (2, 4, 6, 8)], lambda kw: kw["levels"]),
 }
-METHODS = ("cvxpy", "direct", "DAQP hierarchical")
+METHODS = ("cvxpy", "direct", "compiled", "DAQP hierarchical")
 
 
 def run_scaling(repeats: int = 30, methods=METHODS) -> dict:
@@ -94,6 +94,12 @@ def format_report(result: dict) -> str:
         for row in data["rows"]:
             lines.append(f"  {row[label]:>8}" + "".join(f"{row[m]:>20.3f}" for m in methods))
         lines.append(f"  {'exponent':>8}" + "".join(f"{data['exponent'][m]:>20.2f}" for m in methods))
+    widest = result.get("variables", {}).get("rows", [{}])[-1]
+    hier = widest.get("DAQP hierarchical")
+    if hier:
+        lines.append(f"\nat n = {widest['n']}, over DAQP's hierarchical solve: "
+                     + ", ".join(f"{m} {widest[m] / hier:.2f}x" for m in ("cvxpy", "direct", "compiled") if m in widest)
+                     + " (floor for compiled: 1.5x)")
     return "\n".join(lines)
 
 
