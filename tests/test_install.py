@@ -1,6 +1,7 @@
 """hqpbench beyond its checkout: a wheel built from the source, installed into a fresh virtual
 environment, runs the shipped experiments by name from any folder."""
 
+import json
 import shutil
 import subprocess
 import sys
@@ -12,21 +13,25 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 TOP_SKIP = {".git", ".venv", "runs", "plots", "build", "dist", "hqpbench.egg-info"}  # at the top only
-SKIP = shutil.ignore_patterns("__pycache__", ".pytest_cache", ".ruff_cache")
+# the compiled core built in place by an editable install: the wheel builds its own
+SKIP = shutil.ignore_patterns("__pycache__", ".pytest_cache", ".ruff_cache", "*.so", "_core.c")
 
 
 def _ignore(folder, names):
     return (TOP_SKIP & set(names) if Path(folder) == ROOT else set()) | SKIP(folder, names)
 
 
-@pytest.fixture(scope="module")
-def installed(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("install")
+def _install(tmp, env=None):
+    """(wheel, venv, an empty folder): the wheel built from a clean copy of the source, installed
+    into a new virtual environment that takes its dependencies from this one."""
+    import os
+
     source = tmp / "source"  # a clean copy: an in-tree build/ could carry stale modules into the wheel
     shutil.copytree(ROOT, source, ignore=_ignore)
     wheels = tmp / "wheels"
     build = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", "-w",
-                            str(wheels), str(source)], capture_output=True, text=True, timeout=300)
+                            str(wheels), str(source)], capture_output=True, text=True, timeout=600,
+                           env={**os.environ, **(env or {})})
     assert build.returncode == 0, build.stderr
     (wheel,) = wheels.glob("hqpbench-*.whl")
     venv = tmp / "venv"
@@ -42,6 +47,39 @@ def installed(tmp_path_factory):
     elsewhere = tmp / "elsewhere"
     elsewhere.mkdir()
     return wheel, venv, elsewhere
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    return _install(tmp_path_factory.mktemp("install"))
+
+
+@pytest.fixture(scope="module")
+def installed_without_compiler(tmp_path_factory):
+    """The same install where the C compiler fails (CC=false): the compiled core is optional."""
+    return _install(tmp_path_factory.mktemp("install-no-cc"), {"CC": "false", "LDSHARED": "false"})
+
+
+def test_the_wheel_carries_the_compiled_core_and_uses_it(installed):
+    wheel, _, _ = installed
+    assert any(name.startswith("hqpbench/hqp/_core") and name.endswith(".so")
+               for name in zipfile.ZipFile(wheel).namelist())
+    listing = _hqpbench(installed, "solvers", "--json")
+    assert listing.returncode == 0, listing.stderr
+    assert json.loads(listing.stdout)["core"]["compiled"] is True
+
+
+def test_without_a_compiler_the_install_succeeds_and_runs_the_python_cascade(installed_without_compiler):
+    wheel, _, elsewhere = installed_without_compiler
+    assert not any(name.endswith(".so") for name in zipfile.ZipFile(wheel).namelist())
+    listing = _hqpbench(installed_without_compiler, "solvers")
+    assert listing.returncode == 0, listing.stderr
+    assert "cascade core: pure Python" in listing.stdout
+    run = _hqpbench(installed_without_compiler, "run", "scenario1_prioritized", "--set", "steps=3", "--backend",
+                    "compiled", "--quiet")
+    assert run.returncode == 0, run.stderr
+    assert "status: completed after 3 of 3 steps" in run.stdout
+    assert run.stderr.count("compiled core is not built") == 1  # said once, not every step
 
 
 def _hqpbench(installed, *args):

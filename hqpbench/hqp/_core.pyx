@@ -538,8 +538,9 @@ cdef class DaqpQP:
 
 
 cdef int daqp_level(dict store, int key, bint warm, int p, int m, int m_soft, const double* H, const double* f,
-                    const double* M, const double* hi, DaqpSettings settings, double* z) except -2:
-    """0 with DAQP's answer in z, -1 when it fails warm and cold (daqp_model.warm_or_fresh)."""
+                    const double* M, const double* hi, DaqpSettings settings, double* z) except -1000:
+    """0 with DAQP's answer in z, else DAQP's exit flag when it fails warm and cold
+    (daqp_model.warm_or_fresh)."""
     cdef DaqpQP model
     cdef int flag
     entry = store.get(key) if warm else None
@@ -554,9 +555,10 @@ cdef int daqp_level(dict store, int key, bint warm, int p, int m, int m_soft, co
                 return 0
     model = DaqpQP(p, m, m_soft)
     model.load(H, f, M, hi)
-    if model.setup(settings) < 0:
+    flag = model.setup(settings)
+    if flag < 0:
         store.pop(key, None)
-        return -1
+        return flag
     flag = model.solve()
     if flag == 1 or (m_soft and flag == 2):
         if warm:
@@ -564,7 +566,7 @@ cdef int daqp_level(dict store, int key, bint warm, int p, int m, int m_soft, co
         memcpy(z, model.x, p * sizeof(double))
         return 0
     store.pop(key, None)
-    return -1
+    return flag if flag != 0 else -999
 
 
 # ---------------------------------------------------------------------- the cascade
@@ -582,6 +584,8 @@ cdef class Cascade:
     cdef Buffers bf
     cdef dict soft, plain
     cdef public DaqpSettings settings
+    cdef public object why  # what made the last solve decline, for the log
+    cdef public list trace  # (level, p, kept rows in z, own rows) of each level QP when a list
 
     def __init__(self, DaqpSettings settings):
         self.bf = Buffers()
@@ -601,7 +605,7 @@ cdef class Cascade:
         """
         cdef Buffers bf = self.bf
         cdef int L = len(levels), n = (<object>levels[0][0]).shape[1]
-        cdef int k, i, j, r, me, mi, mg = 0, mg_live, p = n, p2, rank, nf, total = 0, m_tot, row
+        cdef int flag, k, i, j, r, me, mi, mg = 0, mg_live, p = n, p2, rank, nf, total = 0, m_tot, row
         cdef bint ident = True, is_mn
         cdef double rho, t0, t1, t2, s, c
         cdef const double[:, ::1] Av, Cv
@@ -696,6 +700,7 @@ cdef class Cascade:
                     mm(me, p, n, Ap, Z, <double*>Azp)
                 if me:
                     if split_rank(bf, Azp, me, p, frobenius(me * n, Ap), &rank, &null, &clean) < 0:
+                        self.why = f"level {k}: the SVD of its rows did not converge"
                         return None
                     if clean != NULL:
                         Azp = clean
@@ -737,10 +742,13 @@ cdef class Cascade:
                 mv(me, n, Ap, x0, bz, 0.0)
                 for i in range(me):
                     bz[i] = bp[i] - bz[i]
+                if self.trace is not None:
+                    self.trace.append((k, p, mg_live, mi, me))
                 t1 = now()
                 if mi == 0 and mg_live == 0:
                     # no inequality at all: least squares in closed form (direct_backend.solve_qp)
                     if lstsq(bf, Azp, me, p, bz, rho, q, zz) < 0:
+                        self.why = f"level {k}: least squares did not converge"
                         return None
                     solver = "lstsq"
                 else:
@@ -760,8 +768,10 @@ cdef class Cascade:
                         memcpy(M + mg_live * p, Czp, mi * p * sizeof(double))
                         memcpy(hi + mg_live, dz, mi * sizeof(double))
                     t1 = now()
-                    if daqp_level(self.soft if mi else self.plain, k, warm, p, m_tot, mi, H, f, M, hi,
-                                  self.settings, zz) < 0:
+                    flag = daqp_level(self.soft if mi else self.plain, k, warm, p, m_tot, mi, H, f, M, hi,
+                                      self.settings, zz)
+                    if flag != 0:
+                        self.why = f"level {k}: DAQP exit flag {flag}"
                         return None
                     solver = "daqp"
                 t2 = now()
@@ -801,6 +811,7 @@ cdef class Cascade:
                         CfZ = bf.get(S_CFZ, nf * p)
                         mm(nf, p, n, Cf, Z, CfZ)
                     if split_rank(bf, CfZ, nf, p, frobenius(nf * n, Cf), &rank, &null, &clean) < 0:
+                        self.why = f"level {k}: the SVD of its frozen rows did not converge"
                         return None
                     p2 = p - rank
                     if ident:

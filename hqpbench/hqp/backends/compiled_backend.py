@@ -73,7 +73,7 @@ class CompiledBackend(DirectBackend):
                                      self.warm)
         if result is None:
             self.declined += 1
-            log.debug("compiled core declined a stack; the Python cascade solves it")
+            log.debug("compiled core declined a stack (%s); the Python cascade solves it", self._cascade.why)
             return None
         x, steps = result
         empty = np.zeros(0)
