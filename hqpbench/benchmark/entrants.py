@@ -123,7 +123,6 @@ class DaqpHierarchical:
     problem for it."""
 
     solves = "rho = 0 only"
-    RHO_SOFT = 1e-8
 
     def __init__(self):
         import daqp
@@ -131,27 +130,12 @@ class DaqpHierarchical:
         self.daqp = daqp
 
     def solve(self, levels) -> np.ndarray:
-        n = levels[0].A.shape[1]
-        rows = [np.vstack([lv.A, lv.C]) for lv in levels]
-        A = np.ascontiguousarray(np.vstack(rows))
-        upper = np.concatenate([np.concatenate([lv.b, lv.d]) for lv in levels])
-        lower = np.concatenate([np.concatenate([lv.b, np.full(lv.C.shape[0], -1e30)]) for lv in levels])
-        breaks = np.cumsum([0] + [r.shape[0] for r in rows]).astype(np.int32)
-        settings = {"primal_tol": 1e-9, "rho_soft": self.RHO_SOFT}
-        model = self.daqp.Model()
-        model.settings = settings
-        sense = np.zeros(A.shape[0], dtype=np.int32)
-        flag, _ = model.setup(np.eye(n), None, A, upper, lower, sense, breaks)
-        model.settings = settings  # kept only by a second setup (hqp.backends.daqp_model)
-        flag, _ = model.setup(np.eye(n), None, A, upper, lower, sense.copy(), breaks)
-        if flag < 0:
-            raise RuntimeError(f"daqp: setup exit flag {flag}")
-        weights = np.full(A.shape[0], self.RHO_SOFT)
-        model.soft_weights(rho_l=weights, rho_u=weights, w_l=np.zeros_like(weights), w_u=np.zeros_like(weights))
-        x, _, flag, _ = model.solve()
-        if flag <= 0:
+        from ..hqp.backends.daqp_h_backend import solve_hierarchical
+
+        x, flag = solve_hierarchical(self.daqp, levels)
+        if x is None:
             raise RuntimeError(f"daqp: exit flag {flag}")
-        return np.asarray(x, dtype=float)
+        return x
 
 
 def _qpsolvers() -> list[str]:
@@ -167,6 +151,8 @@ def builtin() -> dict[str, Callable[[], object]]:
 
     out: dict[str, Callable[[], object]] = {}
     for backend in available_backends():
+        if backend == "daqp-h":
+            continue  # the entrant daqp-h below, the same solve
         if backend == "cvxpy":
             for s in CVXPY_SOLVERS:
                 out[f"hqpbench-cvxpy-{s.lower()}"] = lambda s=s: Backend("cvxpy", s)

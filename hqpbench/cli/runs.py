@@ -19,7 +19,7 @@ from .hil import can_cli, can_options
 @click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Parent folder of the run folder (default: the experiment's output.dir, runs/).")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help=SET_HELP)
-@click.option("--backend", type=click.Choice(["compiled", "direct", "cvxpy"]), default=None,
+@click.option("--backend", type=click.Choice(["compiled", "direct", "cvxpy", "daqp-h"]), default=None,
               help="Override the experiment's solver backend.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--can", "stream_can", is_flag=True, help="Stream every step's joint commands on CAN, live.")

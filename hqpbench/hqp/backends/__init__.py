@@ -13,6 +13,7 @@ from .plugins import problems as _plugin_problems
 _BACKENDS = {
     "compiled": "compiled_backend:CompiledBackend",
     "cvxpy": "cvxpy_backend:CvxpyBackend",
+    "daqp-h": "daqp_h_backend:DaqpHierarchicalBackend",
     "direct": "direct_backend:DirectBackend",
 }
 
