@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from ..exceptions import CanConfigError
+from ..hqp.backends import BUILTIN_BACKENDS as BACKEND_CHOICES  # noqa: F401 - the --backend choices
 
 
 def print_stats(title: str, summary: dict, per_bus: dict | None = None) -> None:

@@ -10,7 +10,16 @@ import click
 
 from ..exceptions import InputFileError
 from .app import EXIT_SOLVE_FAILED, cli, interrupted_code
-from .common import SET_HELP, overrides, parse_formats, print_stats, refuse_given, residual_text, sweep_extremes
+from .common import (
+    BACKEND_CHOICES,
+    SET_HELP,
+    overrides,
+    parse_formats,
+    print_stats,
+    refuse_given,
+    residual_text,
+    sweep_extremes,
+)
 from .hil import can_cli, can_options
 
 
@@ -19,7 +28,7 @@ from .hil import can_cli, can_options
 @click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Parent folder of the run folder (default: the experiment's output.dir, runs/).")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help=SET_HELP)
-@click.option("--backend", type=click.Choice(["compiled", "direct", "cvxpy", "daqp-h"]), default=None,
+@click.option("--backend", type=click.Choice(BACKEND_CHOICES), default=None,
               help="Override the experiment's solver backend.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--can", "stream_can", is_flag=True, help="Stream every step's joint commands on CAN, live.")

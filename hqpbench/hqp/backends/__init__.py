@@ -17,7 +17,11 @@ _BACKENDS = {
     "direct": "direct_backend:DirectBackend",
 }
 
-__all__ = ["PROTOCOLS", "available_backends", "backend_problems", "backend_source", "get_backend_class"]
+#: hqpbench's own backend names (the command line's --backend choices)
+BUILTIN_BACKENDS = tuple(sorted(_BACKENDS))
+
+__all__ = ["BUILTIN_BACKENDS", "PROTOCOLS", "available_backends", "backend_problems", "backend_source",
+           "get_backend_class"]
 
 
 def available_backends() -> list[str]:
