@@ -259,3 +259,36 @@ def test_the_normalised_attractor_row_is_the_exact_row_scaled_by_one_over_k_dist
         speed = -exact.compute().b[0] / scale
         speed = min(speed, GAIN * offset, max_speed or np.inf)
         assert task.compute().b[0] == pytest.approx(-speed)
+
+
+def test_one_configuration_evaluates_each_error_once_and_only_inside_it():
+    """A control step's residuals and rows share one evaluation of f(q); outside a step every
+    call evaluates again (a target moved between calls is seen)."""
+    import numpy as np
+
+    from hqpbench.tasks.base import Task, TaskRows, one_configuration
+
+    class Counting(Task):
+        def __init__(self):
+            super().__init__("counting", 1.0)
+            self.calls, self.target = 0, np.array([1.0, -2.0])
+
+        def error(self):
+            self.calls += 1
+            return np.array([3.0, 4.0]) - self.target
+
+        def compute(self):
+            return TaskRows.equality(np.eye(2), -self.gain * self.error())
+
+    task = Counting()
+    with one_configuration([task]):
+        residual, _ = task.measures()
+        rows = task.compute()
+        assert task.calls == 1
+        assert not task.error().flags.writeable  # shared: nobody may write into it
+    assert residual == np.hypot(2.0, 6.0)
+    np.testing.assert_array_equal(rows.b, [-2.0, -6.0])
+    task.target = np.array([0.0, 0.0])
+    assert task.residual() == 5.0 and task.calls == 2
+    task.compute()
+    assert task.calls == 3

@@ -30,6 +30,7 @@ from ..exceptions import (
 from ..hqp import HierarchicalSolver, active_rows
 from ..hqp.stack import stack_shape
 from ..tasks import build_levels
+from ..tasks.base import one_configuration
 from .builder import Experiment, build_experiment
 from .cache import RunCache
 from .config import ExperimentConfig
@@ -217,12 +218,14 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
     model, dt = exp.model, config.dt
     t_kin = 0.0
     cols = slice(model.n_virtual, model.nq)  # the actuated joints: what drives command and measure
+    tasks = [task for _, task in exp.tasks]
     for k in range(config.steps):
-        residuals = rec.state()
-        margins = rec.margins
-        t0 = time.perf_counter()
-        levels = build_levels(exp.levels, model.nq)
-        t1 = time.perf_counter()
+        with one_configuration(tasks):  # the residuals and the rows at q_k: f(q), g(q) evaluated once
+            residuals = rec.state()
+            margins = rec.margins
+            t0 = time.perf_counter()
+            levels = build_levels(exp.levels, model.nq)
+            t1 = time.perf_counter()
         sol = hqp.solve(levels)
         t2 = time.perf_counter()
         if not np.all(np.isfinite(sol.x)):

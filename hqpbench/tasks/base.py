@@ -8,7 +8,10 @@ at its current configuration (the control loop updates it first) and reports its
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from typing import ClassVar, NamedTuple
 
 import numpy as np
@@ -47,6 +50,43 @@ def check_gain(name: str, gain: float) -> float:
     if not np.isfinite(gain) or gain <= 0:
         raise TaskError(f"task {name!r}: gain must be a finite number > 0 [1/s], got {gain!r}")
     return gain
+
+
+_PENDING = object()  # inside one_configuration, before the task's error() is first asked for
+
+
+def _once_per_configuration(error):
+    """error() evaluated once inside ``one_configuration`` (read-only, shared), as before outside it."""
+
+    @functools.wraps(error)
+    def wrapped(self):
+        held = self.__dict__.get("_held_error")
+        if held is None:
+            return error(self)
+        if held is _PENDING:
+            held = error(self)
+            if isinstance(held, np.ndarray):
+                held = held.view()
+                held.flags.writeable = False
+            self._held_error = held
+        return held
+
+    return wrapped
+
+
+@contextmanager
+def one_configuration(tasks: Iterable[Task]) -> Iterator[None]:
+    """Within it, every task's f(q) or g(q) is evaluated once: a control step's residuals and
+    its rows are taken at one configuration, and share that evaluation. The caller promises
+    that neither the configuration nor a task's target changes inside."""
+    tasks = list(tasks)
+    for task in tasks:
+        task._held_error = _PENDING
+    try:
+        yield
+    finally:
+        for task in tasks:
+            task._held_error = None
 
 
 class Task(ABC):
@@ -96,6 +136,11 @@ class Task(ABC):
             items["targets"] = [{"task": name, "type": cls.type_name, "frame": params.get("frame"),
                                  "position": [float(v) for v in point]}]
         return items
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "error" in cls.__dict__:  # every task's error(), plugins' too
+            cls.error = _once_per_configuration(cls.__dict__["error"])  # type: ignore[method-assign]
 
     def __init__(self, name: str, gain: float):
         self.name = name
