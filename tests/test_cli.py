@@ -162,3 +162,19 @@ def test_export_summary_takes_one_study_folder(tmp_path):
     done = CliRunner().invoke(cli, ["export", str(tmp_path), "--summary", str(tmp_path / "s.json")])
     assert done.exit_code == 2 and "--summary takes one sweep or tuning folder" in done.output
     assert not (tmp_path / "s.json").exists()
+
+
+def test_the_backend_choices_are_the_registrys_and_load_no_numpy():
+    """--backend offers every backend of the registry; the command module imports no numpy
+    (it sets the BLAS thread count before numpy loads: with OpenBLAS's threads the 136-variable
+    cascade took 2.5x longer on this 2-core machine)."""
+    import subprocess
+    import sys
+
+    from hqpbench.cli.common import BACKEND_CHOICES
+    from hqpbench.hqp.backends import BUILTIN_BACKENDS
+
+    assert BACKEND_CHOICES == BUILTIN_BACKENDS
+    out = subprocess.run([sys.executable, "-c", "import sys, hqpbench.cli; print('numpy' in sys.modules)"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.stdout.strip() == "False", out.stderr

@@ -42,16 +42,6 @@ def scaled_stack(humanoids: int = 1, collisions: int = 33, levels: int = 3, seed
     return stack
 
 
-def _time(solve, stacks) -> float:
-    solve(stacks[0])  # compile, warm up
-    samples = []
-    for st in stacks:
-        t0 = time.perf_counter()
-        solve(st)
-        samples.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(samples)
-
-
 def _slope(sizes, costs) -> float:
     return float(np.polyfit(np.log(sizes), np.log(costs), 1)[0])
 
@@ -64,19 +54,30 @@ STUDIES = {
 METHODS = ("cvxpy", "direct", "compiled", "DAQP hierarchical")
 
 
+def _interleaved(solves: dict, stacks) -> dict[str, float]:
+    """Median ms per method, the methods taking turns on each stack (a machine whose speed
+    drifts then slows them alike: timed one after the other, the ratio at n = 136 moved from
+    1.1x to 1.6x between two runs)."""
+    for solve in solves.values():
+        solve(stacks[0])  # compile, warm up
+    samples: dict[str, list[float]] = {name: [] for name in solves}
+    for st in stacks:
+        for name, solve in solves.items():
+            t0 = time.perf_counter()
+            solve(st)
+            samples[name].append(time.perf_counter() - t0)
+    return {name: 1e3 * statistics.median(v) for name, v in samples.items()}
+
+
 def run_scaling(repeats: int = 30, methods=METHODS) -> dict:
     out = {}
     for study, (label, variants, size_of) in STUDIES.items():
         rows = []
         for kw in variants:
             stacks = [scaled_stack(step=s, **kw) for s in range(repeats)]
-            row = {label: size_of(kw)}
-            for method in methods:
-                if method == "DAQP hierarchical":
-                    row[method] = _time(daqp_hierarchical, stacks)
-                else:
-                    row[method] = _time(HierarchicalSolver(backend=method).solve, stacks)
-            rows.append(row)
+            solves = {m: daqp_hierarchical if m == "DAQP hierarchical" else HierarchicalSolver(backend=m).solve
+                      for m in methods}
+            rows.append({label: size_of(kw), **_interleaved(solves, stacks)})
         sizes = [r[label] for r in rows]
         out[study] = {"size": label, "rows": rows,
                       "exponent": {m: _slope(sizes, [r[m] for r in rows]) for m in methods}}

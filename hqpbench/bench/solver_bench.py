@@ -129,6 +129,7 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
     for hqp in (*solvers.values(), probe):
         hqp.solve(stacks[0])  # compile
     per_level = {label: [[] for _ in stacks[0]] for label in solvers}
+    split = {label: [([], []) for _ in range(len(stacks[0]))] for label in solvers}  # (build, solve) a level
     min_norm = {label: [] for label in solvers}
     total = {label: [] for label in (*solvers, "DAQP hierarchical")}
     xs = {label: [] for label in total}
@@ -140,6 +141,8 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
             total[label].append(time.perf_counter() - t0)
             for k, r in enumerate(sol.levels):
                 per_level[label][k].append(r.build_time + r.solve_time)
+                split[label][k][0].append(r.build_time)
+                split[label][k][1].append(r.solve_time)
             min_norm[label].append(sol.min_norm_time)
             xs[label].append(sol.x)
             last[label] = sol
@@ -155,6 +158,8 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
         results[label] = {
             "solver": last[label].solver,
             "levels_ms": [_median_ms(s) for s in per_level[label]],
+            # a level's rows reduced to its QP (projections, null spaces, assembly), then its QP solve
+            "levels_split_ms": [[_median_ms(b), _median_ms(q)] for b, q in split[label]],
             "min_norm_ms": _median_ms(min_norm[label]),
             "total_ms": _median_ms(total[label]),
             "x": np.array(xs[label]),
@@ -213,6 +218,11 @@ def format_report(results: dict) -> str:
         "(DAQP hierarchical normalises rows and is not regularised like eq. 49: its max|dx| is a "
         "difference of problem, not of accuracy)",
         "",
+        "per level, building the QP (projections, null spaces, assembly) + solving it [ms]:",
+        *(f"  {label:<10}" + "  ".join(f"L{k + 1} {b:.3f} + {q:.3f}" for k, (b, q) in
+                                        enumerate(results[label]["levels_split_ms"]))
+          for label in ("direct", "compiled")),
+        "",
         f"of a direct solve, DAQP's own calls (update and solve of its {len(di['levels_ms']) + 1} level QPs): "
         f"{di['daqp_calls_ms']:.3f} ms = {di['daqp_calls_ms'] / hier['total_ms']:.2f}x DAQP hierarchical",
         f"  the rest (null spaces, projections, QP assembly, in Python): "
@@ -242,6 +252,9 @@ def docs_table(doc: dict) -> str:
         markdown(headers, rows), "",
         f"- cvxpy / direct: {cv / di:.2f}x; direct / DAQP hierarchical: {di / hier:.2f}x"
         + (f"; compiled / DAQP hierarchical: {r['compiled']['total_ms'] / hier:.2f}x" if "compiled" in r else ""),
+        *(f"- {label}, per level, building its QP + solving it [ms]: "
+          + ", ".join(f"L{k + 1} {b:.3f} + {q:.3f}" for k, (b, q) in enumerate(r[label]["levels_split_ms"]))
+          for label in ("direct", "compiled") if "levels_split_ms" in r.get(label, {})),
         f"- DAQP's own calls inside a direct solve: {r['direct']['daqp_calls_ms']:.3f} ms = "
         f"{r['direct']['daqp_calls_ms'] / hier:.2f}x DAQP's whole hierarchical solve; the rest of the direct "
         f"solve (null spaces, projections, QP assembly): {di - r['direct']['daqp_calls_ms']:.3f} ms",

@@ -7,7 +7,6 @@ from pathlib import Path
 import click
 
 from ..exceptions import CanConfigError
-from ..hqp.backends import BUILTIN_BACKENDS as BACKEND_CHOICES  # noqa: F401 - the --backend choices
 
 
 def print_stats(title: str, summary: dict, per_bus: dict | None = None) -> None:
@@ -74,3 +73,8 @@ def sweep_extremes(folder: Path, names: list[str] | None = None) -> list[str]:
     lines += [f"  {name}: no value (nan) in {empty} of {done} completed variants (a time_to never crossed, "
               "or nothing to reduce)" for name, empty, done in without_value(rows, names)]
     return lines
+
+
+#: the --backend choices: the backend registry's own names (hqp.backends.BUILTIN_BACKENDS, checked
+#: by tests/test_cli.py), written out so that the command imports no numpy before it sets the BLAS threads
+BACKEND_CHOICES = ("compiled", "cvxpy", "daqp-h", "direct")
