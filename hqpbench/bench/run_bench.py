@@ -29,9 +29,9 @@ def run_step_benchmark(experiment: str | Path, steps: int, backends=DEFAULT_BACK
     """Each backend's recorded per-step timings, and DAQP's own hierarchical solve of the very
     stack the first backend solved at each step.
 
-    The backends' runs take turns, ``TURN_STEPS`` control steps each (``_Turns``), and DAQP's
-    solve is timed inside the first run's turns: a shared machine whose speed drifts (2x within
-    a minute here) then slows every figure alike. Run one after the other, the same code
+    The backends' runs take turns, ``TURN_STEPS`` control steps each (``_Turns``), with one more
+    run whose turns time DAQP's solve: a shared machine whose speed drifts (2x within a minute
+    here) then slows every figure alike. Run one after the other, the same code
     measured 1.24x to 1.92x cvxpy / direct in four runs. Turns of one step each made every
     step run with the other run's data in the caches: the direct step measured 2.8-3.2 ms
     where it measured 2.1-2.8 ms alone, and the backends' solves came out within 10 % of each
@@ -49,7 +49,12 @@ def run_step_benchmark(experiment: str | Path, steps: int, backends=DEFAULT_BACK
     with tempfile.TemporaryDirectory(prefix="hqpbench-bench-") as tmp:
         jobs = [functools.partial(_timed_run, experiment, steps, str(Path(tmp) / backend), backend)
                 for backend in backends]
-        for backend, result in zip(backends, _Turns(len(jobs), TURN_STEPS).run(jobs, {0: time_daqp})):
+        # DAQP's solve gets a run of its own (the first backend's steps, their timings dropped): timed
+        # inside a backend's turn, it slowed that backend's other parts (kinematics 0.34 against
+        # 0.27 ms, with the same PyBullet calls)
+        jobs.append(functools.partial(_timed_run, experiment, steps, str(Path(tmp) / "daqp"), backends[0]))
+        results = _Turns(len(jobs), TURN_STEPS).run(jobs, {len(jobs) - 1: time_daqp})
+        for backend, result in zip(backends, results):
             out[backend] = result
         out["daqp hierarchical"] = {"status": "completed", "steps": len(daqp), "timing": {"solve": np.array(daqp)}}
         out["pybullet"] = {"status": "completed", "steps": steps,
