@@ -76,7 +76,7 @@ MISTAKES = [
     ("NaN target", lambda d: _assign(d, "levels[0].tasks[0].target", [float("nan"), 0, 1]),
      "levels[0].tasks[0].target", "finite"),
     ("unknown backend", lambda d: _assign(d, "solver.backend", "gurobi"), "solver.backend",
-     "expected one of cvxpy, direct"),
+     "expected one of compiled, cvxpy, daqp-h, direct"),
 ]
 
 

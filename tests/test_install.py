@@ -82,10 +82,18 @@ def test_without_a_compiler_the_install_succeeds_and_runs_the_python_cascade(ins
     assert run.stderr.count("compiled core is not built") == 1  # said once, not every step
 
 
+def _clean_env() -> dict:
+    """This environment without PYTHONPATH: a suite run with PYTHONPATH (a worktree of the
+    checkout) would make the installed venv import the checkout instead of the wheel."""
+    import os
+
+    return {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+
+
 def _hqpbench(installed, *args):
     _, venv, elsewhere = installed
     return subprocess.run([str(venv / "bin" / "hqpbench"), *args], capture_output=True, text=True, cwd=elsewhere,
-                          timeout=300)
+                          timeout=300, env=_clean_env())
 
 
 def test_the_wheel_carries_the_robots_and_the_experiments(installed):
@@ -104,7 +112,7 @@ def test_the_wheel_carries_the_robots_and_the_experiments(installed):
 def test_the_installed_package_is_the_wheels_not_the_checkout(installed):
     _, venv, elsewhere = installed
     out = subprocess.run([str(venv / "bin" / "python"), "-c", "import hqpbench; print(hqpbench.__file__)"],
-                         capture_output=True, text=True, cwd=elsewhere, timeout=60)
+                         capture_output=True, text=True, cwd=elsewhere, timeout=60, env=_clean_env())
     assert out.stdout.strip().startswith(str(venv)), out.stdout
 
 

@@ -177,7 +177,7 @@ def test_both_backends_same_answer_on_hand_cases():
 
 
 def test_unknown_backend_and_solver_list_the_valid_ones():
-    with pytest.raises(SolverNotAvailableError, match="valid backends: compiled, cvxpy, direct"):
+    with pytest.raises(SolverNotAvailableError, match="valid backends: compiled, cvxpy, daqp-h, direct"):
         HierarchicalSolver(backend="nope")
     with pytest.raises(SolverNotAvailableError, match="installed: .*CLARABEL"):
         HierarchicalSolver(backend="cvxpy", solver="NOPE").solve([Level(A=[[1.0]], b=[1.0])])

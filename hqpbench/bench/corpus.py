@@ -239,7 +239,7 @@ def docs_table(doc: dict) -> str:
     by_key: dict = {}
     for row in result["rows"]:
         by_key.setdefault((row["source"], row["rho"]), {})[row["config"]] = row
-    names = list(CONFIGS)
+    names = list(dict.fromkeys(row["config"] for row in result["rows"]))  # the file's, in its order
 
     def both(rows, fmt):
         cells = [fmt(rows[n]) if n in rows else "-" for n in names]
