@@ -182,3 +182,15 @@ def test_the_missing_extension_is_logged_once(monkeypatch, caplog):
         core.compiled_module.cache_clear()
     assert core.compiled_module() is not None
     assert compiled_backend.CompiledBackend.name == "compiled"
+
+
+def test_reusing_daqps_factorisation_changes_only_round_off():
+    """The HRP-2-sized stack keeps its rows from step to step (only the targets move), so the
+    core skips refactorising H: the answers are those of a core that refactorises every step,
+    to round-off (DAQP restarts its working-set factors when H is updated: 1e-13 measured)."""
+    reuse, again = HierarchicalSolver(backend="compiled"), HierarchicalSolver(backend="compiled",
+                                                                              reuse_factorisation=False)
+    for step in range(30):
+        levels = hrp2_sized_stack(2, step)
+        a, b = reuse.solve(levels).x, again.solve(levels).x
+        assert _gap(b, a) <= 1e-11, step

@@ -106,7 +106,27 @@ def daqp_hierarchical(levels) -> np.ndarray:
     return np.asarray(x)
 
 
-_BACKENDS = ("cvxpy", "direct", "compiled")
+REFACTORISING = "compiled, no reuse"  # refactorises every level at every step
+_BACKENDS = ("cvxpy", "direct", "compiled", REFACTORISING)
+
+
+def _rho_zero(stacks) -> dict:
+    """The same stacks with rho = 0 on every level, which backend daqp-h (DAQP's hierarchical
+    solve) takes: the compiled backend and it, taking turns; max|dx| between the two."""
+    zero = [[Level(A=lv.A, b=lv.b, C=lv.C, d=lv.d, name=lv.name) for lv in st] for st in stacks]
+    solvers = {"compiled": HierarchicalSolver(backend="compiled"), "daqp-h": HierarchicalSolver(backend="daqp-h")}
+    for hqp in solvers.values():
+        hqp.solve(zero[0])
+    times: dict[str, list[float]] = {label: [] for label in solvers}
+    dx = 0.0
+    for st in zero:
+        x = {}
+        for label, hqp in solvers.items():
+            t0 = time.perf_counter()
+            x[label] = hqp.solve(st).x
+            times[label].append(time.perf_counter() - t0)
+        dx = max(dx, float(np.abs(x["daqp-h"] - x["compiled"]).max()))
+    return {"total_ms": {label: _median_ms(t) for label, t in times.items()}, "max_dx": dx}
 
 
 def _median_ms(samples):
@@ -123,6 +143,9 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
     stacks = [hrp2_sized_stack(seed, step) for step in range(repeats)]
     methods = (("cvxpy", "cvxpy", cvxpy_solver), ("direct", "direct", None), ("compiled", "compiled", None))
     solvers = {label: HierarchicalSolver(backend=backend, solver=solver) for label, backend, solver in methods}
+    # the stack's rows stay from step to step (only targets move), which lets the compiled core
+    # keep DAQP's factorisations; a robot's Jacobians move: this one refactorises at every step
+    solvers[REFACTORISING] = HierarchicalSolver(backend="compiled", reuse_factorisation=False)
     # a second direct solver with DAQP's calls timed, apart, so that the timers' own cost stays
     # out of the direct backend's figures
     probe = HierarchicalSolver(backend="direct")
@@ -165,6 +188,7 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
             "x": np.array(xs[label]),
         }
     results["direct"]["daqp_calls_ms"] = _median_ms(daqp_calls)
+    results["rho = 0"] = _rho_zero(stacks)
     reference_x = results["cvxpy"]["x"]
     cv_solver = results["cvxpy"]["solver"]
     n_naive = max(10, repeats // 10)
@@ -176,7 +200,9 @@ def run_solver_benchmark(repeats: int = 200, seed: int = 0, cvxpy_solver: str | 
     results["naive cvxpy"] = {"solver": cv_solver, "total_ms": _median_ms(naive_t), "x": np.array(naive_x)}
     results["DAQP hierarchical"] = {"solver": "daqp", "total_ms": _median_ms(total["DAQP hierarchical"]),
                                     "x": np.array(xs["DAQP hierarchical"])}
-    for res in results.values():
+    for label, res in results.items():
+        if label == "rho = 0":
+            continue
         k = res["x"].shape[0]
         res["max_dx"] = float(np.max(np.abs(res["x"] - reference_x[:k])))
     results["_meta"] = {"repeats": repeats, "naive_repeats": n_naive, "seed": seed}
@@ -214,6 +240,10 @@ def format_report(results: dict) -> str:
         f"compiled backend / DAQP hierarchical:        {results['compiled']['total_ms'] / hier['total_ms']:.2f}x"
         " (floor 1.2x)",
         f"direct backend / compiled backend:           {di['total_ms'] / results['compiled']['total_ms']:.2f}x",
+        f"compiled, refactorising every step (no reuse) / DAQP hierarchical: "
+        f"{results[REFACTORISING]['total_ms'] / hier['total_ms']:.2f}x",
+        f"rho = 0 on every level: compiled {results['rho = 0']['total_ms']['compiled']:.3f} ms, backend daqp-h "
+        f"{results['rho = 0']['total_ms']['daqp-h']:.3f} ms, max|dx| {results['rho = 0']['max_dx']:.1e}",
         f"cvxpy backend / direct backend:              {cv['total_ms'] / di['total_ms']:.2f}x (floor 1.5x)",
         "(DAQP hierarchical normalises rows and is not regularised like eq. 49: its max|dx| is a "
         "difference of problem, not of accuracy)",
@@ -251,7 +281,11 @@ def docs_table(doc: dict) -> str:
         f"`{doc['command']}` ({describe(doc['machine'])}), medians:", "",
         markdown(headers, rows), "",
         f"- cvxpy / direct: {cv / di:.2f}x; direct / DAQP hierarchical: {di / hier:.2f}x"
-        + (f"; compiled / DAQP hierarchical: {r['compiled']['total_ms'] / hier:.2f}x" if "compiled" in r else ""),
+        + (f"; compiled / DAQP hierarchical: {r['compiled']['total_ms'] / hier:.2f}x" if "compiled" in r else "")
+        + (f"; refactorising every step: {r[REFACTORISING]['total_ms'] / hier:.2f}x" if REFACTORISING in r else ""),
+        *([f"- every level at rho = 0: compiled {r['rho = 0']['total_ms']['compiled']:.3f} ms, backend daqp-h "
+           f"{r['rho = 0']['total_ms']['daqp-h']:.3f} ms, max|dx| between them {r['rho = 0']['max_dx']:.1e}"]
+          if "rho = 0" in r else []),
         *(f"- {label}, per level, building its QP + solving it [ms]: "
           + ", ".join(f"L{k + 1} {b:.3f} + {q:.3f}" for k, (b, q) in enumerate(r[label]["levels_split_ms"]))
           for label in ("direct", "compiled") if "levels_split_ms" in r.get(label, {})),

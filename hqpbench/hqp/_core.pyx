@@ -474,11 +474,12 @@ cdef class DaqpQP:
         PyMem_Free(self.x)
         PyMem_Free(self.sense)
 
-    cdef void load(self, const double* H, const double* f, const double* M, const double* hi) noexcept:
+    cdef void load(self, const double* H, const double* f, const double* M, const double* hi, bint reuse) noexcept:
         """The QP's numbers; what is bit for bit as before (H = I of the min-norm step, rows
-        that did not move) is not factorised or transformed again at the update."""
+        that did not move) is not factorised or transformed again at the update, unless
+        ``reuse`` is off."""
         cdef int i
-        self.changed = 0
+        self.changed = 0 if reuse else DAQP_UPDATE_Rinv | DAQP_UPDATE_M
         if memcmp(self.H, H, self.n * self.n * sizeof(double)) != 0:
             memcpy(self.H, H, self.n * self.n * sizeof(double))
             self.changed |= DAQP_UPDATE_Rinv | DAQP_UPDATE_M
@@ -538,7 +539,7 @@ cdef class DaqpQP:
 
 
 cdef int daqp_level(dict store, int key, bint warm, int p, int m, int m_soft, const double* H, const double* f,
-                    const double* M, const double* hi, DaqpSettings settings, double* z) except -1000:
+                    const double* M, const double* hi, DaqpSettings settings, double* z, bint reuse) except -1000:
     """0 with DAQP's answer in z, else DAQP's exit flag when it fails warm and cold
     (daqp_model.warm_or_fresh)."""
     cdef DaqpQP model
@@ -547,14 +548,14 @@ cdef int daqp_level(dict store, int key, bint warm, int p, int m, int m_soft, co
     if entry is not None:
         model = entry
         if model.n == p and model.m == m and model.m_soft == m_soft:
-            model.load(H, f, M, hi)
+            model.load(H, f, M, hi, reuse)
             model.update()
             flag = model.solve()
             if flag == 1 or (m_soft and flag == 2):
                 memcpy(z, model.x, p * sizeof(double))
                 return 0
     model = DaqpQP(p, m, m_soft)
-    model.load(H, f, M, hi)
+    model.load(H, f, M, hi, True)
     flag = model.setup(settings)
     if flag < 0:
         store.pop(key, None)
@@ -586,11 +587,15 @@ cdef class Cascade:
     cdef public DaqpSettings settings
     cdef public object why  # what made the last solve decline, for the log
     cdef public list trace  # (level, p, kept rows in z, own rows) of each level QP when a list
+    #: keep DAQP's factorisation of a level's H (and its transformed rows) while they are bit for
+    #: bit the same from one step to the next (off: as the direct backend, every update refactorises)
+    cdef public bint reuse
 
     def __init__(self, DaqpSettings settings):
         self.bf = Buffers()
         self.soft, self.plain = {}, {}
         self.settings = settings
+        self.reuse = True
 
     def reset(self):
         """Forget the warm starts."""
@@ -769,7 +774,7 @@ cdef class Cascade:
                         memcpy(hi + mg_live, dz, mi * sizeof(double))
                     t1 = now()
                     flag = daqp_level(self.soft if mi else self.plain, k, warm, p, m_tot, mi, H, f, M, hi,
-                                      self.settings, zz)
+                                      self.settings, zz, self.reuse)
                     if flag != 0:
                         self.why = f"level {k}: DAQP exit flag {flag}"
                         return None

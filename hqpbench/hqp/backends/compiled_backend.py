@@ -23,9 +23,17 @@ log = logging.getLogger(__name__)
 
 
 class CompiledBackend(DirectBackend):
-    """The direct backend with its cascade compiled (same options, same answers)."""
+    """The direct backend with its cascade compiled (same options, same answers).
+
+    Options (beyond the direct backend's):
+        reuse_factorisation: Keep DAQP's factorisation of a level's Hessian, and its transformed
+            rows, while they are bit for bit those of the last step (default True; the answer is
+            the same to round-off, 1e-13 measured: benchmarks turn it off to time steps whose
+            rows all move).
+    """
 
     name = "compiled"
+    OPTIONS = (*DirectBackend.OPTIONS, "reuse_factorisation")
 
     def __init__(self, shape, min_norm, solver, options):
         super().__init__(shape, min_norm, solver, options)
@@ -63,6 +71,7 @@ class CompiledBackend(DirectBackend):
             self._settings_seen = dict(settings)
             try:
                 self._cascade = core.Cascade(core.DaqpSettings(settings))
+                self._cascade.reuse = bool(self.options.get("reuse_factorisation", True))
             except (KeyError, TypeError, ValueError, OverflowError) as exc:
                 log.info("compiled backend: DAQP setting %s is not one the compiled core reads; the Python "
                          "cascade solves the stack", exc)
