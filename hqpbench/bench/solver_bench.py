@@ -251,7 +251,7 @@ def format_report(results: dict) -> str:
         "per level, building the QP (projections, null spaces, assembly) + solving it [ms]:",
         *(f"  {label:<10}" + "  ".join(f"L{k + 1} {b:.3f} + {q:.3f}" for k, (b, q) in
                                         enumerate(results[label]["levels_split_ms"]))
-          for label in ("direct", "compiled")),
+          for label in ("direct", "compiled", REFACTORISING)),
         "",
         f"of a direct solve, DAQP's own calls (update and solve of its {len(di['levels_ms']) + 1} level QPs): "
         f"{di['daqp_calls_ms']:.3f} ms = {di['daqp_calls_ms'] / hier['total_ms']:.2f}x DAQP hierarchical",
@@ -288,7 +288,7 @@ def docs_table(doc: dict) -> str:
           if "rho = 0" in r else []),
         *(f"- {label}, per level, building its QP + solving it [ms]: "
           + ", ".join(f"L{k + 1} {b:.3f} + {q:.3f}" for k, (b, q) in enumerate(r[label]["levels_split_ms"]))
-          for label in ("direct", "compiled") if "levels_split_ms" in r.get(label, {})),
+          for label in ("direct", "compiled", REFACTORISING) if "levels_split_ms" in r.get(label, {})),
         f"- DAQP's own calls inside a direct solve: {r['direct']['daqp_calls_ms']:.3f} ms = "
         f"{r['direct']['daqp_calls_ms'] / hier:.2f}x DAQP's whole hierarchical solve; the rest of the direct "
         f"solve (null spaces, projections, QP assembly): {di - r['direct']['daqp_calls_ms']:.3f} ms",
