@@ -249,7 +249,7 @@ def format_report(results: dict) -> str:
         "difference of problem, not of accuracy)",
         "",
         "per level, building the QP (projections, null spaces, assembly) + solving it [ms]:",
-        *(f"  {label:<10}" + "  ".join(f"L{k + 1} {b:.3f} + {q:.3f}" for k, (b, q) in
+        *(f"  {label:<20}" + "  ".join(f"L{k + 1} {b:.3f} + {q:.3f}" for k, (b, q) in
                                         enumerate(results[label]["levels_split_ms"]))
           for label in ("direct", "compiled", REFACTORISING)),
         "",
