@@ -194,3 +194,23 @@ def test_reusing_daqps_factorisation_changes_only_round_off():
         levels = hrp2_sized_stack(2, step)
         a, b = reuse.solve(levels).x, again.solve(levels).x
         assert _gap(b, a) <= 1e-11, step
+
+
+def test_a_run_with_the_compiled_backend_steps_as_the_direct_one(tmp_path):
+    """Scenario 1 (the humanoid, 33 collision pairs) for 40 steps: the recorded joint velocities
+    and level values of the two backends' run folders."""
+    from hqpbench.experiment import load_experiment, run_experiment
+    from hqpbench.experiment.shipped import experiment_path
+    from hqpbench.run_folder import RunFolder
+
+    runs = {}
+    for backend in ("direct", "compiled"):
+        config = load_experiment(experiment_path("scenario1_prioritized"), [("steps", 40)])
+        result = run_experiment(config, out_dir=tmp_path / backend, backend=backend)
+        assert result.status == "completed"
+        runs[backend] = RunFolder.open(result.path)
+    a, b = (runs[k].series("qdot").data for k in ("direct", "compiled"))
+    assert a.shape == b.shape and a.shape[0] == 40
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * max(1.0, np.abs(a).max()))
+    va, vb = (runs[k].series("levels").data for k in ("direct", "compiled"))
+    np.testing.assert_allclose(vb, va, rtol=1e-8, atol=1e-12)
