@@ -33,10 +33,11 @@ class Backend:
 
     def __init__(self, backend: str, solver: str | None = None):
         from ..hqp import HierarchicalSolver
+        from ..hqp.backends import get_backend_class
 
         # the built-in backends fall back to another QP solver unless told not to; a plugin's
         # backend has its own options
-        options = {"fallback": None} if backend in ("direct", "cvxpy") else {}
+        options = {"fallback": None} if "fallback" in getattr(get_backend_class(backend), "OPTIONS", ()) else {}
         self.hqp = HierarchicalSolver(backend=backend, solver=solver, **options)
 
     def solve(self, levels) -> np.ndarray:
