@@ -220,7 +220,9 @@ class HierarchicalSolver:
     :meth:`solve` every control step with new numbers only re-solves.
 
     Args:
-        backend: ``"cvxpy"`` (DPP problems) or ``"direct"`` (QP data to the solver's API).
+        backend: ``"cvxpy"`` (DPP problems), ``"direct"`` (QP data to the solver's API),
+            ``"compiled"`` (the direct backend's cascade in C, ``hqp.core``) or ``"daqp-h"``
+            (DAQP's own hierarchical solve, rho = 0 stacks only); plugins add others.
         solver: QP solver name for that backend (default DAQP). Whichever it is, when it fails
             on a level the fallbacks DAQP, Clarabel, OSQP (without it) try in turn, unless the
             ``fallback`` option names others or None; every fallback is reported.
@@ -231,6 +233,7 @@ class HierarchicalSolver:
             the propagated equalities are always exact.
         options: Backend options, checked: ``cvxpy``: fallback, accept_inaccurate,
             compiled_map, solver_settings; ``direct``: warm_start, fallback, soft_rows,
+            solver_settings; ``compiled``: direct's and reuse_factorisation; ``daqp-h``:
             solver_settings (see each backend class). Any other name is a TypeError.
 
     Raises:
