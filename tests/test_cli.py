@@ -178,3 +178,19 @@ def test_the_backend_choices_are_the_registrys_and_load_no_numpy():
     out = subprocess.run([sys.executable, "-c", "import sys, hqpbench.cli; print('numpy' in sys.modules)"],
                          capture_output=True, text=True, timeout=60)
     assert out.stdout.strip() == "False", out.stderr
+
+
+def test_version_says_which_cascade_core_is_in_use():
+    from click.testing import CliRunner
+
+    import importlib.util
+
+    from hqpbench import __version__
+    from hqpbench.cli import cli
+
+    built = importlib.util.find_spec("hqpbench.hqp._core") is not None
+    out = CliRunner().invoke(cli, ["--version"])
+    assert out.exit_code == 0
+    first, second = out.output.splitlines()
+    assert first == f"hqpbench, version {__version__}"
+    assert second.startswith("cascade core: compiled" if built else "cascade core: pure Python")

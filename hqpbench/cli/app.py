@@ -61,8 +61,18 @@ def _exit_code(exc: HQPBenchError) -> int:
     return EXIT_SOLVE_FAILED
 
 
+def _version(ctx: click.Context, _param, value: bool) -> None:
+    if not value or ctx.resilient_parsing:
+        return
+    from ..hqp.core import describe  # numpy loads here: after the BLAS threads were set
+
+    click.echo(f"hqpbench, version {__version__}\ncascade core: {describe()}")
+    ctx.exit()
+
+
 @click.group()
-@click.version_option(__version__, prog_name="hqpbench")
+@click.option("--version", is_flag=True, expose_value=False, is_eager=True, callback=_version,
+              help="Show the version and the cascade core in use, and exit.")
 @click.option("-v", "--verbose", count=True, help="Log more (-v info, -vv debug).")
 def cli(verbose: int) -> None:
     """Reproducible experiments for prioritized whole-body control."""
