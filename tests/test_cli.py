@@ -181,9 +181,9 @@ def test_the_backend_choices_are_the_registrys_and_load_no_numpy():
 
 
 def test_version_says_which_cascade_core_is_in_use():
-    from click.testing import CliRunner
-
     import importlib.util
+
+    from click.testing import CliRunner
 
     from hqpbench import __version__
     from hqpbench.cli import cli
