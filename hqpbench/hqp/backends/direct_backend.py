@@ -194,7 +194,7 @@ class DirectBackend(CascadeBackend):
     """
 
     name = "direct"
-    OPTIONS = ("warm_start", "fallback", "soft_rows", "solver_settings", "band")
+    OPTIONS: tuple[str, ...] = ("warm_start", "fallback", "soft_rows", "solver_settings", "band")
 
     @classmethod
     def qp_solvers(cls) -> dict[str, str | None]:
