@@ -5,8 +5,9 @@ vendored sources in ``vendor/daqp``).
 
 It is the same algorithm as ``solver.py`` + ``backends/direct_backend.py`` line by line (the
 Python code stays the readable reference; tests/test_compiled_backend.py holds the two
-together): re-anchored bounds, equalities and frozen rows eliminated through a null-space basis (a pivoted QR when it
-certifies the SVD's rank decision, else the SVD), kept rows with no part left in z dropped,
+together): re-anchored bounds, equalities and frozen rows eliminated through a null-space
+basis (a pivoted QR when it certifies the SVD's rank decision, else the SVD), kept rows with
+no part left in z dropped,
 the level's own rows as DAQP soft constraints. It only does the usual case: whenever DAQP
 fails, a decomposition does not converge, or an option it does not read is set, it returns
 None and the Python cascade solves the stack again with its whole fallback policy (implicit
