@@ -43,3 +43,21 @@ def _quiet_solvers():
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Solution may be inaccurate")
         yield
+
+
+def pytest_collection_modifyitems(config, items):
+    """both_cores' "compiled" run of a test whose backend is cvxpy (or the compiled backend
+    itself) repeats its "python" run exactly: left out (682 tests, 33 s on 2 workers)."""
+    kept, dropped = [], []
+    for item in items:
+        callspec = getattr(item, "callspec", None)
+        if callspec is not None and callspec.params.get("both_cores") == "compiled":
+            names = {v if isinstance(v, str) else v[0] for k, v in callspec.params.items()
+                     if k != "both_cores" and isinstance(v, (str, tuple)) and v}
+            if names & {"cvxpy", "compiled"}:
+                dropped.append(item)
+                continue
+        kept.append(item)
+    if dropped:
+        config.hook.pytest_deselected(items=dropped)
+        items[:] = kept
