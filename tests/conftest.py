@@ -47,7 +47,7 @@ def _quiet_solvers():
 
 def pytest_collection_modifyitems(config, items):
     """both_cores' "compiled" run of a test whose backend is cvxpy (or the compiled backend
-    itself) repeats its "python" run exactly: left out (682 tests, 33 s on 2 workers)."""
+    itself) repeats its "python" run exactly: left out (1018 tests; the cvxpy ones took 33 s on 2 workers)."""
     kept, dropped = [], []
     for item in items:
         callspec = getattr(item, "callspec", None)
