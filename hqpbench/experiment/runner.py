@@ -218,9 +218,8 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
     model, dt = exp.model, config.dt
     t_kin = 0.0
     cols = slice(model.n_virtual, model.nq)  # the actuated joints: what drives command and measure
-    tasks = [task for _, task in exp.tasks]
     for k in range(config.steps):
-        with one_configuration(tasks):  # the residuals and the rows at q_k: f(q), g(q) evaluated once
+        with one_configuration(rec.tasks):  # the residuals and the rows at q_k: f(q), g(q) evaluated once
             residuals = rec.state()
             margins = rec.margins
             t0 = time.perf_counter()

@@ -132,32 +132,29 @@ cdef void mm(int r, int c, int k, const double* A, const double* B, double* C) n
     dgemm(&N, &N, &c, &r, &k, &one, <double*>B, &c, <double*>A, &k, &zero, C, &c)
 
 
-cdef void mv(int r, int c, const double* A, const double* x, double* y, double beta) noexcept nogil:
-    """y = A x + beta y, A (r x c)."""
+cdef void gemv(bint transposed, int r, int c, const double* A, const double* x, double* y,
+               double beta) noexcept nogil:
+    """y = A x + beta y, or A' x + beta y when ``transposed``; A (r x c)."""
     cdef double one = 1.0
     cdef int inc = 1, i
-    cdef char T = b'T'
-    if r == 0:
+    cdef int out = c if transposed else r, inner = r if transposed else c
+    cdef char op = b'N' if transposed else b'T'  # the column-major view of A is A'
+    if out == 0:
         return
-    if c == 0:
-        for i in range(r):
+    if inner == 0:
+        for i in range(out):
             y[i] = beta * y[i]
         return
-    dgemv(&T, &c, &r, &one, <double*>A, &c, <double*>x, &inc, &beta, y, &inc)
+    dgemv(&op, &c, &r, &one, <double*>A, &c, <double*>x, &inc, &beta, y, &inc)
 
 
-cdef void mtv(int r, int c, const double* A, const double* x, double* y, double beta) noexcept nogil:
-    """y = A' x + beta y, A (r x c), x (r,)."""
-    cdef double one = 1.0
-    cdef int inc = 1, i
-    cdef char N = b'N'
-    if c == 0:
-        return
-    if r == 0:
-        for i in range(c):
-            y[i] = beta * y[i]
-        return
-    dgemv(&N, &c, &r, &one, <double*>A, &c, <double*>x, &inc, &beta, y, &inc)
+cdef inline void mv(int r, int c, const double* A, const double* x, double* y, double beta) noexcept nogil:
+    gemv(False, r, c, A, x, y, beta)
+
+
+cdef inline void mtv(int r, int c, const double* A, const double* x, double* y, double beta) noexcept nogil:
+    """x (r,), y (c,)."""
+    gemv(True, r, c, A, x, y, beta)
 
 
 cdef void gram(int m, int p, const double* A, double add, double* H) noexcept nogil:
@@ -217,8 +214,8 @@ cdef class DaqpSettings:
 
 # ---------------------------------------------------------------------- scratch
 cdef enum:
-    S_Z, S_ZN, S_G, S_g, S_GN, S_FL2, S_ROOM, S_T2, S_DZ, S_Q, S_BZ, S_TMP, S_X0, S_AZ, S_GZ, S_CZ
-    S_H, S_F, S_M, S_HI, S_LO, S_LIVE, S_Z_OUT, S_SX, S_SS, S_SU, S_SVT, S_WORK, S_IWORK, S_TAU, S_JPVT
+    S_Z, S_ZN, S_G, S_g, S_FL2, S_ROOM, S_T2, S_DZ, S_Q, S_BZ, S_TMP, S_X0, S_AZ, S_GZ, S_CZ
+    S_H, S_F, S_M, S_HI, S_LIVE, S_Z_OUT, S_SX, S_SS, S_SU, S_SVT, S_WORK, S_IWORK, S_TAU, S_JPVT
     S_SQ, S_ST, S_NULL, S_CLEAN, S_CX, S_FROZEN, S_CF, S_CFZ, S_LF, S_LB, S_LS
     S_COUNT
 
@@ -587,7 +584,6 @@ cdef class Cascade:
     cdef dict soft, plain
     cdef public DaqpSettings settings
     cdef public object why  # what made the last solve decline, for the log
-    cdef public list trace  # (level, p, kept rows in z, own rows) of each level QP when a list
     #: keep DAQP's factorisation of a level's H (and its transformed rows) while they are bit for
     #: bit the same from one step to the next (off: as the direct backend, every update refactorises)
     cdef public bint reuse
@@ -643,7 +639,6 @@ cdef class Cascade:
         cdef double* ZN = bf.get(S_ZN, n * n)
         cdef double* G = bf.get(S_G, total * n)
         cdef double* g = bf.get(S_g, total)
-        cdef double* gn = bf.get(S_GN, total)
         cdef double* fl2 = bf.get(S_FL2, total)
         cdef double* room = bf.get(S_ROOM, total)
         cdef double* t2v = bf.get(S_T2, total)
@@ -748,8 +743,6 @@ cdef class Cascade:
                 mv(me, n, Ap, x0, bz, 0.0)
                 for i in range(me):
                     bz[i] = bp[i] - bz[i]
-                if self.trace is not None:
-                    self.trace.append((k, p, mg_live, mi, me))
                 t1 = now()
                 if mi == 0 and mg_live == 0:
                     # no inequality at all: least squares in closed form (direct_backend.solve_qp)
@@ -837,8 +830,8 @@ cdef class Cascade:
                     s = 0.0
                     for j in range(n):
                         s += Cp[i * n + j] * Cp[i * n + j]
-                    gn[row] = sqrt(s)
-                    c = ZERO_ROW * (gn[row] if gn[row] > 1.0 else 1.0)
+                    s = sqrt(s)  # the row's norm: its floor below which its part in z is round-off
+                    c = ZERO_ROW * (s if s > 1.0 else 1.0)
                     fl2[row] = c * c
                     mg += 1
             x = xk
