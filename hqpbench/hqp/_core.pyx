@@ -280,6 +280,17 @@ cdef int split_rank(Buffers bf, const double* AZ, int m, int p, double scale, in
     return _split_svd(bf, AZ, m, p, tol, rank_out, null_out, clean_out)
 
 
+cdef double* trailing_columns(Buffers bf, const double* U, int p, int rank) except NULL:
+    """The last p - rank columns of the column-major p x p basis U, row-major in S_NULL: the
+    null space both splits hand down."""
+    cdef int q = p - rank, i, j
+    cdef double* N = bf.get(S_NULL, p * q)
+    for i in range(p):
+        for j in range(q):
+            N[i * q + j] = U[i + (rank + j) * p]
+    return N
+
+
 cdef int _split_svd(Buffers bf, const double* AZ, int m, int p, double tol, int* rank_out, double** null_out,
                     double** clean_out) except -2:
     cdef int k = m if m < p else p
@@ -289,7 +300,7 @@ cdef int _split_svd(Buffers bf, const double* AZ, int m, int p, double tol, int*
     cdef double* VT = bf.get(S_SVT, m * m)
     cdef int* iwork = bf.ints(S_IWORK, 8 * k)
     cdef double query
-    cdef int lwork = -1, info = 0, rank = 0, i, j, r, q
+    cdef int lwork = -1, info = 0, rank = 0, i, j, r
     cdef char A = b'A'
     memcpy(X, AZ, m * p * sizeof(double))
     # X (column-major p x m) = AZ' = U S VT: AZ's right singular vectors are U's columns
@@ -302,12 +313,7 @@ cdef int _split_svd(Buffers bf, const double* AZ, int m, int p, double tol, int*
     for i in range(k):
         if s[i] > tol:
             rank += 1
-    q = p - rank
-    cdef double* N = bf.get(S_NULL, p * q)
-    for i in range(p):
-        for j in range(q):
-            N[i * q + j] = U[i + (rank + j) * p]
-    rank_out[0], null_out[0] = rank, N
+    rank_out[0], null_out[0] = rank, trailing_columns(bf, U, p, rank)
     if rank == m:
         return 0
     cdef double* Cl = bf.get(S_CLEAN, m * p)
@@ -327,7 +333,7 @@ cdef int _split_qr(Buffers bf, const double* AZ, int m, int p, double tol, int* 
     cdef double* tau = bf.get(S_TAU, m)
     cdef int* jpvt = bf.ints(S_JPVT, m)
     cdef double query, s, t
-    cdef int lwork = -1, info = 0, rank, i, j, r, q
+    cdef int lwork = -1, info = 0, rank, i, j, r
     cdef char U = b'U', N = b'N'
     memcpy(X, AZ, m * p * sizeof(double))
     memset(jpvt, 0, m * sizeof(int))
@@ -372,12 +378,7 @@ cdef int _split_qr(Buffers bf, const double* AZ, int m, int p, double tol, int* 
     dorgqr(&p, &p, &m, Q, &p, tau, work, &lwork, &info)
     if info != 0:
         return 1
-    q = p - rank
-    cdef double* Nl = bf.get(S_NULL, p * q)
-    for i in range(p):
-        for j in range(q):
-            Nl[i * q + j] = Q[i + (rank + j) * p]
-    rank_out[0], null_out[0] = rank, Nl
+    rank_out[0], null_out[0] = rank, trailing_columns(bf, Q, p, rank)
     if rank == m:
         return 0
     cdef double* Cl = bf.get(S_CLEAN, m * p)
