@@ -22,4 +22,11 @@ def active_rows(residual: np.ndarray, bound: np.ndarray, tol: float = VIOLATION_
     return residual - bound >= -tol * np.maximum(1.0, np.abs(bound))
 
 
-__all__ = ["VIOLATION_TOL", "active_rows", "violated_rows"]
+#: a hard level (the constraints, or one marked hard) is violated by a step when one of its rows
+#: is broken at the command sent by more than this [the row's unit: rad/s, m/s], or by a state
+#: when one of its inequality tasks' residual rises this much above its value at the start [m or
+#: rad]: the run's summary lists it and ``run --strict`` fails on it
+HARD_ROW_TOL = 1e-6
+HARD_STATE_TOL = 1e-3
+
+__all__ = ["HARD_ROW_TOL", "HARD_STATE_TOL", "VIOLATION_TOL", "active_rows", "violated_rows"]

@@ -10,6 +10,7 @@ from stacks import random_stack
 from hqpbench.bench.reference import algorithm1_literal, level_cost, pinv_cascade
 from hqpbench.exceptions import LevelSolveError, SolverNotAvailableError
 from hqpbench.hqp import HierarchicalSolver, Level
+from hqpbench.hqp import active_set as hqp_active_set
 
 pytestmark = pytest.mark.usefixtures("both_cores")  # every test on both cores (conftest)
 
@@ -230,7 +231,12 @@ def test_a_broken_solver_interface_is_a_level_solve_error(monkeypatch):
     monkeypatch.setattr(cp.Problem, "solve", broken)
     with pytest.raises(LevelSolveError, match=r"level 0 \('a'\).*solver_error: TypeError: update\(\): incompatible "
                                               r"function arguments'$"):
-        HierarchicalSolver(backend="cvxpy", compiled_map=False).solve([Level(A=[[1.0, 0.0]], b=[1.0], name="a")])
+        HierarchicalSolver(backend="cvxpy", compiled_map=False, fallback=None).solve(
+            [Level(A=[[1.0, 0.0]], b=[1.0], name="a")])
+    # with the fallbacks, the cascade's own active-set method answers (it needs no solver)
+    sol = HierarchicalSolver(backend="cvxpy", compiled_map=False).solve([Level(A=[[1.0, 0.0]], b=[1.0], name="a")])
+    assert sol.levels[0].solver == "active-set" and np.allclose(sol.x, [1.0, 0.0])
+    monkeypatch.setattr(hqp_active_set, "solve", lambda qp: (None, None, "refused by the test"))
     # the compiled-map path calls DAQP itself (a kept daqp.Model): broken there, the fallbacks
     # (through cvxpy) say so too
     import daqp
@@ -240,11 +246,12 @@ def test_a_broken_solver_interface_is_a_level_solve_error(monkeypatch):
 
     monkeypatch.setattr(daqp, "Model", BrokenModel)
     with pytest.raises(LevelSolveError, match=r"DAQP: solver_error: TypeError: update\(\): incompatible function "
-                                              r"arguments; CLARABEL: solver_error: TypeError"):
+                                              r"arguments; active-set: refused by the test; "
+                                              r"CLARABEL: solver_error: TypeError"):
         HierarchicalSolver(backend="cvxpy").solve([Level(A=[[1.0, 0.0]], b=[1.0], name="a")])
 
 
-def test_a_failed_daqp_level_is_solved_by_the_fallbacks_in_order(caplog):
+def test_a_failed_daqp_level_is_solved_by_the_fallbacks_in_order(caplog, monkeypatch):
     """DAQP stopped after one iteration is a real failure; Clarabel, the first fallback, then
     solves the level, and the answer is the hand-worked one. Without fallbacks it raises."""
     levels = [Level(A=[[1, 0]], b=[1], name="top"), Level(A=[[1, 1]], b=[0], C=[[0, 1]], d=[-3], name="low")]
@@ -253,12 +260,19 @@ def test_a_failed_daqp_level_is_solved_by_the_fallbacks_in_order(caplog):
         HierarchicalSolver(backend="cvxpy", solver="DAQP", fallback=None, solver_settings=settings).solve(levels)
     caplog.set_level(logging.WARNING, logger="hqpbench")
     sol = HierarchicalSolver(backend="cvxpy", solver="DAQP", solver_settings=settings).solve(levels)
-    np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=1e-6)
-    assert "DAQP failed (DAQP: " in caplog.text and "fallback CLARABEL succeeded" in caplog.text
+    np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=1e-9)  # the active-set method is exact
+    assert "level 0 (top): DAQP: user_limit; active-set answered" in caplog.text
     assert "DAQP: DAQP:" not in caplog.text  # what the primary said, with its name once
+    # without the active-set method, Clarabel answers, and its answer is checked before it is taken
+    caplog.clear()
+    monkeypatch.setattr(hqp_active_set, "solve", lambda qp: (None, None, "refused by the test"))
+    sol = HierarchicalSolver(backend="cvxpy", solver="DAQP", solver_settings=settings).solve(levels)
+    np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=1e-6)
+    assert "active-set: refused by the test; CLARABEL answered" in caplog.text
 
 
-def test_when_every_fallback_fails_the_error_names_each_solver_and_its_status():
+def test_when_every_fallback_fails_the_error_names_each_solver_and_its_status(monkeypatch):
+    monkeypatch.setattr(hqp_active_set, "solve", lambda qp: (None, None, "refused by the test"))
     hqp = HierarchicalSolver(backend="cvxpy", solver="DAQP", fallback=["OSQP"],
                              solver_settings={"iter_limit": 1})
     compiled = hqp.backend_for((2, ((1, 0), (1, 1))))
@@ -267,7 +281,7 @@ def test_when_every_fallback_fails_the_error_names_each_solver_and_its_status():
     levels = [Level(A=[[1, 0]], b=[1], name="top"), Level(A=[[1, 1]], b=[0], C=[[0, 1]], d=[-3], name="low")]
     with pytest.raises(LevelSolveError) as err:
         hqp.solve(levels)
-    assert err.value.status.startswith("DAQP: ") and "; OSQP: " in err.value.status
+    assert err.value.status.startswith("DAQP: ") and "; active-set: refused by the test; OSQP: " in err.value.status
 
 
 def test_fallbacks_can_be_named_and_must_be_installed():

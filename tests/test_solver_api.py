@@ -48,7 +48,7 @@ def test_any_primary_solver_gets_the_fallback_chain():
     np.testing.assert_allclose(sol.x, [1.0, 2.0], atol=1e-6)
     assert solver.backend_for(hqp.stack.stack_shape(hqp.validate_stack(_stack()))).fallbacks == \
         ("DAQP", "CLARABEL", "OSQP")
-    assert sol.levels[0].fallback and sol.levels[0].solver == "DAQP"
+    assert sol.levels[0].fallback and sol.levels[0].solver == "active-set"  # the cascade's own, first
     direct = HierarchicalSolver(backend="direct", solver="osqp")
     assert direct.backend_for(hqp.stack.stack_shape(hqp.validate_stack(_stack()))).fallbacks == ("daqp", "clarabel")
     with pytest.raises(LevelSolveError):  # and None means none

@@ -89,13 +89,17 @@ def open_bus(config: BusConfig):
         kwargs["bitrate"] = config.bitrate
     if config.interface == "virtual":
         kwargs["receive_own_messages"] = False
-    if config.interface == "udp_multicast" and config.channel and re.fullmatch(r"[\d.]+:\d+", config.channel):
-        # GROUP:PORT. Linux hands every group joined on a port to each socket bound to it, so
-        # separate buses (can.buses) need separate ports, not only separate groups
-        group, port = config.channel.rsplit(":", 1)
-        kwargs.update(channel=group, port=int(port))
+    local = None
+    if config.interface == "udp_multicast" and config.channel:
+        group, local = multicast_channel(config.channel)
+        kwargs["channel"] = group
+        if ":" in group and re.fullmatch(r"[\d.]+:\d+", group):
+            # GROUP:PORT. Linux hands every group joined on a port to each socket bound to it, so
+            # separate buses (can.buses) need separate ports, not only separate groups
+            group, port = group.rsplit(":", 1)
+            kwargs.update(channel=group, port=int(port))
     try:
-        bus = can.Bus(**kwargs)
+        bus = _open_local_multicast(can, kwargs, local) if local is not None else can.Bus(**kwargs)
     except (can.CanError, OSError, ImportError, ValueError, NotImplementedError) as exc:
         hint = ""
         if config.interface == "socketcan":
@@ -105,6 +109,80 @@ def open_bus(config: BusConfig):
     if config.interface == "socketcan":
         _deepen_receive_queue(bus)
     return bus
+
+
+LOOPBACK = "127.0.0.1"
+
+
+def multicast_channel(channel: str) -> tuple[str, str]:
+    """(GROUP or GROUP:PORT, local interface address) of a udp_multicast channel: frames stay on
+    this machine (the loopback interface) unless the channel names an interface address after
+    an ``@``, e.g. ``239.74.163.2:43113@192.168.1.5``."""
+    group, _, local = channel.partition("@")
+    return group, local or LOOPBACK
+
+
+def _local_multicast_class(local: str):
+    """python-can's multicast socket class, joining and sending on the interface of address
+    ``local`` only (by default the loopback).
+
+    python-can joins its group on INADDR_ANY and sends through the default route's interface:
+    measured in a network namespace whose default route was a veth, ``bench can --profile
+    cia402`` sent 56,081 packets out of it in one run, and two users of one LAN answered each
+    other's SDOs. This socket joins on ``local`` and sets IP_MULTICAST_IF and IP_MULTICAST_LOOP
+    before anything is sent, so that no packet, not even the group's IGMP report, leaves by
+    another interface.
+    """
+    import socket
+    import struct
+
+    from can.interfaces.udp_multicast import bus as udp
+
+    class LocalMulticast(udp.GeneralPurposeUdpMulticastBus):
+        def _create_socket(self, address_family):
+            sock = socket.socket(address_family, socket.SOCK_DGRAM)
+            try:
+                ttl = struct.pack("@I", self.hop_limit)
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                if hasattr(socket, "SO_REUSEPORT"):
+                    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
+                try:
+                    sock.setsockopt(socket.SOL_SOCKET, udp.SO_TIMESTAMPNS, 1)
+                    self.timestamp_nanosecond = True
+                except OSError:
+                    self.timestamp_nanosecond = False
+                group = socket.inet_pton(address_family, self.group)
+                if address_family == socket.AF_INET:
+                    address = socket.inet_aton(socket.gethostbyname(local))
+                    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, ttl)
+                    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, address)
+                    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+                    sock.bind(("", self.port))
+                    sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, group + address)
+                else:
+                    index = socket.if_nametoindex("lo" if local in (LOOPBACK, "::1") else local)
+                    sock.setsockopt(socket.IPPROTO_IPV6, socket.IPV6_MULTICAST_HOPS, ttl)
+                    sock.setsockopt(socket.IPPROTO_IPV6, socket.IPV6_MULTICAST_IF, index)
+                    sock.setsockopt(socket.IPPROTO_IPV6, socket.IPV6_MULTICAST_LOOP, 1)
+                    sock.bind(("", self.port))
+                    sock.setsockopt(socket.IPPROTO_IPV6, socket.IPV6_JOIN_GROUP, group + struct.pack("@I", index))
+                return sock
+            except OSError:
+                sock.close()
+                raise
+
+    return udp, LocalMulticast
+
+
+def _open_local_multicast(can, kwargs: dict, local: str):
+    """``can.Bus(**kwargs)`` of udp_multicast with its socket on ``local`` (_local_multicast_class)."""
+    udp, local_class = _local_multicast_class(local)
+    original = udp.GeneralPurposeUdpMulticastBus
+    udp.GeneralPurposeUdpMulticastBus = local_class  # read by UdpMulticastBus.__init__, in this thread
+    try:
+        return can.Bus(**kwargs)
+    finally:
+        udp.GeneralPurposeUdpMulticastBus = original
 
 
 RECEIVE_BUFFER = 4 << 20  # [bytes] about 5000 frames at the 770 bytes of kernel bookkeeping each takes

@@ -33,14 +33,16 @@ from .hil import can_cli, can_options
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--can", "stream_can", is_flag=True, help="Stream every step's joint commands on CAN, live.")
 @click.option("--record-stacks", is_flag=True, help="Also store every step's levels (A, b, C, d) in the run folder.")
+@click.option("--strict", is_flag=True, help="Exit 3 when a hard level (the constraints, or one marked hard: true) "
+              "was violated, though the run completed.")
 @click.option("--closed-loop", is_flag=True, default=None,
               help="With --can: each step starts from the joints' measured positions (can.closed_loop).")
 @click.option("--with-joint-sim", is_flag=True, help="With --can: the profile's joint emulator answers in this "
               "process (for the virtual bus), with the experiment's can.drive_model.")
 @can_options
 def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: str | None, quiet: bool,
-        stream_can: bool, record_stacks: bool, closed_loop, with_joint_sim: bool, profile, eds, interface, channel,
-        bitrate, fd, dbc, log_file, buses) -> None:
+        stream_can: bool, record_stacks: bool, strict: bool, closed_loop, with_joint_sim: bool, profile, eds,
+        interface, channel, bitrate, fd, dbc, log_file, buses) -> None:
     """Run EXPERIMENT (a YAML file, or a shipped experiment by name) and write a new run folder."""
     from ..experiment import load_experiment, run_experiment
     from ..experiment.emulated import hil_facts
@@ -108,8 +110,15 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
     if timing:
         click.echo("  per step [ms], median (p95): " + ", ".join(
             f"{k} {v['median']:.3f} ({v['p95']:.3f})" for k, v in timing.items()))
+    violations = result.summary.get("violations") or []
+    if violations:
+        more = f" (and {len(violations) - 1} more in summary.json)" if len(violations) > 1 else ""
+        click.echo(f"  hard levels violated: {violations[0]}{more}")
     if result.status != "completed":
         click.echo(f"error: {result.error.splitlines()[0] if result.error else result.status}", err=True)
+        sys.exit(EXIT_SOLVE_FAILED)
+    if violations and strict:
+        click.echo(f"error: --strict: {len(violations)} violation(s) of a hard level", err=True)
         sys.exit(EXIT_SOLVE_FAILED)
 
 

@@ -32,6 +32,7 @@ SHAPE_KEYS = ("name", "shape", "position", "rpy", "radius", "length", "half_exte
 DEFAULTS: dict[str, Any] = {
     "name": "the file name without .yaml", "description": "", "initial_posture": "half_sitting",
     "obstacles": [], "constraints": [], "levels[].name": "level <i> (1-based)", "levels[].rho": 0.0,
+    "levels[].hard": False,
     "solver.backend": "cvxpy", "solver.solver": None, "solver.min_norm": True, "output.dir": "runs",
 }
 
@@ -338,11 +339,12 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
     if not level_nodes:
         raise root["levels"].error("expected at least one level")
     for i, node in enumerate(level_nodes):
-        node.mapping(("name", "rho", "tasks"), required=("tasks",))
+        node.mapping(("name", "rho", "hard", "tasks"), required=("tasks",))
         tasks = tuple(_task(n, dt) for n in node["tasks"].items())
         if not tasks:
             raise node["tasks"].error("a level needs at least one task")
         rho = node.get("rho", DEFAULTS["levels[].rho"]).number(0.0, MAX_RHO)
+        node.get("hard", DEFAULTS["levels[].hard"]).boolean()  # read by the run's summary (violations)
         name = node.get("name", f"level {i + 1}").string(max_length=NAME_CHARS)
         if name in [lv.name for lv in levels]:
             raise node.error(f"level name {name!r} is used twice (or is the permanent constraints' name); give the "

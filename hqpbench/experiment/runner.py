@@ -232,7 +232,8 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
         reports = sol.levels[: len(levels)]
         q_next = model.q + dt * sol.x
         info = StepInfo(k, config.steps, residuals, sol.x, q_next, tuple(levels), margins)
-        row = (sol.x, levels, [r.value for r in reports], [float(r.fallback) for r in reports],
+        # the values of the command sent (not of each level's own optimum: a lower level may move it)
+        row = (sol.x, levels, [lv.value(sol.x) for lv in levels], [float(r.fallback) for r in reports],
                (t_kin, t1 - t0, t2 - t1))
         if feedback is None:
             rec.step(*row)

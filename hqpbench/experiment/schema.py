@@ -22,14 +22,17 @@ TOP = {  # key -> (forms, meaning)
     "obstacles": ("list of {name, shape: sphere, capsule, cylinder, box or plane, position, rpy, radius, length, "
                   "half_extents}", "static obstacles"),
     "constraints": ("list of tasks", "the permanent level 0 (rho 0)"),
-    "levels": ("list of {name, rho (number in [0, 1000]), tasks}", "levels by decreasing priority"),
+    "levels": ("list of {name, rho (number in [0, 1000]), hard (true or false), tasks}",
+               "levels by decreasing priority"),
     "solver": ("{backend: cvxpy or direct, solver: a QP solver name, min_norm: true or false}", "the solver"),
     "output": ("{dir: folder}", "parent folder of the run folder"),
     "can": (f"{{{', '.join(CAN_KEYS)}}}", "CAN streaming (see the CAN section)"),
 }
 SUBKEYS = {  # key -> {sub key: meaning}
     "levels": {"levels[].name": "labels columns and figures",
-               "levels[].rho": "regularisation of eq. (49), cost rho^2 ||x||^2; 0: none (the paper's Algorithm 1)"},
+               "levels[].rho": "regularisation of eq. (49), cost rho^2 ||x||^2; 0: none (the paper's Algorithm 1)",
+               "levels[].hard": "its inequality rows are watched like the constraints': a violation is listed in "
+                                "the summary (and fails run --strict)"},
     "solver": {"solver.backend": "cvxpy (the design's formulation) or direct (dense QP data, faster)",
                "solver.solver": "none: the backend's default (DAQP for cvxpy, daqp for direct)",
                "solver.min_norm": "a final minimal-norm step among all optimal solutions"},

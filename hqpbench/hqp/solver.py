@@ -17,8 +17,10 @@ from scipy.linalg.lapack import dtrtri as _trtri
 
 from ..exceptions import InvalidStackError, LevelSolveError
 from ..thresholds import VIOLATION_TOL
+from . import active_set
 from .backends import get_backend_class
 from .backends.base import CascadeBackend, LevelOutcome, LevelQP
+from .certificate import certify
 from .level import Level
 from .solution import LevelReport, Solution
 from .stack import StackShape, stack_shape, validate_stack
@@ -261,7 +263,8 @@ class HierarchicalSolver:
         if band is not None:
             if isinstance(band, bool) or not isinstance(band, (int, float)) or not band >= 0:
                 raise InvalidStackError(f"band={band!r} must be a number >= 0")
-            options["band"] = float(band)
+            options["band"] = float(band)  # the compiled backend declines a banded stack
+        self.band = float(options.get("band", 0.0))
         self.options = options
         self._compiled: dict[StackShape, CascadeBackend] = {}
 
@@ -344,45 +347,94 @@ class HierarchicalSolver:
     def _solve_level(self, backend, key: int, name: str, x_last, Z, prior: _Prior, level: Level | None):
         """One level: (outcome, x_k*, Z and the prior rows for the levels below).
 
-        The primary solver first; if it fails, the prior set's implicit equalities are found
-        and eliminated (``implicit_equalities_eliminated``: the degenerate sets a dual
-        active-set solver cannot start from) and the primary solver tries again; the
-        fallbacks come last. The search costs a rank test and a small LP (about 1 ms), so it
-        runs only there.
+        The cascade's policy, the same for every backend: the primary solver first; if it
+        fails, the prior set's implicit equalities are found and eliminated
+        (``implicit_equalities_eliminated``: the degenerate sets a dual active-set solver
+        cannot start from) and the primary solver tries again (the search costs a rank test
+        and a small LP, about 1 ms, so it runs only there). Then the cascade's own primal
+        active-set method (``active_set``: it starts inside the set, so it cannot call a level
+        infeasible) and the backend's fallbacks in turn. Every answer after the primary's must
+        pass the level's optimality conditions inside the set handed down
+        (``certificate.certify``); one that fails is that solver's failure, and the next one is
+        tried. ``fallback=None`` (no fallback) stops after the primary's two tries.
         """
         t0 = time.perf_counter()
+        qp, x0, Z_next, reduce_time = self._reduced(x_last, Z, prior, level)
+        if qp is None:
+            return self._nothing_left(level, x0, t0), x0, Z_next, prior
         try:
-            out, x, Z_next = self._solve_reduced(backend, key, name, x_last, Z, prior, level, "primary")
-            return out, x, Z_next, prior
+            out = backend.solve_qp(key, name, qp, "primary")
+            return _timed(out, reduce_time), _moved(x0, Z, out.z), Z_next, prior
         except LevelSolveError as exc:
             first = exc
+        tried = [first.status]
         Z2, *rows = implicit_equalities_eliminated(x_last, Z, prior.G, prior.g, prior.norm)
         if Z2.shape[1] < Z.shape[1]:
             log.info("level %s (%s): %s; implicit equalities eliminated (%d free directions of %d)", key, name,
                      first.status, Z2.shape[1], Z.shape[1])
             Z, prior = Z2, _Prior.of(*rows)
+            qp, x0, Z_next, _ = self._reduced(x_last, Z, prior, level)
+            if qp is None:
+                return self._nothing_left(level, x0, t0), x0, Z_next, prior
             try:
-                out, x, Z_next = self._solve_reduced(backend, key, name, x_last, Z, prior, level, "primary")
-                return out._replace(build_time=time.perf_counter() - t0 - out.solve_time), x, Z_next, prior
+                out = backend.solve_qp(key, name, qp, "primary")
+                return _timed(out, time.perf_counter() - t0 - out.solve_time), _moved(x0, Z, out.z), Z_next, prior
             except LevelSolveError as exc:
                 first = exc
+                tried.append(f"{exc.status} (implicit equalities eliminated)")
         if not backend.fallbacks:
             raise first
-        out, x, Z_next = self._solve_reduced(backend, key, name, x_last, Z, prior, level, "fallbacks", first.status)
-        return out._replace(build_time=time.perf_counter() - t0 - out.solve_time), x, Z_next, prior
+        for candidate in (active_set.NAME, *self._fallback_calls(backend)):
+            t1 = time.perf_counter()
+            if candidate == active_set.NAME:
+                z, w, status = active_set.solve(qp)
+                if z is None:
+                    tried.append(f"{active_set.NAME}: {status}")
+                    continue
+                out = active_set.outcome(qp, 0.0, time.perf_counter() - t1, z, w, status)
+            else:
+                try:
+                    out = backend.solve_qp(key, name, qp, candidate, None if candidate != "fallbacks" else first.status)
+                except LevelSolveError as exc:
+                    tried.append(exc.status)
+                    continue
+            cert = certify(qp, out.z)
+            if not cert.ok:
+                tried.append(f"{out.solver}: answered, but not optimal in the set handed down ({cert.describe()})")
+                continue
+            log.warning("level %s (%s): %s; %s answered", key, name, "; ".join(tried), out.solver)
+            out = out._replace(fallback=True, build_time=time.perf_counter() - t0 - out.solve_time)
+            return out, _moved(x0, Z, out.z), Z_next, prior
+        names = [backend.solver, active_set.NAME, *backend.fallbacks]
+        raise LevelSolveError(key, name, "; ".join(tried), " then ".join(dict.fromkeys(names)), first.data)
 
     @staticmethod
-    def _solve_reduced(backend, key: int, name: str, x_last, Z, prior: _Prior, level: Level | None, solvers: str,
-                       failed: str | None = None):
-        """Level QP in z, x = x0 + Z z: its outcome, the x it gives, and the basis Z the levels
-        below keep (A_k x = A_k x* from there on, exactly); ``level`` None is the min-norm step.
+    def _fallback_calls(backend) -> tuple[str, ...]:
+        """The backend's fallbacks one call each (protocol 2: ``solvers`` may name one solver,
+        so that the cascade checks each answer), or one call for them all (protocol 1)."""
+        if getattr(backend, "PROTOCOL", 1) >= 2:
+            return tuple(backend.fallbacks)
+        return ("fallbacks",)
+
+    @staticmethod
+    def _nothing_left(level: Level | None, x0, t0: float) -> LevelOutcome:
+        """No free direction left: the level has nothing to choose."""
+        d_z = level.d - level.C @ x0 if level is not None and level.m_in else np.zeros(0)
+        return LevelOutcome(z=np.zeros(0), w=np.maximum(-d_z, 0.0), status="optimal", solver="none",
+                            fallback=False, build_time=time.perf_counter() - t0, solve_time=0.0)
+
+    def _reduced(self, x_last, Z, prior: _Prior, level: Level | None):
+        """(level QP in z or None when no direction is left, x0, Z_next, seconds): x = x0 + Z z,
+        and the basis Z the levels below keep (A_k x = A_k x* from there on, exactly);
+        ``level`` None is the min-norm step.
 
         The inequality bounds are re-anchored at x_last, which the set contains exactly despite
-        round-off. With no free direction left a level has nothing to choose.
+        round-off, so that z = 0 is feasible.
         """
         t0 = time.perf_counter()
         n, p = Z.shape
         G = prior.G
+        band = self.band
         identity = Z is _eye(n)
         if level is None:
             A = C = np.zeros((0, n))
@@ -398,22 +450,19 @@ class HierarchicalSolver:
         if level is not None:
             x0 = x_last
             Gx = G @ x_last
-            if backend.band:
+            if band:
                 anchored = np.maximum(prior.g, Gx)
-                room = anchored - Gx + backend.band * np.maximum(1.0, np.abs(anchored))
+                room = anchored - Gx + band * np.maximum(1.0, np.abs(anchored))
             else:
                 room = np.maximum(prior.g - Gx, 0.0)  # = max(g, G x_last) - G x_last, bit for bit
         else:
             x0 = np.zeros(n) if identity else x_last - Z @ (Z.T @ x_last)
             anchored = np.maximum(prior.g, G @ x_last)
             room = anchored - G @ x0
-            if backend.band:
-                room = room + backend.band * np.maximum(1.0, np.abs(anchored))
-        d_z = d - C @ x0 if C.shape[0] else d
+            if band:
+                room = room + band * np.maximum(1.0, np.abs(anchored))
         if p == 0:
-            out = LevelOutcome(z=np.zeros(0), w=np.maximum(-d_z, 0.0), status="optimal", solver="none",
-                               fallback=False, build_time=time.perf_counter() - t0, solve_time=0.0)
-            return out, x0, Z
+            return None, x0, Z, time.perf_counter() - t0
         Az, Z_next = (A if identity else A @ Z), Z
         if A.shape[0]:
             Az, null = split_rank(Az, float(np.linalg.norm(A)))
@@ -427,15 +476,23 @@ class HierarchicalSolver:
             if not live.all():
                 Gz, room = np.ascontiguousarray(Gz[live]), room[live]
         q = np.zeros(p) if rho == 0.0 else (2.0 * rho * rho) * (x0 if identity else Z.T @ x0)
+        d_z = d - C @ x0 if C.shape[0] else d
         qp = LevelQP(A=Az, b=b - A @ x0 if A.shape[0] else b, C=C if identity else C @ Z, d=d_z, G=Gz, g=room,
                      rho=float(rho), q=q)
-        reduce_time = time.perf_counter() - t0
-        out = backend.solve_qp(key, name, qp, solvers, failed)
-        return out._replace(build_time=out.build_time + reduce_time), x0 + (out.z if identity else Z @ out.z), Z_next
+        return qp, x0, Z_next, time.perf_counter() - t0
 
     def _report(self, level: Level, out: LevelOutcome, x_k: np.ndarray, x: np.ndarray) -> LevelReport:
         return LevelReport(level, x_k, x, self.violation_tol, out.status, out.build_time, out.solve_time,
                            out.solver, out.fallback)
+
+
+def _moved(x0: np.ndarray, Z: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """x0 + Z z (the first level's Z is the identity, recognised as such: no product)."""
+    return x0 + (z if Z is _eye(Z.shape[0]) else Z @ z)
+
+
+def _timed(out: LevelOutcome, reduce_time: float) -> LevelOutcome:
+    return out._replace(build_time=out.build_time + reduce_time)
 
 
 def solve(levels: Sequence[Level], n: int | None = None, **kwargs) -> Solution:

@@ -35,7 +35,8 @@ def data_path(text: str) -> Path:
     return Path(pybullet_data.getDataPath()) / text[len(PYBULLET_DATA):]
 
 
-_KEYS = ("name", "urdf", "base", "frames", "soles", "camera", "collision_pairs", "half_sitting", "notes")
+_KEYS = ("name", "urdf", "base", "frames", "soles", "camera", "collision_pairs", "half_sitting", "max_velocity",
+         "notes")
 
 
 def rpy_matrix(rpy) -> np.ndarray:
@@ -72,6 +73,8 @@ class RobotDescription:
     camera: Camera | None = None
     collision_pairs: tuple[tuple[str, str], ...] = ()
     half_sitting: dict[str, float] = field(default_factory=dict)
+    #: joint -> speed bound [rad/s or m/s] over the URDF's; "*" for every joint not named
+    max_velocity: dict[str, float] = field(default_factory=dict)
     source: str = ""
 
     @classmethod
@@ -123,6 +126,13 @@ def load_description(path: str | Path) -> RobotDescription:
     half_sitting = {}
     if root.has("half_sitting"):
         half_sitting = {name: node.number() for name, node in root["half_sitting"].entries()}
+    max_velocity: dict[str, float] = {}
+    if root.has("max_velocity"):
+        node = root["max_velocity"]
+        if isinstance(node.value, dict):
+            max_velocity = {name: value.number(0.0, lo_open=True) for name, value in node.entries()}
+        else:
+            max_velocity = {"*": node.number(0.0, lo_open=True)}
     return RobotDescription(
         name=root.get("name", path.stem).string(),
         urdf=urdf,
@@ -132,5 +142,6 @@ def load_description(path: str | Path) -> RobotDescription:
         camera=camera,
         collision_pairs=tuple(pairs),
         half_sitting=half_sitting,
+        max_velocity=max_velocity,
         source=str(path),
     )

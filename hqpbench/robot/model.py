@@ -27,6 +27,9 @@ from .description import RobotDescription, load_description
 
 _MOVABLE = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
 LIMIT_TOLERANCE = 1e-6  # [rad or m] slack on joint limits when a configuration is checked
+#: the speed bound of a joint whose URDF gives no velocity limit (or 0) and whose description
+#: names none (max_velocity): about what the drives of a human-sized arm reach
+DEFAULT_MAX_VELOCITY = {"revolute": 3.0, "prismatic": 1.0}  # [rad/s], [m/s]
 
 
 def _quaternion_coefficients() -> np.ndarray:
@@ -146,7 +149,17 @@ class RobotModel:
             if vmax > 0:
                 velocity[i] = vmax
         self.lower, self.upper, self.velocity_limit = lower, upper, velocity
-        for arr in (self.lower, self.upper, self.velocity_limit):
+        # the speed bound the joint_limits task keeps: the description's max_velocity, else the
+        # URDF's velocity limit, else DEFAULT_MAX_VELOCITY; the free-flyer's are the task's keys
+        given = self.description.max_velocity
+        max_velocity = np.full(self.nq, np.inf)
+        for i, name in enumerate(order[self.n_virtual:], start=self.n_virtual):
+            kind = "revolute" if self._revolute[i] else "prismatic"
+            bound = given.get(name, given.get("*"))
+            max_velocity[i] = bound if bound is not None else (velocity[i] if np.isfinite(velocity[i])
+                                                               else DEFAULT_MAX_VELOCITY[kind])
+        self.max_velocity = max_velocity
+        for arr in (self.lower, self.upper, self.velocity_limit, self.max_velocity):
             arr.flags.writeable = False
 
         # ancestors[r, i]: joint i moves link row r
@@ -187,6 +200,10 @@ class RobotModel:
             if name not in self.joint_names:
                 raise InputFileError(source, f"half_sitting.{name}",
                                      f"unknown joint; valid joints: {', '.join(self.joint_names)}")
+        for name in d.max_velocity:
+            if name != "*" and name not in self.joint_names[self.n_virtual:]:
+                raise InputFileError(source, f"max_velocity.{name}",
+                                     f"unknown joint; valid joints: {', '.join(self.joint_names[self.n_virtual:])}")
 
     def actuated(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
         """Names, lower and upper limits and velocity limits of the joints the robot really has

@@ -102,7 +102,10 @@ class CascadeBackend(ABC):
 
         Args:
             solvers: "primary" (the primary solver only), "fallbacks" (the fallbacks only, in
-                order; ``failed`` says what the primary said, for the messages) or "all".
+                order; ``failed`` says what the primary said, for the messages), "all", or
+                (protocol 2) the name of one fallback, as ``fallbacks`` spells it: the cascade
+                then calls each fallback alone and checks each answer
+                (``hqp.certificate``) before it takes it.
 
         Raises:
             LevelSolveError: when no solver tried returns an optimal point; its message names

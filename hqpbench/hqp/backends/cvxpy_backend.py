@@ -237,6 +237,7 @@ class CvxpyBackend(CascadeBackend):
     """
 
     name = "cvxpy"
+    PROTOCOL = 2
     OPTIONS = ("fallback", "accept_inaccurate", "compiled_map", "solver_settings", "band")
 
     @classmethod
@@ -319,7 +320,8 @@ class CvxpyBackend(CascadeBackend):
         prob = self.problem(key, qp)
         tried: list[str] = [failed] if failed else []  # failed names the solver already
         chain = ((self._solver,) if solvers == "primary" else self.fallbacks if solvers == "fallbacks"
-                 else (self._solver, *self.fallbacks))
+                 else (self._solver, *self.fallbacks) if solvers == "all"
+                 else tuple(s for s in self.fallbacks if s == solvers))  # one fallback by name (protocol 2)
         status = failed
         fast = self._map(key, qp, prob) if self.compiled_map and chain and chain[0] == self._solver else None
         if fast is not None:

@@ -182,6 +182,17 @@ class _Clarabel:
 _SOLVERS: dict[str, Any] = {"daqp": _Daqp, "clarabel": _Clarabel, "osqp": _Osqp}  # same methods, no common base
 
 
+def _chosen(chain: list, solvers: str) -> list:
+    """The solvers a call runs: "primary", "fallbacks", "all", or one fallback by name (protocol 2)."""
+    if solvers == "primary":
+        return chain[:1]
+    if solvers == "fallbacks":
+        return chain[1:]
+    if solvers == "all":
+        return chain
+    return [impl for impl in chain[1:] if impl.name == solvers]
+
+
 class DirectBackend(CascadeBackend):
     """Level QPs assembled by hand and solved through the solvers' own APIs.
 
@@ -194,6 +205,7 @@ class DirectBackend(CascadeBackend):
     """
 
     name = "direct"
+    PROTOCOL = 2
     OPTIONS: tuple[str, ...] = ("warm_start", "fallback", "soft_rows", "solver_settings", "band")
 
     @classmethod
@@ -250,8 +262,8 @@ class DirectBackend(CascadeBackend):
             return LevelOutcome(z=z, w=np.zeros(0), status="optimal", solver="lstsq", fallback=False,
                                 build_time=t1 - t0, solve_time=time.perf_counter() - t1)
         tried = [failed] if failed else []  # failed names the solver already
-        chain = self._chain[:1] if solvers == "primary" else self._chain[1:] if solvers == "fallbacks" else self._chain
-        if m and self.soft_rows and solvers != "fallbacks":
+        chain = _chosen(self._chain, solvers)
+        if m and self.soft_rows and solvers in ("primary", "all"):
             soft = _QP(H_z, f_z, np.vstack([qp.G, qp.C]), np.full(qp.G.shape[0] + m, -_INF),
                        np.concatenate([qp.g, qp.d]), 0)
             t1 = time.perf_counter()

@@ -15,7 +15,7 @@ from ...entry_points import load_group
 
 log = logging.getLogger(__name__)
 GROUP = "hqpbench.backends"
-PROTOCOLS = (1,)  # the CascadeBackend protocol versions this hqpbench calls
+PROTOCOLS = (1, 2)  # the CascadeBackend protocol versions this hqpbench calls (2: solve_qp takes one fallback by name)
 
 _found: dict[str, tuple[type, str, str | None]] | None = None  # name -> (class, distribution, version)
 _problems: list[str] = []
