@@ -33,6 +33,7 @@ _STEP = 1e-12  # a step shorter than this (relative to 1 + |y|) is no step
 _DUAL = 1e-10  # a multiplier above -this (relative to the gradient) is nonnegative
 _INDEPENDENT = 1e-9  # a row whose part outside the working set's span is below this is dependent
 _PARALLEL = 1e-11  # a step meeting a row at less than this (relative) runs along it
+MAX_ITERATIONS = 400  # each one an SVD of the working set: bounded, so a large degenerate level costs seconds, not minutes
 
 
 def solve(qp: LevelQP, max_iterations: int | None = None) -> tuple[np.ndarray | None, np.ndarray | None, str]:
@@ -54,7 +55,7 @@ def solve(qp: LevelQP, max_iterations: int | None = None) -> tuple[np.ndarray | 
     if np.any(M @ y - r > 1e-9 * np.maximum(1.0, np.abs(r))):
         return None, None, "start outside the set (the prior rows' room must be >= 0)"
     working: list[int] = []
-    limit = max_iterations or 10 * (n + len(r)) + 50
+    limit = max_iterations or min(10 * (n + len(r)) + 50, MAX_ITERATIONS)
     for _ in range(limit):
         grad = H @ y + f
         N = _null_space(M[working]) if working else None

@@ -26,7 +26,7 @@ class JointLimitTask(Task):
     summary = "every joint within its limits, less a margin, at most at its speed bound"
     keys = {"gain": Key("gain", unit="1/s", meaning="lambda"),
             "margin": Key("nonnegative", 0.0, "rad or m", "kept from each limit"),
-            "velocity": Key("boolean", True, "", "also |qdot| <= each joint's speed bound: the description's "
+            "velocity": Key("boolean", True, "", "also each joint at most at its speed bound: the description's "
                             "max_velocity, else the URDF's velocity limit, else 3 rad/s (1 m/s prismatic)"),
             "base_speed": Key("positive", None, "m/s", "bound on each of the free-flyer's linear rates",
                               absent="none"),
