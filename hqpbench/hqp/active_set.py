@@ -33,7 +33,7 @@ _STEP = 1e-12  # a step shorter than this (relative to 1 + |y|) is no step
 _DUAL = 1e-10  # a multiplier above -this (relative to the gradient) is nonnegative
 _INDEPENDENT = 1e-9  # a row whose part outside the working set's span is below this is dependent
 _PARALLEL = 1e-11  # a step meeting a row at less than this (relative) runs along it
-MAX_ITERATIONS = 400  # each one an SVD of the working set: bounded, so a large degenerate level costs seconds, not minutes
+MAX_ITERATIONS = 400  # each an SVD of the working set: a large degenerate level costs seconds, not minutes
 
 
 def solve(qp: LevelQP, max_iterations: int | None = None) -> tuple[np.ndarray | None, np.ndarray | None, str]:
