@@ -88,7 +88,8 @@ def _hidden_workers(tmp_path: Path, project: Path, scheduler_file: Path):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
-@pytest.mark.xfail(strict=True, reason="known regression of this change, not yet explained: a bundled worker's reach differs "
+@pytest.mark.xfail(strict=True, reason="known regression of this change, not yet explained: a bundled "
+                   "worker's reach differs "
                    "from the local one by 5e-5 since joint_limits caps rows at speed bounds (see the stop's note)")
 def test_workers_that_see_none_of_the_files_run_the_sweep(tmp_path):
     pytest.importorskip("distributed")
