@@ -95,7 +95,7 @@ def solve(qp: LevelQP, max_iterations: int | None = None) -> tuple[np.ndarray | 
     return None, None, f"iteration_limit ({limit})"
 
 
-def outcome(qp: LevelQP, build_time: float, solve_time: float, z, w, status) -> LevelOutcome:
+def outcome(build_time: float, solve_time: float, z, w, status) -> LevelOutcome:
     return LevelOutcome(z=z, w=w, status=status, solver=NAME, fallback=True, build_time=build_time,
                         solve_time=solve_time)
 

@@ -391,7 +391,7 @@ class HierarchicalSolver:
                 if z is None:
                     tried.append(f"{active_set.NAME}: {status}")
                     continue
-                out = active_set.outcome(qp, 0.0, time.perf_counter() - t1, z, w, status)
+                out = active_set.outcome(0.0, time.perf_counter() - t1, z, w, status)
             else:
                 try:
                     out = backend.solve_qp(key, name, qp, candidate, None if candidate != "fallbacks" else first.status)
