@@ -9,7 +9,6 @@ import re
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pybullet_data
@@ -18,6 +17,7 @@ import yaml
 from run_cli import stop_processes
 
 from hqpbench.study.bundle import make_bundle, materialize
+from hqpbench.study.engine import scheduler_file_address
 
 KUKA = Path(pybullet_data.getDataPath()) / "kuka_iiwa"
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,10 +102,7 @@ def test_workers_that_see_none_of_the_files_run_the_sweep(tmp_path):
                                "127.0.0.1", "--port", "0", "--dashboard-address", ":0", "--no-show"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
-        deadline = time.monotonic() + 60
-        while not info.is_file() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        address = json.loads(info.read_text())["address"]
+        address = scheduler_file_address(info)  # the file is written in place: wait until whole
         procs.append(_hidden_workers(tmp_path, experiment.parent.parent, info))
         from distributed import Client
 

@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -16,6 +15,7 @@ from study_files import series_bytes, sweep_file
 from test_study_tune import _tune_file
 
 from hqpbench.study import load_sweep, load_tune, run_sweep
+from hqpbench.study.engine import scheduler_file_address
 from hqpbench.study.tune import run_tune
 
 distributed = pytest.importorskip("distributed")
@@ -28,10 +28,7 @@ class Cluster:
         self.procs = [subprocess.Popen([DASK, "scheduler", "--scheduler-file", str(self.file), "--host", "127.0.0.1",
                                         "--port", "0", "--dashboard-address", ":0", "--no-show"],
                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-        deadline = time.monotonic() + 60
-        while not self.file.is_file() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        self.address = json.loads(self.file.read_text())["address"]
+        self.address = scheduler_file_address(self.file)  # the file is written in place: wait until whole
         for i in range(workers):  # one thread each, no nanny: a killed worker stays dead
             self.procs.append(subprocess.Popen([DASK, "worker", "--scheduler-file", str(self.file), "--nthreads",
                                                 "1", "--no-nanny", "--name", f"w{i}", "--no-dashboard"],

@@ -7,12 +7,13 @@ import json
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 from run_cli import hqpbench, stop_processes
 from study_files import sweep_file
+
+from hqpbench.study.engine import scheduler_file_address
 
 pytest.importorskip("distributed")
 OPENSSL = shutil.which("openssl")
@@ -46,10 +47,7 @@ def tls_cluster(tmp_path):
     procs = [subprocess.Popen([*DASK, "scheduler", "--protocol", "tls", "--host", "127.0.0.1", "--port", "0",
                                "--scheduler-file", str(info), "--dashboard-address", ":0", "--no-show", *_tls(files)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    deadline = time.monotonic() + 60
-    while not info.is_file() and time.monotonic() < deadline:
-        time.sleep(0.1)
-    address = json.loads(info.read_text())["address"]
+    address = scheduler_file_address(info)  # the file is written in place: wait until whole
     procs.append(subprocess.Popen([*DASK, "worker", "--scheduler-file", str(info), "--nthreads", "1", "--nworkers",
                                    "2", "--no-dashboard", *_tls(files)],
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))

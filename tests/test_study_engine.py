@@ -4,6 +4,8 @@ is not recorded; every variant gives exactly one outcome."""
 
 import concurrent.futures as cf
 
+import pytest
+
 from hqpbench.study.engine import MAX_ATTEMPTS, Dispatcher
 
 
@@ -59,3 +61,24 @@ def test_after_a_signal_a_cancelled_variant_is_not_recorded_nor_resubmitted():
     dispatcher._fill()
     assert dispatcher.drain() == []  # both came back cancelled: nothing ran to its end
     assert engine.submitted == ["v1", "v2"]
+
+
+def test_a_scheduler_file_is_read_once_whole_not_when_it_first_exists(tmp_path):
+    """Dask writes the file in place: an empty or cut file is waited on, not parsed (CI once
+    read it empty)."""
+    import threading
+
+    from hqpbench.exceptions import StudyEngineError
+    from hqpbench.study.engine import scheduler_file_address
+
+    file = tmp_path / "scheduler.json"
+    file.write_text('{"addr')
+    writer = threading.Timer(0.3, lambda: file.write_text('{"address": "tcp://127.0.0.1:4321", "id": "x"}'))
+    writer.start()
+    try:
+        assert scheduler_file_address(file, timeout=10, poll=0.02) == "tcp://127.0.0.1:4321"
+    finally:
+        writer.cancel()
+    file.write_text("")
+    with pytest.raises(StudyEngineError, match="scheduler.json within 0.2 s"):
+        scheduler_file_address(file, timeout=0.2, poll=0.02)

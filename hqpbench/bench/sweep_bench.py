@@ -214,22 +214,19 @@ class _DaskProcesses:
         import subprocess
         import sys
 
+        from ..exceptions import StudyEngineError
+        from ..study.engine import scheduler_file_address
+
         file = folder / "scheduler.json"
         dask = [sys.executable, "-m", "dask"]
         quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
         self.procs = [subprocess.Popen([*dask, "scheduler", "--scheduler-file", str(file), "--host", "127.0.0.1",
                                         "--port", "0", "--dashboard-address", ":0", "--no-show"], **quiet)]
-        deadline = time.monotonic() + timeout
-        while not file.is_file() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        if not file.is_file():
+        try:
+            self.address = scheduler_file_address(file, timeout)
+        except StudyEngineError:
             self.close()
-            from ..exceptions import StudyEngineError
-
-            raise StudyEngineError(f"the local Dask scheduler did not start within {timeout:g} s")
-        import json
-
-        self.address = json.loads(file.read_text())["address"]
+            raise StudyEngineError(f"the local Dask scheduler did not start within {timeout:g} s") from None
         self.procs.append(subprocess.Popen([*dask, "worker", "--scheduler-file", str(file), "--nthreads", "1",
                                             "--nworkers", str(workers), "--no-dashboard"], **quiet))
         from distributed import Client

@@ -247,6 +247,23 @@ class DaskEngine:
         self.client.close()
 
 
+def scheduler_file_address(file, timeout: float = 60.0, poll: float = 0.1) -> str:
+    """The address in a Dask scheduler file (``dask scheduler --scheduler-file``) once the file
+    is whole: the scheduler writes it in place, so the file can exist and still be empty or cut."""
+    import json
+    import time
+    from pathlib import Path
+
+    file, deadline = Path(file), time.monotonic() + timeout
+    while True:
+        try:
+            return str(json.loads(file.read_text())["address"])
+        except (OSError, ValueError, KeyError):
+            if time.monotonic() >= deadline:
+                raise StudyEngineError(f"the Dask scheduler wrote no address to {file} within {timeout:g} s") from None
+            time.sleep(poll)
+
+
 def make_engine(workers: int | None = None, scheduler: str | None = None, tls: TLSFiles | None = None):
     if scheduler is not None:
         return DaskEngine(scheduler, tls=tls)
