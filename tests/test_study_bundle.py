@@ -5,6 +5,7 @@ the same from the same files, and Dask workers that cannot see any of the experi
 
 import csv
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -83,14 +84,14 @@ def _hidden_workers(tmp_path: Path, project: Path, scheduler_file: Path):
     script = (f"mount -t tmpfs none {project} && test ! -e {project}/studies && "
               f"exec {sys.executable} -m dask worker --scheduler-file {scheduler_file} --nthreads 1 --nworkers 2 "
               f"--no-dashboard")
-    env = {"PATH": "/usr/bin:/bin", "XDG_CACHE_HOME": str(tmp_path / "worker-cache"), "HOME": str(tmp_path)}
+    env = {"PATH": "/usr/bin:/bin", "XDG_CACHE_HOME": str(tmp_path / "worker-cache"), "HOME": str(tmp_path),
+           # the same OpenBLAS kernel as the local run: the KUKA's rho = 0 posture level has a set
+           # without interior, whose value moves with round-off (docs/cascade.md)
+           **{k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")}}
     return subprocess.Popen(["unshare", "--mount", "sh", "-c", script], cwd="/", env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
-@pytest.mark.xfail(strict=True, reason="known regression of this change, not yet explained: a bundled "
-                   "worker's reach differs "
-                   "from the local one by 5e-5 since joint_limits caps rows at speed bounds (see the stop's note)")
 def test_workers_that_see_none_of_the_files_run_the_sweep(tmp_path):
     pytest.importorskip("distributed")
     if shutil.which("unshare") is None or subprocess.run(
