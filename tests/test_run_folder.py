@@ -28,7 +28,7 @@ def _rows(k):
     return {
         "state": dict(q=q, tasks=[1.0 / (k + 1), 0.0], margins=[np.nan if k % 3 == 0 else 0.5 - 0.01 * k],
                       shapes=[k, 0, 0, 0, 0, 0, 1], frames=[0, k, 0, 0, 0, 0, 1]),
-        "step": dict(qdot=q / 10, levels=[k, 2 * k, 1, 0, 1, -0.1 * k, np.nan, 0, k % 2],
+        "step": dict(qdot=q / 10, levels=[k, 2 * k, 1, 0, 1, -0.1 * k, np.nan, 0, k % 2, 0, int(k % 5 == 3)],
                      timing=[1e-4, 2e-4, 3e-4, 1e-5, 1e-5, 6.2e-4]),
     }
 
@@ -68,6 +68,8 @@ def test_what_is_appended_is_what_is_read_and_what_the_csv_says(tmp_path):
     assert summary["worst_margins"]["level constraints"] == pytest.approx(-0.1 * 39)
     assert summary["worst_margins"]["level reach"] is None  # no inequality rows: null, never NaN
     assert summary["fallbacks"] == {"constraints": 0, "reach": 20}  # odd steps of 40
+    assert summary["no_interior"] == {"constraints": {"steps": 0, "first_step": None},
+                                      "reach": {"steps": 8, "first_step": 3}}  # 3, 8, ..., 38
     manifest = json.loads((writer.path / "manifest.json").read_text())
     assert not (writer.path / ".ballast").exists() and set(manifest["files"]) >= {"q.csv", "series/q.bin"}
 

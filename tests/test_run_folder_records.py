@@ -26,7 +26,7 @@ def test_level_rows_fit_their_columns_and_total_the_saturated_rows(levels):
     row = LevelRows(tuple(rng.normal(size=levels)), saturated, tuple(rng.normal(size=levels)), (0,) * levels)
     columns = LevelRows.columns([f"L{i}" for i in range(levels)])
     values = dict(zip(columns, row.as_row()))
-    assert len(columns) == len(row.as_row()) == 4 * levels + 1
+    assert len(columns) == len(row.as_row()) == 5 * levels + 1
     assert values["saturated:total"] == sum(saturated)
     assert [values[f"saturated:L{i}"] for i in range(levels)] == list(saturated)
 

@@ -23,7 +23,7 @@ def _run(tmp_path, status="completed"):
         writer.state(q=[t, t], tasks=[1 - t, math.sin(2 * math.pi * t)], margins=[np.nan if t < 0.1 else 0.5 - t],
                      shapes=[], frames=[])
         if k < STEPS:
-            writer.step(qdot=[t, 2 * t], levels=[0, 0, 0, 0, float(k == 5)],
+            writer.step(qdot=[t, 2 * t], levels=[0, 0, 0, 0, float(k == 5), 0],
                         timing=[1e-4, 2e-4, 4e-4, 1e-4, 2e-4, 1e-3])
     writer.manifest["steps_completed"] = STEPS
     writer.finish(status, None, summarize)

@@ -101,6 +101,12 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
     fallbacks = {name: n for name, n in result.summary.get("fallbacks", {}).items() if n}
     if fallbacks:
         click.echo("  steps answered by a fallback solver: " + ", ".join(f"{k} {v}" for k, v in fallbacks.items()))
+    flat = {name: v for name, v in (result.summary.get("no_interior") or {}).items() if v["steps"]}
+    if flat:
+        where = ", ".join(f"{k} at {v['steps']} of {result.steps} steps (first {v['first_step']})"
+                          for k, v in flat.items())
+        click.echo("  levels in a set without interior (their values move with round-off; rho > 0 on the task "
+                   f"levels above avoids it, docs/cascade.md): {where}")
     tracking = {k: v for k, v in result.summary.get("tracking_error_max", {}).items() if v is not None}
     if tracking:
         worst = max(tracking, key=tracking.get)

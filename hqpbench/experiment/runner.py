@@ -28,6 +28,7 @@ from ..exceptions import (
     SolverNotAvailableError,
 )
 from ..hqp import HierarchicalSolver, active_rows
+from ..hqp.interior import sets_without_interior
 from ..hqp.stack import stack_shape
 from ..tasks import build_levels
 from ..tasks.base import one_configuration
@@ -88,7 +89,7 @@ class _Recorder:
         self.residual_time, self.record_time = t1 - t0, time.perf_counter() - t1
         return dict(zip(self.names, residuals))
 
-    def step(self, qdot, levels, values, fallbacks, timing, tracking=None) -> None:
+    def step(self, qdot, levels, values, fallbacks, timing, tracking=None, no_interior=None) -> None:
         t0 = time.perf_counter()
         Cq = [lv.C @ qdot for lv in levels]
         room = [lv.d - c for lv, c in zip(levels, Cq)]  # d - C qdot: >= 0 where a row holds
@@ -99,7 +100,8 @@ class _Recorder:
         kinematics, build, solve = timing
         extra = {"stacks": np.concatenate([a.ravel() for lv in levels for a in (lv.A, lv.b, lv.C, lv.d)])} \
             if self.record_stacks else {}
-        rows = rf.LevelRows(tuple(values), tuple(saturated), tuple(worst), tuple(fallbacks))
+        rows = rf.LevelRows(tuple(values), tuple(saturated), tuple(worst), tuple(fallbacks),
+                            None if no_interior is None else tuple(no_interior))
         self.writer.step(qdot=qdot, levels=rows,
                          timing=rf.TimingRow(kinematics, build, solve, self.residual_time, record), **extra,
                          **(tracking or {}))
@@ -218,6 +220,7 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
     model, dt = exp.model, config.dt
     t_kin = 0.0
     cols = slice(model.n_virtual, model.nq)  # the actuated joints: what drives command and measure
+    flagged: set[str] = set()  # levels already warned of a set without interior
     for k in range(config.steps):
         with one_configuration(rec.tasks):  # the residuals and the rows at q_k: f(q), g(q) evaluated once
             residuals = rec.state()
@@ -232,11 +235,12 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
         reports = sol.levels[: len(levels)]
         q_next = model.q + dt * sol.x
         info = StepInfo(k, config.steps, residuals, sol.x, q_next, tuple(levels), margins)
+        flat = _no_interior(levels, reports, k, flagged)
         # the values of the command sent (not of each level's own optimum: a lower level may move it)
         row = (sol.x, levels, [lv.value(sol.x) for lv in levels], [float(r.fallback) for r in reports],
                (t_kin, t1 - t0, t2 - t1))
         if feedback is None:
-            rec.step(*row)
+            rec.step(*row, no_interior=flat)
             if on_step is not None:
                 on_step(info)
         else:  # hardware in the loop: the next step starts where the joints are
@@ -245,15 +249,30 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
                     on_step(info)  # the command goes out before the answers are awaited
                 measured = np.asarray(feedback(info), dtype=float)
             except BaseException:  # the step was computed: kept, its measurement unknown
-                rec.step(*row, {"commanded": q_next[cols], "measured": np.full(len(q_next[cols]), np.nan)})
+                rec.step(*row, {"commanded": q_next[cols], "measured": np.full(len(q_next[cols]), np.nan)},
+                         no_interior=flat)
                 raise
-            rec.step(*row, {"commanded": q_next[cols], "measured": measured[cols]})
+            rec.step(*row, {"commanded": q_next[cols], "measured": measured[cols]}, no_interior=flat)
             q_next = measured
         t3 = time.perf_counter()
         model.update(q_next, check_limits=False)
         t_kin = time.perf_counter() - t3
         check_signals()
     rec.state()
+
+
+def _no_interior(levels, reports, step: int, flagged: set) -> list[int]:
+    """1 for each level solved in a set without interior at this step (hqp.interior: about
+    0.1 ms a step, an LP only where active rows are dependent); warned once per level."""
+    found = sets_without_interior(levels, [r.optimum for r in reports])
+    for k in found:
+        if levels[k].name not in flagged:
+            flagged.add(levels[k].name)
+            log.warning("step %d: level %r was solved in a set without interior (at level %r's optimum, rows kept "
+                        "from above hold with equality on the whole set), so its value moves with round-off; "
+                        "rho > 0 on the task levels above it (eq. 49) avoids that", step, levels[k].name,
+                        levels[k - 1].name)
+    return [int(k in found) for k in range(len(levels))]
 
 
 def _actuated(model) -> rf.ActuatedJoints:

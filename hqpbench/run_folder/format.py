@@ -46,7 +46,9 @@ rows once the run completed), step streams one row per solved step 0 .. N-1:
 |         |       |         | active: C qdot - d >= -1e-7 max(1, |d|), hqp.VIOLATION_TOL, as the |
 |         |       |         | solver's reports), saturated:total, worst_margin:<level>           |
 |         |       |         | (min of d - C qdot over the level's inequality rows; nan if none), |
-|         |       |         | fallback:<level> (1 when a fallback solver answered the level)     |
+|         |       |         | fallback:<level> (1 when a fallback solver answered the level),    |
+|         |       |         | no_interior:<level> (1 when the level was solved in a set without  |
+|         |       |         | interior: its value moves with round-off; docs/cascade.md)         |
 | timing  | step  | float64 | kinematics, build, solve, residuals (every task's residual, with   |
 |         |       |         | the step's closest-point query), record (margins, poses, appending |
 |         |       |         | to the streams), total [s] (not deterministic)                     |
@@ -68,7 +70,8 @@ longer alive, or the heartbeat older than ``STALE_SECONDS``) as ``crashed``, and
 every complete step.
 
 Everything but timing and manifest.json is byte-identical for the same experiment file and
-hqpbench version. Version 3 adds the closed-loop streams and the manifest's ``hil``; a version 2
+hqpbench version. Version 3 adds the closed-loop streams and the manifest's ``hil`` (and, later,
+the levels' ``no_interior:`` columns: a reader finds a stream's columns in the manifest); a version 2
 folder is a version 3 folder without them and is read as such. Format 1 (CSV files and
 series.npz, no streams) is still read.
 """

@@ -43,21 +43,25 @@ TIMING_COLUMNS = (*(f.name for f in fields(TimingRow)), "total")
 @dataclass(frozen=True)
 class LevelRows:
     """One step of the levels stream: per level its optimal value, the inequality rows active,
-    the least room d - C qdot (nan without inequality rows) and whether a fallback answered."""
+    the least room d - C qdot (nan without inequality rows), whether a fallback answered, and
+    whether the level was solved in a set without interior (``hqp.interior``)."""
 
     values: tuple[float, ...]
     saturated: tuple[int, ...]
     worst_margin: tuple[float, ...]
     fallback: tuple[int, ...]
+    no_interior: tuple[int, ...] | None = None  # None: zeros
 
     def as_row(self) -> list[float]:
-        return [*self.values, *self.saturated, sum(self.saturated), *self.worst_margin, *self.fallback]
+        flat = self.no_interior if self.no_interior is not None else (0,) * len(self.values)
+        return [*self.values, *self.saturated, sum(self.saturated), *self.worst_margin, *self.fallback, *flat]
 
     @staticmethod
     def columns(levels) -> tuple[str, ...]:
         """The stream's columns for levels of these names, in the order of ``as_row``."""
         return tuple([f"value:{n}" for n in levels] + [f"saturated:{n}" for n in levels] + ["saturated:total"]
-                     + [f"worst_margin:{n}" for n in levels] + [f"fallback:{n}" for n in levels])
+                     + [f"worst_margin:{n}" for n in levels] + [f"fallback:{n}" for n in levels]
+                     + [f"no_interior:{n}" for n in levels])
 
 
 # -- the manifest's records -----------------------------------------------------------------

@@ -32,6 +32,10 @@ def summarize(run: RunFolder, status: str | None = None) -> dict:
     out["worst_margins"] = worst
     # steps at which a fallback solver answered, per level (the primary solver failed there)
     out["fallbacks"] = {h.split(":", 1)[1]: int(np.sum(levels[h])) for h in levels.header if h.startswith("fallback:")}
+    # steps at which the level's set had no interior (its value moved with round-off), and the first
+    out["no_interior"] = {h.split(":", 1)[1]: {"steps": int(np.sum(levels[h])),
+                                               "first_step": int(np.argmax(levels[h])) if np.any(levels[h]) else None}
+                          for h in levels.header if h.startswith("no_interior:")}
     if len(timing):
         out["timing_ms"] = {part: _stats(timing[part]) for part in timing.header[1:]}
     gaze = {}
