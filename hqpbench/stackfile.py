@@ -71,6 +71,14 @@ def _check_matrix(value, key: str, path: str, vector: bool) -> int:
     return len(value)
 
 
+def stack_document(levels, min_norm: bool = True, description: str = "") -> dict:
+    """The stack file of ``levels`` (json.dumps writes each float's shortest repr, so
+    :func:`load_stack` reads back the same numbers bit for bit)."""
+    return {"n": int(levels[0].n), "min_norm": bool(min_norm), "description": description,
+            "levels": [{"name": lv.name, "rho": float(lv.rho), "A": lv.A.tolist(), "b": lv.b.tolist(),
+                        "C": lv.C.tolist(), "d": lv.d.tolist()} for lv in levels]}
+
+
 def load_stack(path: str | Path) -> StackFile:
     """Load and validate a stack file; every problem is an :class:`InputFileError`."""
     path = Path(path)

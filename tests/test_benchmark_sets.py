@@ -103,3 +103,21 @@ def test_the_robot_sequences_are_consecutive_steps():
     for source in ("scenario1", "scenario2", "panda", "kuka"):
         steps = [e["step"] for e in index["problems"] if e["sequence"] == source]
         assert steps == list(range(len(steps))) and len(steps) >= 20
+
+
+def test_an_uncertified_candidate_is_named_with_the_condition_it_fails_and_by_how_much():
+    """x1 <= 1 on top, the task x = (2, 0) below: the task's optimum is (1, 0). A point that
+    stops short, (0.5, 0), leaves the gradient 2 (x - b) = (-3, 0) unbalanced (no row active); a
+    point beyond, (1.25, 0), breaks the row kept from above by 0.25."""
+    from hqpbench.benchmark.sets import _failed_condition
+    from hqpbench.hqp import Level
+
+    levels = (Level(C=np.array([[1.0, 0.0]]), d=np.array([1.0]), name="limits"),
+              Level(A=np.eye(2), b=np.array([2.0, 0.0]), name="reach"))
+    top = np.zeros(2)
+    assert _failed_condition(levels, [top, np.array([1.0, 0.0])]) == "passes"
+    short = _failed_condition(levels, [top, np.array([0.5, 0.0])])
+    assert short.startswith("level 1 (reach): stationarity ") and short.endswith("> 1e-09")
+    assert float(short.split("stationarity ")[1].split(" >")[0]) > 0.1
+    beyond = _failed_condition(levels, [top, np.array([1.25, 0.0])])
+    assert beyond.startswith("level 1 (reach): ") and "> 1e-09" in beyond

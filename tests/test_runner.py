@@ -75,6 +75,46 @@ def test_solver_failure_leaves_a_failed_folder(tmp_path, monkeypatch):
     assert summary["status"] == "failed" and summary["steps_completed"] == 10
 
 
+def test_the_failed_step_is_saved_as_a_stack_that_solve_replays(tmp_path, monkeypatch):
+    """The stack of the step a level failed on is kept (failed_step.json), bit for bit the one
+    a --record-stacks run of the same file records at that step; `hqpbench solve` reads it and
+    `benchmark --record` takes it as a problem."""
+    from hqpbench.benchmark.sets import recorded
+    from hqpbench.stackfile import load_stack
+
+    original = HierarchicalSolver.solve
+    calls = {"n": 0}
+
+    def failing(self, levels, n=None):
+        calls["n"] += 1
+        if calls["n"] > 10:
+            raise LevelSolveError(1, "reaching", "infeasible", "daqp")
+        return original(self, levels, n)
+
+    monkeypatch.setattr(HierarchicalSolver, "solve", failing)
+    result = run_experiment(_short(), out_dir=tmp_path / "failed")
+    monkeypatch.setattr(HierarchicalSolver, "solve", original)
+    saved = result.path / "failed_step.json"
+    assert result.status == "failed" and "its stack: failed_step.json" in result.error
+    manifest = json.loads((result.path / "manifest.json").read_text())
+    assert "failed_step.json" in manifest["files"]
+    stack = load_stack(saved)
+    assert stack.description.startswith("step 10 of ") and "could not be solved" in stack.description
+    _, stacks = RunFolder.open(run_experiment(_short(11), out_dir=tmp_path / "ref", record_stacks=True).path).stacks()
+    assert [lv.name for lv in stack.levels] == [e["name"] for e in stacks[10]]
+    for level, entry in zip(stack.levels, stacks[10]):
+        for key in ("A", "b", "C", "d"):
+            np.testing.assert_array_equal(getattr(level, key), entry[key])
+        assert level.rho == entry["rho"]
+    out = subprocess.run([sys.executable, "-m", "hqpbench.cli", "solve", str(saved), "--backend", "direct", "--json"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert out.returncode == 0, out.stderr
+    replay = np.array(json.loads(out.stdout)["x"])
+    np.testing.assert_allclose(replay, HierarchicalSolver(backend="direct").solve(stack.levels).x, atol=1e-12)
+    problems = recorded(result.path)  # no recorded stacks: the failed step alone
+    assert [p.name for p in problems] == ["failed_step0010"] and problems[0].step == 10
+
+
 def test_cli_run_records_overrides_and_prints_the_folder(tmp_path):
     out = subprocess.run([sys.executable, "-m", "hqpbench.cli", "run", str(SCENARIO), "-o", str(tmp_path),
                           "--set", "steps=15", "--set", "levels[0].tasks[0].gain=0.4", "--quiet"],

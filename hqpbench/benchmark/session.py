@@ -34,10 +34,16 @@ def run_benchmark(sets: list[str], solvers: list[str] | None, out_dir: str | Pat
     folder = Path(out_dir)
     chosen = choose_solvers(solvers)
     indexes = [read_index(s) for s in sets]
+    taken = None
     if record is not None:
         from .sets import VERSION, recorded
 
         problems = recorded(record)
+        # what could not be certified, and why: which candidate failed which condition, by how much
+        taken = {"folder": str(record), "problems": len(problems),
+                 "certified": sum(p.certificate != "none" for p in problems),
+                 "uncertified": [{"problem": p.name, "candidates": p.facts.get("candidates", {})}
+                                 for p in problems if p.certificate == "none"]}
         indexes.append(read_index(save_set(folder / "recorded", "recorded", problems, VERSION,
                                            f"hqpbench benchmark --record {record}")))
     names = [i["set"] for i in indexes]
@@ -51,8 +57,11 @@ def run_benchmark(sets: list[str], solvers: list[str] | None, out_dir: str | Pat
     settings = {"command": command, "sets": {i["set"]: i.get("version") for i in indexes}, "tier": tier,
                 "time_limit": time_limit, "solvers": chosen}
     files = report.write(folder, summary, rows, problems, settings, machine())
-    return {"summary": summary, "files": {k: str(v) for k, v in files.items()}, "rows": len(rows),
-            "settings": settings}
+    out = {"summary": summary, "files": {k: str(v) for k, v in files.items()}, "rows": len(rows),
+           "settings": settings}
+    if taken is not None:
+        out["recorded"] = taken
+    return out
 
 
 __all__ = ["run_benchmark", "set_names", "DEFAULT_SETS"]

@@ -89,14 +89,31 @@ def active_set_polish(levels, optima, x_final):
     return np.array(out), _active_set_solve(np.eye(n), np.zeros(n), E, e, G, g, np.asarray(x_final))
 
 
+def _failed_condition(levels, optima) -> str:
+    """Which condition a candidate's optima fail first, and by how much (``kkt_gaps``' limits)."""
+    from ..bench.reference import KKT_TOL, KKT_TOL_LAST, kkt_gaps
+
+    gaps = kkt_gaps(levels, optima)
+    for k, (stationarity, infeasibility) in enumerate(gaps):
+        limit = KKT_TOL_LAST if k == len(gaps) - 1 else KKT_TOL
+        name = levels[k].name or f"level {k}"
+        if stationarity > limit:
+            return f"level {k} ({name}): stationarity {stationarity:.2g} > {limit:g}"
+        if infeasibility > limit:
+            return f"level {k} ({name}): infeasibility {infeasibility:.2g} > {limit:g}"
+    return "passes"
+
+
 def certify(name: str, levels, source: str, tags=(), **where) -> Problem:
-    """The problem with its reference and the strongest certificate found."""
+    """The problem with its reference and the strongest certificate found; without one,
+    ``facts["candidates"]`` says which condition each candidate failed, by how much."""
     from cvxpy.error import SolverError
 
     from ..bench.reference import algorithm1_literal, algorithm1_polished, kkt_certified, kkt_gaps
 
     levels = tuple(levels)
     facts: dict = {}
+    tried: dict = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
@@ -104,26 +121,34 @@ def certify(name: str, levels, source: str, tags=(), **where) -> Problem:
         except (AssertionError, SolverError) as exc:
             x = values = optima = None
             facts["literal"] = f"failed: {exc}"
+            tried["Algorithm 1 (Clarabel)"] = f"failed: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
         if x is not None and kkt_certified(levels, optima):
             facts["kkt_gaps"], facts["candidate"] = _worst(kkt_gaps(levels, optima)), "Algorithm 1 (Clarabel)"
             return Problem(name, levels, x, values, optima, "kkt", source, tuple(tags), **where, facts=facts)
         if x is not None:  # the same classification, solved exactly on its active set
             from ..bench.reference import level_cost
 
+            tried["Algorithm 1 (Clarabel)"] = _failed_condition(levels, optima)
             p_optima, p_x = active_set_polish(levels, optima, x)
             if kkt_certified(levels, p_optima):
                 facts["kkt_gaps"], facts["candidate"] = _worst(kkt_gaps(levels, p_optima)), "active set"
                 p_values = np.array([level_cost(lv, o) for lv, o in zip(levels, p_optima)])
                 return Problem(name, levels, p_x, p_values, p_optima, "kkt", source, tuple(tags), **where,
                                facts=facts)
+            tried["active set"] = _failed_condition(levels, p_optima)
         polished = algorithm1_polished(levels, with_optima=True)
     if polished is not None and kkt_certified(levels, polished[2]):
         facts["kkt_gaps"], facts["candidate"] = _worst(kkt_gaps(levels, polished[2])), "OSQP polished"
         return Problem(name, levels, *polished, "kkt", source, tuple(tags), **where, facts=facts)
+    tried["OSQP polished"] = "failed (no polished answer)" if polished is None else _failed_condition(levels,
+                                                                                                     polished[2])
     candidate = _direct_candidate(levels)  # a third candidate; the conditions, not its source, certify it
     if candidate is not None and kkt_certified(levels, candidate[2]):
         facts["kkt_gaps"], facts["candidate"] = _worst(kkt_gaps(levels, candidate[2])), "hqpbench direct"
         return Problem(name, levels, *candidate, "kkt", source, tuple(tags), **where, facts=facts)
+    tried["hqpbench direct"] = "failed (LevelSolveError)" if candidate is None else _failed_condition(levels,
+                                                                                                     candidate[2])
+    facts["candidates"] = tried
     if x is not None and polished is not None and _relative(polished[1], values) <= AGREE:
         facts["agree"] = _relative(polished[1], values)
         return Problem(name, levels, x, values, optima, "two formulations", source, tuple(tags), **where,
@@ -286,16 +311,31 @@ BUILDERS = {"closed_form": closed_form, "adversarial": adversarial, "scale": sca
 
 
 def recorded(run_dir) -> list[Problem]:
-    """A user's run recorded with ``run --record-stacks``: its steps, in order, as a sequence."""
+    """A user's run recorded with ``run --record-stacks``: its steps, in order, as a sequence;
+    and the step that failed, when the run failed on one (``failed_step.json``), after them."""
     from pathlib import Path
 
     from ..bench.corpus import _levels
+    from ..exceptions import RunFolderError
     from ..run_folder import RunFolder
+    from ..run_folder.format import FAILED_STEP
+    from ..stackfile import load_stack
 
-    _, stacks = RunFolder.open(run_dir, verify=False).stacks()  # a folder without them: one line, exit 2
+    run = RunFolder.open(run_dir, verify=False)
+    failed = Path(run_dir) / FAILED_STEP
+    try:
+        _, stacks = run.stacks()
+    except RunFolderError:
+        if not failed.is_file():
+            raise  # a folder with neither: one line, exit 2
+        stacks = []
     label = Path(run_dir).name
-    return [certify(f"step{k:04d}", _levels(entries), label, ("recorded", "sequence"), sequence=label, step=k)
-            for k, entries in enumerate(stacks)]
+    out = [certify(f"step{k:04d}", _levels(entries), label, ("recorded", "sequence"), sequence=label, step=k)
+           for k, entries in enumerate(stacks)]
+    if failed.is_file():
+        out.append(certify(f"failed_step{run.steps:04d}", load_stack(failed).levels, label, ("recorded", "failed"),
+                           step=run.steps))
+    return out
 
 
 def build(name: str, folder, command: str = ""):

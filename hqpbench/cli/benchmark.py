@@ -88,4 +88,12 @@ def benchmark(sets, solvers, tier, time_limit, out_dir, record, list_only, rebui
         rate = line[f"success_{tier}"]
         click.echo(f"{line['set']:<12} {line['mode']:<5} {line['solver']:<22} success "
                    f"{'-' if rate is None else f'{100 * rate:.0f} %':>6}  time x{line.get('sgm_time_rel', 0):.3g}")
+    taken = result.get("recorded")
+    if taken is not None:
+        click.echo(f"recorded: {taken['certified']} of {taken['problems']} steps certified")
+        for entry in taken["uncertified"][:5]:
+            said = "; ".join(f"{k}: {v}" for k, v in entry["candidates"].items())
+            click.echo(f"  {entry['problem']} uncertified: {said}")
+        if len(taken["uncertified"]) > 5:
+            click.echo(f"  ... and {len(taken['uncertified']) - 5} more (--json lists them all)")
     click.echo(f"report: {result['files']['report']}")

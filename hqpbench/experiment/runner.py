@@ -30,6 +30,7 @@ from ..exceptions import (
 from ..hqp import HierarchicalSolver, active_rows
 from ..hqp.interior import sets_without_interior
 from ..hqp.stack import stack_shape
+from ..stackfile import stack_document
 from ..tasks import build_levels
 from ..tasks.base import one_configuration
 from .builder import Experiment, build_experiment
@@ -75,6 +76,7 @@ class _Recorder:
         self.done = 0  # solved steps
         self.residual_time = self.record_time = 0.0  # [s] of the last state
         self.margins: dict[str, float] = {}  # of the last state, by inequality task
+        self.failed = None  # the levels of the step whose solve failed
 
     def state(self) -> dict[str, float]:
         t0 = time.perf_counter()
@@ -188,6 +190,11 @@ def run_experiment(config: ExperimentConfig, out_dir: str | Path | None = None, 
                 _loop(exp, hqp, config, rec, on_step, signals.check, feedback)
             except LevelSolveError as exc:
                 status, error = "failed", f"step {rec.done}: {exc}"
+                if rec.failed is not None:
+                    saved = writer.failed_step(stack_document(
+                        rec.failed, solver_opts["min_norm"], f"step {rec.done} of {writer.path.name}: {exc}"))
+                    if saved is not None:
+                        error += f" (its stack: {saved.name}; hqpbench solve replays it)"
             except RunPruned as exc:  # a tuning stopped it: an outcome, not a failure
                 status, error = "pruned", str(exc)
             except RunInterrupted as exc:
@@ -228,10 +235,14 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
             t0 = time.perf_counter()
             levels = build_levels(exp.levels, model.nq)
             t1 = time.perf_counter()
-        sol = hqp.solve(levels)
+        try:
+            sol = hqp.solve(levels)
+            if not np.all(np.isfinite(sol.x)):
+                raise LevelSolveError(len(levels) - 1, levels[-1].name, "non-finite velocity", hqp.solver_name or "")
+        except LevelSolveError:
+            rec.failed = levels  # saved in the run folder, for `hqpbench solve` to replay
+            raise
         t2 = time.perf_counter()
-        if not np.all(np.isfinite(sol.x)):
-            raise LevelSolveError(len(levels) - 1, levels[-1].name, "non-finite velocity", hqp.solver_name or "")
         reports = sol.levels[: len(levels)]
         q_next = model.q + dt * sol.x
         info = StepInfo(k, config.steps, residuals, sol.x, q_next, tuple(levels), margins)

@@ -59,6 +59,11 @@ rows once the run completed), step streams one row per solved step 0 .. N-1:
 
 The CSV files add the time ``t = k dt`` [s] as their first column (timing.csv: ``step``).
 
+A run that failed because a level could not be solved (or the velocity was not finite) also
+holds ``failed_step.json``: the levels of the step that failed, in the stack file format of
+``hqpbench solve`` (``hqpbench solve RUN/failed_step.json`` replays it; ``hqpbench benchmark
+--record RUN`` scores it), with the step and the error in its ``description``.
+
 Why raw binary streams: appending a 250-value row as text ('%.17g' or repr) took 126-163 us a
 step on the development machine, about 10 % of a Scenario-1 step with the direct backend;
 appending the same row as bytes took 2.8 us. The CSV files are derived once at the end.
@@ -95,6 +100,7 @@ POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 PAIR_COLUMNS = ("d", "ax", "ay", "az", "bx", "by", "bz")
 MAX_MANIFEST_BYTES = 16 * 2**20  # a manifest is a few kB; anything larger is not one
 CSV_EXPORTS = ("q", "qdot", "tasks", "margins", "levels", "timing")
+FAILED_STEP = "failed_step.json"  # a failed run's unsolved step, as a stack file (hqpbench solve)
 
 
 @dataclass(frozen=True)

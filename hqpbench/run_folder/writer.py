@@ -29,7 +29,7 @@ from ..exceptions import (
 )
 from ..numtext import exact
 from .checksum import sha256_file
-from .format import CSV_EXPORTS, FLUSH_SECONDS, FLUSH_STEPS, FORMAT_VERSION, StreamSpec
+from .format import CSV_EXPORTS, FAILED_STEP, FLUSH_SECONDS, FLUSH_STEPS, FORMAT_VERSION, StreamSpec
 from .records import RunFacts, Scene
 
 log = logging.getLogger(__name__)
@@ -304,7 +304,7 @@ class RunWriter:
             replace_file(self.path / f"{name}.csv", csv_bytes(series.header, series.data))
 
     def _file_table(self) -> dict:
-        names = ["config.yaml", "overrides.yaml", "scene.json", "summary.json"]
+        names = ["config.yaml", "overrides.yaml", "scene.json", "summary.json", FAILED_STEP]
         names += [spec.file for spec in self.streams.values()] + [f"{n}.csv" for n in CSV_EXPORTS]
         table = {}
         for name in names:
@@ -312,6 +312,17 @@ class RunWriter:
             if path.is_file():
                 table[name] = {"bytes": path.stat().st_size, "sha256": sha256_file(path)}
         return table
+
+    def failed_step(self, document: dict) -> Path | None:
+        """Write the stack of the step that failed (``FAILED_STEP``); None when the disk refused it
+        (logged: the run's own record comes first)."""
+        path = self.path / FAILED_STEP
+        try:
+            replace_file(path, json.dumps(document).encode())
+        except OSError as exc:
+            log.error("%s: the failed step's stack was not written (%s)", path, exc)
+            return None
+        return path
 
     def abandon(self) -> None:
         """Close the streams without ending the run (tests simulate a crash with it)."""
