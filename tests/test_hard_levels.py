@@ -42,6 +42,12 @@ def test_a_broken_hard_level_is_listed_and_strict_exits_3(tmp_path):
     assert max(constraints) <= 1e-6 and summary["hard_levels"]["constraints"]["worst_row_violation"]["value"] <= 1e-6
     strict = hqpbench("run", experiment, "--quiet", "--strict", "-o", "strict", cwd=tmp_path)
     assert strict.returncode == 3 and "--strict" in strict.stderr.strip().splitlines()[-1]
+    # `runs` shows the flag beside the status, which says completed
+    (entry,) = json.loads(hqpbench("runs", "plain", "--json", cwd=tmp_path).stdout)
+    assert entry["status"] == "completed" and entry["violations"] == len(summary["violations"])
+    assert entry["backend"] == yaml.safe_load(experiment.read_text())["solver"]["backend"]
+    table = hqpbench("runs", "plain", cwd=tmp_path).stdout
+    assert f"{len(summary['violations'])} hard" in table and "violations" in table.splitlines()[0]
 
 
 def test_hard_must_be_true_or_false(tmp_path):
@@ -51,3 +57,30 @@ def test_hard_must_be_true_or_false(tmp_path):
     path.write_text(yaml.safe_dump(doc))
     out = hqpbench("validate", path, cwd=tmp_path)
     assert out.returncode == 2 and "levels[0].hard" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_strict_in_the_file_exits_3_and_a_study_reads_the_violations(tmp_path):
+    """``strict: true`` in the experiment acts as --strict does; a sweep's ``{run: violations}``
+    metric counts the summary's violations, recomputed from the folder (0 without the level)."""
+    from hqpbench.study.metrics import evaluate, metrics
+    from hqpbench.yamlio import Node
+
+    doc = yaml.safe_load(open(_experiment(tmp_path)))
+    doc["strict"] = True
+    path = tmp_path / "strict.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    out = hqpbench("run", path, "--quiet", "-o", "runs", cwd=tmp_path)
+    assert out.returncode == 3, out.stdout + out.stderr
+    assert out.stderr.strip().splitlines()[-1].startswith(f"error: strict: true in {path}")
+    run = RunFolder.open(next((tmp_path / "runs").iterdir()))
+    summary = json.loads((run.path / "summary.json").read_text())
+    wanted = metrics(Node({"broken": {"run": "violations"}, "flat": {"run": "no_interior"}}, "sweep.yaml"))
+    values = evaluate(run, wanted)
+    assert values["broken"] == len(summary["violations"]) > 0
+    assert values["flat"] == sum(1 for k in range(run.steps) if any(
+        run.levels[f"no_interior:{n}"][k] for n in (h.split(":", 1)[1] for h in run.levels.header
+                                                     if h.startswith("no_interior:"))))
+    doc["strict"] = "yes"
+    path.write_text(yaml.safe_dump(doc))
+    bad = hqpbench("validate", path, cwd=tmp_path)
+    assert bad.returncode == 2 and "strict" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1

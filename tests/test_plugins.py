@@ -109,6 +109,27 @@ def test_a_plugins_task_type_and_backend_work_from_yaml(env):
     assert listing.returncode == 0 and {e["status"] for e in json.loads(listing.stdout)} == {"completed"}
 
 
+def test_a_plugins_backend_is_chosen_with_backend_on_run_and_solve(env, tmp_path):
+    """--backend takes the plugin's backend as it takes hqpbench's own (on main: "'qpsolvers' is
+    not one of 'compiled', 'cvxpy', 'daqp-h', 'direct'"): the same steps as the file naming it,
+    and `solve` answers the paper's Fig. 3 stack as the direct backend does."""
+    _, python = env
+    path = _experiment(tmp_path, "direct", -FLOOR)
+    out = _cli(python, "run", str(path), "--backend", "qpsolvers", "--quiet")
+    assert out.returncode == 0, out.stderr
+    chosen = RunFolder.open(Path(out.stdout.split("run folder: ")[1].splitlines()[0]))
+    assert chosen.manifest["solver"]["backend"] == "qpsolvers"
+    (tmp_path / "named").mkdir()
+    named = _run(python, _experiment(tmp_path / "named", "qpsolvers", -FLOOR))
+    assert np.array_equal(chosen.qdot.data, named.qdot.data)
+    stack = str(ROOT / "experiments" / "stack_fig3.yaml")
+    solved = {b: json.loads(_cli(python, "solve", stack, "--backend", b, "--json").stdout)["x"]
+              for b in ("qpsolvers", "direct")}
+    assert np.allclose(solved["qpsolvers"], solved["direct"], atol=1e-7)
+    unknown = _cli(python, "run", str(path), "--backend", "nosuch")
+    assert unknown.returncode == 2 and "'qpsolvers'" in unknown.stderr and "'nosuch'" in unknown.stderr
+
+
 def test_a_plugins_task_gets_the_same_one_line_errors(env, tmp_path):
     _, python = env
     path = _experiment(tmp_path, "direct", -FLOOR)

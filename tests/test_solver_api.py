@@ -157,3 +157,14 @@ def test_solve_takes_a_stack_whose_levels_have_no_rows(tmp_path):
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["x"] == [0.0, 0.0, 0.0]
     np.testing.assert_array_equal(hqp.solve([Level(name="empty")], n=2, backend="direct").x, [0.0, 0.0])
+
+
+@pytest.mark.parametrize("backend", ["cvxpy", "direct", "compiled", "daqp-h"])
+def test_a_solver_that_is_not_there_is_refused_when_the_solver_is_made(backend):
+    """As docs/solver.md shows: at construction, not at the first solve; the message names the
+    backend it came from."""
+    with pytest.raises(SolverNotAvailableError, match="gurobi|GUROBI") as caught:
+        HierarchicalSolver(backend=backend, solver="gurobi")
+    assert backend in str(caught.value) or (backend == "cvxpy" and "cvxpy" in str(caught.value))
+    with pytest.raises(SolverNotAvailableError):
+        HierarchicalSolver(backend="direct", fallback=["nosuchsolver"])

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from .app import cli
-from .common import BACKEND_CHOICES, overrides
+from .common import BACKEND, overrides
 from .hil import PROFILE_HELP, ProfileChoice, refuse_unread
 
 
@@ -46,7 +46,7 @@ def _write(output: str | None, name: str, result: dict) -> None:
               help="Variants per sweep; several counts (100,300,1000) measure the sweep at scale.")
 @click.option("--steps", default=50, show_default=True, type=click.IntRange(1, 100_000), help="Steps per variant.")
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(2, 1024), help="Processes of the pool.")
-@click.option("--backend", type=click.Choice(BACKEND_CHOICES), default="direct",
+@click.option("--backend", type=BACKEND, default="direct",
               show_default=True)
 @click.option("--store", type=click.Choice(["full", "series", "metrics"]), default=None,
               help="At scale: what each variant keeps (given, or several counts: the scale report).")
@@ -197,7 +197,7 @@ def bench_kinematics(repeats: int, seed: int, output, as_json: bool) -> None:
 @bench.command("run")
 @click.argument("experiment", type=click.Path(dir_okay=False), default="scenario1_prioritized")
 @click.option("--steps", default=300, show_default=True, help="Control steps per backend.")
-@click.option("--backend", "backends", multiple=True, type=click.Choice(BACKEND_CHOICES),
+@click.option("--backend", "backends", multiple=True, type=BACKEND,
               help="Backends to time (default: compiled, direct, cvxpy).")
 @OUTPUT
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")

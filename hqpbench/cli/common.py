@@ -75,6 +75,38 @@ def sweep_extremes(folder: Path, names: list[str] | None = None) -> list[str]:
     return lines
 
 
-#: the --backend choices: the backend registry's own names (hqp.backends.BUILTIN_BACKENDS, checked
-#: by tests/test_cli.py), written out so that the command imports no numpy before it sets the BLAS threads
+#: hqpbench's own backends (hqp.backends.BUILTIN_BACKENDS, checked by tests/test_cli.py), written out
+#: so that the command imports no numpy before it sets the BLAS threads
 BACKEND_CHOICES = ("compiled", "cvxpy", "daqp-h", "direct")
+
+
+class BackendName(click.ParamType):
+    """A --backend value: hqpbench's own backends and every plugin's, read from the entry points'
+    names only (a plugin is imported, and checked, when the backend is built)."""
+
+    name = "backend"
+
+    @staticmethod
+    def names() -> list[str]:
+        from importlib import metadata
+
+        plugins = sorted({ep.name for ep in metadata.entry_points(group="hqpbench.backends")} - set(BACKEND_CHOICES))
+        return [*BACKEND_CHOICES, *plugins]
+
+    def get_metavar(self, param, *args) -> str:
+        return "[" + "|".join(self.names()) + "]"
+
+    def shell_complete(self, ctx, param, incomplete):
+        from click.shell_completion import CompletionItem
+
+        return [CompletionItem(n) for n in self.names() if n.startswith(incomplete)]
+
+    def convert(self, value, param, ctx):
+        names = self.names()
+        if value not in names:
+            self.fail(f"{value!r} is not one of {', '.join(map(repr, names))} (plugins' backends included: "
+                      "`hqpbench solvers` lists them)", param, ctx)
+        return value
+
+
+BACKEND = BackendName()

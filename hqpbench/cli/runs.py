@@ -11,7 +11,7 @@ import click
 from ..exceptions import InputFileError
 from .app import EXIT_SOLVE_FAILED, cli, interrupted_code
 from .common import (
-    BACKEND_CHOICES,
+    BACKEND,
     SET_HELP,
     overrides,
     parse_formats,
@@ -28,7 +28,7 @@ from .hil import can_cli, can_options
 @click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Parent folder of the run folder (default: the experiment's output.dir, runs/).")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help=SET_HELP)
-@click.option("--backend", type=click.Choice(BACKEND_CHOICES), default=None,
+@click.option("--backend", type=BACKEND, default=None,
               help="Override the experiment's solver backend.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--can", "stream_can", is_flag=True, help="Stream every step's joint commands on CAN, live.")
@@ -123,8 +123,9 @@ def run(experiment: str, out_dir: str | None, sets: tuple[str, ...], backend: st
     if result.status != "completed":
         click.echo(f"error: {result.error.splitlines()[0] if result.error else result.status}", err=True)
         sys.exit(EXIT_SOLVE_FAILED)
-    if violations and strict:
-        click.echo(f"error: --strict: {len(violations)} violation(s) of a hard level", err=True)
+    if violations and (strict or config.strict):
+        said = "--strict" if strict else f"strict: true in {config.path}"
+        click.echo(f"error: {said}: {len(violations)} violation(s) of a hard level", err=True)
         sys.exit(EXIT_SOLVE_FAILED)
 
 
@@ -285,11 +286,12 @@ def runs(directory: str, variants: bool, as_json: bool) -> None:
         size = f"{e.variants} variants" if e.kind != "run" else ("" if e.steps is None else str(e.steps))
         duration = "" if e.duration is None else f"{e.duration:.2f} s"
         version = "" if e.hqpbench_version is None else f"{e.hqpbench_version}/{e.format_version}"
-        rows.append([name, e.kind, e.status, size, duration, version, e.started or ""])
+        broken = "" if not e.violations else f"{e.violations} hard"
+        rows.append([name, e.kind, e.status, size, duration, e.backend or "", broken, version, e.started or ""])
         if e.status == "unreadable" and e.problem:
-            rows.append([f"  {e.problem}", "", "", "", "", "", ""])
-    click.echo(render(["folder", "kind", "status", "steps", "duration", "version", "started"], rows,
-                      ["s"] * 7, indent=""))
+            rows.append([f"  {e.problem}", "", "", "", "", "", "", "", ""])
+    click.echo(render(["folder", "kind", "status", "steps", "duration", "backend", "violations", "version", "started"],
+                      rows, ["s"] * 9, indent=""))
     if study_kind(Path(directory)) is not None:  # given a sweep or tuning: its best variants per metric
         lines = sweep_extremes(Path(directory))
         if lines:

@@ -9,7 +9,7 @@ import click
 
 from ..exceptions import HQPBenchError
 from .app import cli
-from .common import BACKEND_CHOICES, SET_HELP, overrides
+from .common import BACKEND, SET_HELP, overrides
 
 
 def _solution_table(sol) -> str:
@@ -34,7 +34,7 @@ def _solution_table(sol) -> str:
 @cli.command()
 @click.argument("stack", type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
-@click.option("--backend", type=click.Choice(BACKEND_CHOICES), default="cvxpy",
+@click.option("--backend", type=BACKEND, default="cvxpy",
               show_default=True)
 @click.option("--solver", default=None, help="QP solver (cvxpy: DAQP, CLARABEL, OSQP, ...; direct: daqp, osqp).")
 @click.option("--no-min-norm", is_flag=True, help="Skip the final minimal-norm step.")

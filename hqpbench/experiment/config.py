@@ -26,7 +26,7 @@ MAX_STEPS = 10_000_000
 NAME_CHARS = 100  # task and level names label CSV columns and figures
 
 TOP_KEYS = ("name", "description", "robot", "initial_posture", "dt", "steps", "duration", "obstacles",
-            "constraints", "levels", "solver", "output", "can")
+            "constraints", "levels", "solver", "output", "can", "strict")
 SHAPE_KEYS = ("name", "shape", "position", "rpy", "radius", "length", "half_extents")
 # every default the loader applies, by key path: the schema table in the README is made from it
 DEFAULTS: dict[str, Any] = {
@@ -34,6 +34,7 @@ DEFAULTS: dict[str, Any] = {
     "obstacles": [], "constraints": [], "levels[].name": "level <i> (1-based)", "levels[].rho": 0.0,
     "levels[].hard": False,
     "solver.backend": "cvxpy", "solver.solver": None, "solver.min_norm": True, "output.dir": "runs",
+    "strict": False,
 }
 
 
@@ -69,6 +70,7 @@ class ExperimentConfig:
     solver: dict = field(default_factory=dict)
     output: dict = field(default_factory=dict)
     can: dict = field(default_factory=dict)
+    strict: bool = False  # run exits 3 when a hard level was violated (as run --strict)
 
 
 def _value(node: Node, kind: str, dt: float):
@@ -383,4 +385,5 @@ def load_experiment(path: str | Path, overrides=()) -> ExperimentConfig:
         path=str(path), data=data, overrides=overrides, name=root.get("name", path.stem).string(max_length=NAME_CHARS),
         description=root.get("description", DEFAULTS["description"]).string(), robot=robot, posture=posture, dt=dt,
         steps=steps, obstacles=obstacles, levels=tuple(levels), solver=solver, output=output, can=can,
+        strict=root.get("strict", DEFAULTS["strict"]).boolean(),
     )

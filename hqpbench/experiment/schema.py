@@ -24,16 +24,19 @@ TOP = {  # key -> (forms, meaning)
     "constraints": ("list of tasks", "the permanent level 0 (rho 0)"),
     "levels": ("list of {name, rho (number in [0, 1000]), hard (true or false), tasks}",
                "levels by decreasing priority"),
-    "solver": ("{backend: cvxpy or direct, solver: a QP solver name, min_norm: true or false}", "the solver"),
+    "solver": ("{backend: a backend name, solver: a QP solver name, min_norm: true or false}", "the solver"),
     "output": ("{dir: folder}", "parent folder of the run folder"),
     "can": (f"{{{', '.join(CAN_KEYS)}}}", "CAN streaming (see the CAN section)"),
+    "strict": ("true or false", "run exits 3 when a hard level was violated, as run --strict does"),
 }
 SUBKEYS = {  # key -> {sub key: meaning}
     "levels": {"levels[].name": "labels columns and figures",
                "levels[].rho": "regularisation of eq. (49), cost rho^2 ||x||^2; 0: none (the paper's Algorithm 1)",
                "levels[].hard": "its inequality rows are watched like the constraints': a violation is listed in "
                                 "the summary (and fails run --strict)"},
-    "solver": {"solver.backend": "cvxpy (the design's formulation) or direct (dense QP data, faster)",
+    "solver": {"solver.backend": "cvxpy (the design's formulation), direct (dense QP data, faster), compiled "
+                                 "(direct's cascade in C), daqp-h (DAQP's hierarchical solve, rho = 0 only), or a "
+                                 "plugin's (hqpbench solvers lists those installed)",
                "solver.solver": "none: the backend's default (DAQP for cvxpy, daqp for direct)",
                "solver.min_norm": "a final minimal-norm step among all optimal solutions"},
     "output": {"output.dir": "relative to the working directory"},

@@ -267,6 +267,10 @@ class HierarchicalSolver:
         self.band = float(options.get("band", 0.0))
         self.options = options
         self._compiled: dict[StackShape, CascadeBackend] = {}
+        if solver is not None or "fallback" in options:
+            # a solver or fallback that is not installed is refused here, not at the first solve:
+            # the backend is built once for the smallest stack (it checks both when built)
+            self.backend_for(stack_shape([Level(A=np.zeros((1, 1)), b=np.zeros(1))]))
 
     def backend_for(self, shape: StackShape) -> CascadeBackend:
         """The compiled backend for a stack shape, built on first use."""

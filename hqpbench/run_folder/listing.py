@@ -28,6 +28,8 @@ class RunEntry:
     problem: str | None = None
     kind: str = "run"  # run, sweep or tune
     variants: int | None = None  # a study's variant run folders
+    violations: int | None = None  # of a hard level, as its summary.json lists them (None: no summary)
+    backend: str | None = None  # the solver backend that ran it
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -89,6 +91,14 @@ def _status(path: Path) -> str | None:
     return _manifest(path).get("status")
 
 
+def _violations(path: Path) -> int | None:
+    try:
+        listed = json.loads((path / "summary.json").read_text()).get("violations")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return len(listed) if isinstance(listed, list) else None
+
+
 def list_runs(directory: str | Path, variants: bool = False) -> list[RunEntry]:
     """Every folder directly under ``directory`` (or ``directory`` itself) holding a manifest.json,
     oldest first; an unreadable one is listed with its problem instead of stopping the listing.
@@ -118,7 +128,9 @@ def list_runs(directory: str | Path, variants: bool = False) -> list[RunEntry]:
             entries.append(RunEntry(str(path), str(manifest.get("name", path.name)), str(manifest.get("status")),
                                     steps, steps * dt if isinstance(steps, int) and isinstance(dt, (int, float))
                                     else None, manifest.get("started"), manifest.get("hqpbench_version"),
-                                    manifest.get("format_version"), "kept with store: metrics"))
+                                    manifest.get("format_version"), "kept with store: metrics",
+                                    violations=_violations(path),
+                                    backend=(manifest.get("solver") or {}).get("backend")))
             continue
         try:
             run = RunFolder.open(path, verify=False)
@@ -127,5 +139,6 @@ def list_runs(directory: str | Path, variants: bool = False) -> list[RunEntry]:
             continue
         m = run.manifest
         entries.append(RunEntry(str(path), run.name, run.status, run.steps, run.steps * run.dt, m.get("started"),
-                                m.get("hqpbench_version"), run.version, run.status_note))
+                                m.get("hqpbench_version"), run.version, run.status_note,
+                                violations=_violations(path), backend=(m.get("solver") or {}).get("backend")))
     return entries

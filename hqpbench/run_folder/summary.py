@@ -46,7 +46,7 @@ def summarize(run: RunFolder, status: str | None = None) -> dict:
                                    "min": float(angles.min())}
     if gaze:  # the angle a person reads beside the residual [m^2] (degrees)
         out["gaze_deg"] = gaze
-    out.update(_hard_levels(run))
+    out.update(hard_levels(run))
     error = tracking(run)
     if error is not None:  # a closed loop: how far the joints were from their commands
         out["tracking_error_max"] = {name: float(v) if np.isfinite(v) else None
@@ -64,7 +64,7 @@ def hard_level_names(run: RunFolder) -> list[str]:
     return names
 
 
-def _hard_levels(run: RunFolder) -> dict:
+def hard_levels(run: RunFolder) -> dict:
     """Per hard level, the worst break of its rows at the commands sent (``worst_margin``, from
     levels.csv) and the worst rise of its inequality tasks' residuals over their start; the
     largest |qdot| of each joint; and ``violations``, one line each beyond the tolerances."""

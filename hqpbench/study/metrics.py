@@ -6,7 +6,9 @@ A metric is either a reduction of one series column::
     held:   {series: margins, column: vision field, reduce: time_to, below: -1.0e-4}
     shaky:  {series: qdot, column: all, reduce: total_variation}
 
-or a fact of the run: ``{run: completed | steps | duration | step_ms | solve_ms | fallbacks}``.
+or a fact of the run: ``{run: completed | steps | duration | step_ms | solve_ms | fallbacks |
+violations | no_interior}`` (``violations``: how many violations of a hard level the run's
+summary lists; ``no_interior``: steps at which some level had a set without interior).
 
 Reducers (t the series' time column, x its values): ``initial``, ``final``, ``min``, ``max``,
 ``mean``; ``integral`` (trapezoidal, x dt summed); ``total_variation`` (sum over steps of
@@ -36,7 +38,7 @@ SERIES = ("q", "qdot", "tasks", "margins", "levels", "timing", "commanded", "mea
 REDUCERS = ("initial", "final", "min", "max", "mean", "integral", "total_variation", "time_to", "time_below",
             "time_above")
 THRESHOLD_REDUCERS = ("time_to", "time_below", "time_above")
-RUN_FACTS = ("completed", "steps", "duration", "step_ms", "solve_ms", "fallbacks")
+RUN_FACTS = ("completed", "steps", "duration", "step_ms", "solve_ms", "fallbacks", "violations", "no_interior")
 NAME_CHARS = 60
 
 
@@ -153,6 +155,14 @@ def _fact(run, name: str) -> float:
     if name == "fallbacks":
         levels = run.levels
         return float(sum(np.sum(levels[h]) for h in levels.header if h.startswith("fallback:")))
+    if name == "violations":  # recomputed from the folder, as summary.json is (not read from it)
+        from ..run_folder.summary import hard_levels
+
+        return float(len(hard_levels(run)["violations"]))
+    if name == "no_interior":
+        levels = run.levels
+        flags = [levels[h] for h in levels.header if h.startswith("no_interior:")]
+        return float(np.count_nonzero(np.any(flags, axis=0))) if flags and len(levels) else 0.0
     timing = run.timing
     if not len(timing):
         return math.nan

@@ -219,14 +219,14 @@ class DirectBackend(CascadeBackend):
         name = (solver or policy.DEFAULT_SOLVER).lower()
         if name not in _SOLVERS:
             raise SolverNotAvailableError(
-                f"direct backend has no solver {name!r}; valid: {', '.join(sorted(_SOLVERS))}"
+                f"{self.name} backend has no solver {name!r}; valid: {', '.join(sorted(_SOLVERS))}"
             )
         chain = policy.fallbacks(name, options.get("fallback", "default"), set(_SOLVERS))
         user = options.get("solver_settings", {})
         try:
             self._chain = [_SOLVERS[s](policy.settings_for(s, name, user)) for s in (name, *chain)]
         except ImportError as exc:
-            raise SolverNotAvailableError(f"solver {name!r} is not installed ({exc})") from None
+            raise SolverNotAvailableError(f"{self.name} backend: solver {name!r} is not installed ({exc})") from None
         self._impl = self._chain[0]
         self.fallbacks = tuple(chain)
         self.warm = bool(options.get("warm_start", True))
