@@ -127,10 +127,11 @@ def test_on_well_posed_kuka_stacks_the_reference_is_the_one_that_is_off():
     kuka = {k: v for k, v in SOURCES.items() if "kuka" in k}
     stacks = recorded_stacks(29, 1, kuka, rhos=(0.0,))[28::29]
     assert len(stacks) == 4
-    hqp = HierarchicalSolver(backend="direct")
     for stack in stacks:
         _, ref, margins = algorithm1_literal(stack.levels, with_margins=True)
-        values = hqp.solve(stack.levels).values
+        # a solver of its own each: the four come from four runs, and a warm start from another
+        # run's step moves the reach optimum by 1e-9, and this posture value by 4e-7 (measured)
+        values = HierarchicalSolver(backend="direct").solve(stack.levels).values
         assert np.min(margins[1:]) >= NO_INTERIOR and np.all(values[:-1] <= 1e-12)
         exact = _definitional_last_value(stack.levels)
         assert abs(values[-1] - exact) <= 1e-7 * abs(exact)

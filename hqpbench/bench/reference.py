@@ -205,6 +205,11 @@ def algorithm1_literal(levels, min_norm=True, threshold=1e-7, with_margins=False
 #: 1.8e-10 off the conditions, moves the posture value by 1.7e-5): 1e-12 keeps that below 1e-7
 KKT_TOL = 1e-12
 KKT_TOL_LAST = 1e-9
+#: the gradient's scale is at least this times the data's (the stack's largest row norm times
+#: ||b|| + ||d||): far below every
+#: tolerance above, so that only a scale of round-off size is lifted (1.0, the cascade's own floor,
+#: certified seeded rho = 0.001 stacks whose references stand 5e-7 apart)
+FLOOR = 1e-9
 
 
 def kkt_gaps(levels, optima, threshold=1e-7) -> list[tuple[float, float]]:
@@ -226,6 +231,7 @@ def kkt_gaps(levels, optima, threshold=1e-7) -> list[tuple[float, float]]:
     n = levels[0].A.shape[1]
     E, e, G, g = np.zeros((0, n)), np.zeros(0), np.zeros((0, n)), np.zeros(0)
     gaps = []
+    unit = max([1.0, *(float(np.max(np.linalg.norm(M, axis=1))) for lv in levels for M in (lv.A, lv.C) if M.size)])
     for lv, x in zip(levels, optima):
         x = np.asarray(x, dtype=float)
         parts = (lv.A.T @ (lv.A @ x - lv.b), lv.C.T @ np.maximum(lv.C @ x - lv.d, 0.0), lv.rho**2 * x)
@@ -240,6 +246,10 @@ def kkt_gaps(levels, optima, threshold=1e-7) -> list[tuple[float, float]]:
         residual, violation = np.abs(lv.A @ x - lv.b), np.maximum(lv.C @ x - lv.d, 0.0)
         scale = 2.0 * (float(np.linalg.norm(lv.A, axis=1) @ residual) + float(np.linalg.norm(lv.C, axis=1) @ violation)
                        + float(np.linalg.norm(parts[2])))
+        # at least FLOOR times the data's size, rows measured by the stack's largest: rows of
+        # round-off norm (1e-19, a Jacobian row of joints that cannot move the frame) with large
+        # residuals made a gradient of 5e-20 read 0.43 against a scale of 1e-19 (a Spirit 40 leg)
+        scale = max(scale, FLOOR * unit * float(np.linalg.norm(lv.b) + np.linalg.norm(lv.d)))
         if scale == 0.0 or (lv.rho == 0.0 and level_cost(lv, x) <= MET):
             stationary = 0.0  # the objective's least value, 0, is attained: optimal with no multiplier
         elif M.shape[1]:

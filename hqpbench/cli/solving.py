@@ -14,7 +14,7 @@ from .common import BACKEND, SET_HELP, overrides
 
 def _solution_table(sol) -> str:
     lines = [f"backend {sol.backend}, solver {sol.solver}", "x = [" + ", ".join(f"{v:.6g}" for v in sol.x) + "]", ""]
-    header = (f"{'level':<16}{'value':>14}{'|A x - b|':>12}{'viol/ineq':>11}{'status':>20}{'solver':>10}"
+    header = (f"{'level':<16}{'value':>14}{'|A x - b|':>12}{'viol/ineq':>11}{'status':>20}{'solver':>12}"
               f"{'build ms':>10}{'solve ms':>10}")
     lines += [header, "-" * len(header)]
     for r in sol.levels:
@@ -22,7 +22,7 @@ def _solution_table(sol) -> str:
         n_in = len(r.satisfied) + len(r.violated)
         solver = r.solver + ("*" if r.fallback else "")
         lines.append(f"{r.name[:15]:<16}{r.value:>14.6g}{res:>12.3g}{f'{len(r.violated)}/{n_in}':>11}"
-                     f"{r.status:>20}{solver:>10}{1e3 * r.build_time:>10.3f}{1e3 * r.solve_time:>10.3f}")
+                     f"{r.status:>20}{solver:>12}{1e3 * r.build_time:>10.3f}{1e3 * r.solve_time:>10.3f}")
         if len(r.violated):
             lines.append(f"{'':<16}violated rows: {r.violated.tolist()}")
     lines.append(f"total {1e3 * sol.total_time:.3f} ms: build (the level's numbers into its QP) + solve (the QP "

@@ -40,8 +40,12 @@ class Certificate(NamedTuple):
                f"(<= {FEASIBLE:g})"
 
 
-def certify(qp: LevelQP, z: np.ndarray) -> Certificate:
-    """The KKT residuals of z for the level QP."""
+def certify(qp: LevelQP, z: np.ndarray, data: float | None = None) -> Certificate:
+    """The KKT residuals of z for the level QP. ``data``: the level's size in x, before the
+    reduction to z (the cascade's ``||A|| ||b|| + ||C|| ||d|| + ||q||`` with the full A and C):
+    a level nearly dependent on the ones above has a reduced A of round-off size (singular values
+    of 1e-8 against rows of norm 1, measured on a humanoid), whose own scale would read round-off
+    in the gradient as a relative error of 1e-5."""
     from scipy.optimize import nnls
 
     z = np.asarray(z, dtype=float)
@@ -53,9 +57,9 @@ def certify(qp: LevelQP, z: np.ndarray) -> Certificate:
     scale += float(np.linalg.norm(2.0 * qp.rho**2 * z + qp.q))
     # a gradient of round-off size is no evidence against z: the terms are measured against at
     # least FLOOR times the data's own size (an exact answer's residual of 1e-17 otherwise reads 1)
-    data = float(np.linalg.norm(qp.A) * np.linalg.norm(qp.b) + np.linalg.norm(qp.C) * np.linalg.norm(qp.d)
-                 + np.linalg.norm(qp.q))
-    scale = max(scale, FLOOR * data)
+    own = float(np.linalg.norm(qp.A) * np.linalg.norm(qp.b) + np.linalg.norm(qp.C) * np.linalg.norm(qp.d)
+                + np.linalg.norm(qp.q))
+    scale = max(scale, FLOOR * own, FLOOR * (data or 0.0))
     infeasible = 0.0
     G_active = np.zeros((0, z.size))
     if qp.G.shape[0]:

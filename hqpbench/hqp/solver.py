@@ -33,6 +33,8 @@ ZERO_ROW = 1e-10  # a row (or singular value) below this, relative to the rows i
 FROZEN = 1e-7  # a row violated by more than this (relative) at x* is frozen; below it, the primary
 # solver's primal tolerance (DAQP 1e-7) cannot tell it from a row met with equality (measured on 200
 # random rho = 0.001 stacks: 63 off the reference by > 1e-6 with 1e-9, 45 with 1e-7, 47 with 1e-6)
+HELD = 1e-9  # the primary's answer may leave the set handed down by this much (relative), no more: a
+# warm DAQP answered 5e-5 outside the constraints' speed bounds on a racecar of pybullet_data, status optimal
 
 
 def split_rank(AZ: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
@@ -147,7 +149,10 @@ def implicit_equalities_eliminated(x, Z, G, g, G_norm=None):
     R = Gz[active]
     if np.linalg.matrix_rank(R) == len(active):
         return Z, G, g, G_norm  # independent: the set has an interior near x
-    implicit = _implicit_rows(R)
+    # each row at unit norm: whether a row can be made strict does not depend on its scale, and a
+    # row of norm 5e-10 in z could reach no more than the LP's 1e-9 (a humanoid's orientation level
+    # had 5 directions eliminated that way, and the posture level below it read 91.2 for 82.2)
+    implicit = _implicit_rows(R / row_norms(R)[:, None])
     if not implicit.any():
         return Z, G, g, G_norm
     rows = active[implicit]
@@ -269,8 +274,9 @@ class HierarchicalSolver:
         self._compiled: dict[StackShape, CascadeBackend] = {}
         if solver is not None or "fallback" in options:
             # a solver or fallback that is not installed is refused here, not at the first solve:
-            # the backend is built once for the smallest stack (it checks both when built)
-            self.backend_for(stack_shape([Level(A=np.zeros((1, 1)), b=np.zeros(1))]))
+            # a backend is built for the smallest stack, and not kept (it checks both when built)
+            self._backend_class(stack_shape([Level(A=np.zeros((1, 1)), b=np.zeros(1))]), self.min_norm,
+                                self.solver_name, self.options)
 
     def backend_for(self, shape: StackShape) -> CascadeBackend:
         """The compiled backend for a stack shape, built on first use."""
@@ -368,7 +374,11 @@ class HierarchicalSolver:
             return self._nothing_left(level, x0, t0), x0, Z_next, prior
         try:
             out = backend.solve_qp(key, name, qp, "primary")
-            return _timed(out, reduce_time), _moved(x0, Z, out.z), Z_next, prior
+            outside = _outside(qp, out.z)
+            if outside <= HELD:
+                return _timed(out, reduce_time), _moved(x0, Z, out.z), Z_next, prior
+            first = LevelSolveError(key, name, f"{out.solver}: answered {outside:.2g} outside the set handed down",
+                                    backend.solver)
         except LevelSolveError as exc:
             first = exc
         tried = [first.status]
@@ -382,12 +392,20 @@ class HierarchicalSolver:
                 return self._nothing_left(level, x0, t0), x0, Z_next, prior
             try:
                 out = backend.solve_qp(key, name, qp, "primary")
-                return _timed(out, time.perf_counter() - t0 - out.solve_time), _moved(x0, Z, out.z), Z_next, prior
+                outside = _outside(qp, out.z)
+                if outside <= HELD:
+                    return (_timed(out, time.perf_counter() - t0 - out.solve_time), _moved(x0, Z, out.z), Z_next,
+                            prior)
+                tried.append(f"{out.solver}: answered {outside:.2g} outside the set handed down (implicit "
+                             "equalities eliminated)")
             except LevelSolveError as exc:
                 first = exc
                 tried.append(f"{exc.status} (implicit equalities eliminated)")
         if not backend.fallbacks:
             raise first
+        # the level's size in x, where round-off is made (certificate.certify)
+        data = None if level is None else float(np.linalg.norm(level.A) * np.linalg.norm(qp.b) + np.linalg.norm(
+            level.C) * np.linalg.norm(qp.d) + np.linalg.norm(qp.q))
         for candidate in (active_set.NAME, *self._fallback_calls(backend)):
             t1 = time.perf_counter()
             if candidate == active_set.NAME:
@@ -402,7 +420,7 @@ class HierarchicalSolver:
                 except LevelSolveError as exc:
                     tried.append(exc.status)
                     continue
-            cert = certify(qp, out.z)
+            cert = certify(qp, out.z, data)
             if not cert.ok:
                 tried.append(f"{out.solver}: answered, but not optimal in the set handed down ({cert.describe()})")
                 continue
@@ -488,6 +506,29 @@ class HierarchicalSolver:
     def _report(self, level: Level, out: LevelOutcome, x_k: np.ndarray, x: np.ndarray) -> LevelReport:
         return LevelReport(level, x_k, x, self.violation_tol, out.status, out.build_time, out.solve_time,
                            out.solver, out.fallback)
+
+
+def _outside(qp: LevelQP, z: np.ndarray) -> float:
+    """How far z leaves the set handed down, G z <= g, relative to max(1, |g|); 0 inside it."""
+    if not qp.G.shape[0]:
+        return 0.0
+    return float(max(0.0, np.max((qp.G @ z - qp.g) / np.maximum(1.0, np.abs(qp.g)))))
+
+
+def kept_rows_hold(levels: Sequence[Level], optima: Sequence[np.ndarray], x: np.ndarray, tol: float = HELD) -> bool:
+    """Whether each level's optimum (and the final x) meets the inequality rows of the levels
+    above it as Algorithm 1 keeps them, ``c x <= max(d, c x_j*)``, within ``tol`` relative: the
+    check of an answer whose sets this cascade did not build (the compiled core's)."""
+    points = [*optima[1:], x]
+    for j, level in enumerate(levels):
+        if not level.m_in:
+            continue
+        bound = np.maximum(level.d, level.C @ optima[j])
+        scale = np.maximum(1.0, np.abs(bound))
+        for point in points[j:]:
+            if np.max((level.C @ point - bound) / scale) > tol:
+                return False
+    return True
 
 
 def _moved(x0: np.ndarray, Z: np.ndarray, z: np.ndarray) -> np.ndarray:

@@ -85,6 +85,12 @@ class CompiledBackend(DirectBackend):
             log.debug("compiled core declined a stack (%s); the Python cascade solves it", self._cascade.why)
             return None
         x, steps = result
+        from ..solver import kept_rows_hold
+
+        if not kept_rows_hold(levels, [s[0] for s in steps[:len(levels)]], x):
+            self.declined += 1
+            log.debug("compiled core's answer leaves a set handed down; the Python cascade solves the stack")
+            return None
         empty = np.zeros(0)
         outcomes = [(x_k, LevelOutcome(z=empty, w=empty, status="optimal", solver=solver, fallback=False,
                                        build_time=build, solve_time=solve))
