@@ -92,3 +92,31 @@ def test_a_humanoid_run_at_rho_0_keeps_its_constraints_and_speed_bounds(tmp_path
     summary = json.loads((run.path / "summary.json").read_text())
     assert summary["violations"] == []
     assert max(v["value"] for v in summary["max_qdot"].values()) == pytest.approx(np.abs(qdot).max())
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_humanoid_reaching_between_bars_at_rho_0_keeps_its_constraints_every_step(tmp_path, backend):
+    """Scenario 1 (free-flyer, both feet and the CoM held on the constraints level, the hand
+    reaching between two bars) with every level at rho = 0: the constraints level's rows, feet
+    and CoM equalities included, hold at the command of every step (recomputed from the
+    recorded rows), five solves a step each within 1e-9."""
+    out = hqpbench("run", "scenario1_prioritized", "--backend", backend, "--quiet", "--record-stacks", "--strict",
+                   "--set", "steps=300", "--set", "levels[0].rho=0", "--set", "levels[1].rho=0", "-o", "runs",
+                   cwd=tmp_path)
+    assert out.returncode == 0, out.stdout + out.stderr
+    from hqpbench.run_folder import RunFolder
+
+    run = RunFolder.open(next((tmp_path / "runs").iterdir()))
+    _, stacks = run.stacks()
+    qdot = run.qdot.data[:, 1:]
+    assert len(stacks) == 300
+    for k, levels in enumerate(stacks):
+        c = levels[0]
+        assert c["A"].shape[0] == 14  # the feet (6 rows each) and the CoM (2) are there as equalities
+        if c["C"].shape[0]:
+            broken = (c["C"] @ qdot[k] - c["d"]) / np.maximum(1.0, np.abs(c["d"]))
+            assert broken.max() <= 5e-9, (k, broken.max())
+        # the equalities at their optimum: the feet and CoM rows are met where they can be
+        residual = c["A"] @ qdot[k] - c["b"]
+        best = c["A"] @ np.linalg.lstsq(c["A"], c["b"], rcond=None)[0] - c["b"]
+        assert np.linalg.norm(residual) <= np.linalg.norm(best) + 1e-6, k

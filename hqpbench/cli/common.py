@@ -93,7 +93,7 @@ class BackendName(click.ParamType):
         plugins = sorted({ep.name for ep in metadata.entry_points(group="hqpbench.backends")} - set(BACKEND_CHOICES))
         return [*BACKEND_CHOICES, *plugins]
 
-    def get_metavar(self, param, *args) -> str:
+    def get_metavar(self, param, ctx=None) -> str:  # click 8.2 passes ctx, older ones do not
         return "[" + "|".join(self.names()) + "]"
 
     def shell_complete(self, ctx, param, incomplete):
