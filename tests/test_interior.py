@@ -63,3 +63,16 @@ def test_the_kuka_run_says_where_its_posture_level_had_no_interior(tmp_path, rho
     assert ("levels in a set without interior" in out.stdout) is flagged
     if flagged:
         assert f"posture at {posture['steps']} of 120 steps (first {posture['first_step']})" in out.stdout
+
+
+def test_validate_says_when_the_first_step_has_a_set_without_interior(tmp_path):
+    """The shipped xArm6 reach at rho = 0: its reach level presses the arm on its speed bounds
+    from the first step, and the orientation level below has no interior (as its run says);
+    with rho = 0.01 on the task levels, validate says nothing of it."""
+    plain = hqpbench("validate", "xarm6_reach", cwd=tmp_path)
+    assert plain.returncode == 0, plain.stderr
+    assert plain.stdout.strip().splitlines()[-1].startswith(
+        "warning: at the first step, level(s) orientation are solved in a set without interior")
+    damped = hqpbench("validate", "xarm6_reach", "--set", "levels[0].rho=0.01", "--set", "levels[1].rho=0.01",
+                      cwd=tmp_path)
+    assert damped.returncode == 0 and "without interior" not in damped.stdout

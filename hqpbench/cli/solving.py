@@ -68,6 +68,7 @@ def validate(experiment: str, sets: tuple[str, ...]) -> None:
         carriers = [n for n in world.geometry_names() if n not in world.aliases]
         aliases = ", ".join(f"{a} = {b}" for a, b in world.aliases.items())
         obstacles = world.obstacle_names
+        first = _first_step(config, exp)
     finally:
         exp.close()
     click.echo(f"{experiment}: valid; {config.steps} steps of {config.dt} s, {len(exp.levels)} levels, "
@@ -80,6 +81,29 @@ def validate(experiment: str, sets: tuple[str, ...]) -> None:
         click.echo(f"  and links standing for the one shape fixed to them: {aliases}")
     if obstacles:
         click.echo(f"  obstacles: {', '.join(obstacles)}")
+    if first:
+        click.echo(first)
+
+
+def _first_step(config, exp) -> str | None:
+    """One line on the first step's solve when there is something to say: a level solved in a set
+    without interior (its value moves with round-off; docs/cascade.md), or a level not solved."""
+    from ..exceptions import HQPBenchError
+    from ..hqp import HierarchicalSolver
+    from ..hqp.interior import sets_without_interior
+    from ..tasks import build_levels
+
+    levels = build_levels(exp.levels, exp.model.nq)
+    try:
+        sol = HierarchicalSolver(backend=config.solver["backend"], solver=config.solver["solver"],
+                                 min_norm=config.solver["min_norm"]).solve(levels)
+    except HQPBenchError as exc:
+        return f"warning: the first step does not solve: {exc}"
+    flat = [levels[k].name for k in sets_without_interior(levels, [r.optimum for r in sol.levels])]
+    if not flat:
+        return None
+    return (f"warning: at the first step, level(s) {', '.join(flat)} are solved in a set without interior: their "
+            "values move with round-off; rho > 0 on the task levels above avoids it (docs/cascade.md)")
 
 
 @cli.command()
