@@ -277,3 +277,19 @@ def test_both_sides_count_the_same_answered_cycles(run_dir):
         assert answered == [30, 30], out.stdout
         assert "missing_replies      0" in streamer and "repeated_replies     0" in streamer
         assert "missing_steps        0" in emulator
+
+
+def test_an_unpaced_cycles_lateness_is_none_and_the_summary_reads_it():
+    """docs/plugins.md's profile appends what Pacer.wait returns; unpaced (stream --fast) that is
+    None, which StreamStats.summary could not take (a plugin written as documented crashed)."""
+    from hqpbench.can.stats import StreamStats
+    from hqpbench.can.streamer import Pacer
+
+    stats = StreamStats()
+    unpaced = Pacer(None)
+    stats.jitter += [unpaced.wait(k) for k in range(3)]
+    assert stats.jitter == [None, None, None] and stats.summary()["jitter_ms"] is None
+    paced = Pacer(0.001)
+    stats.jitter += [paced.wait(k) for k in range(3)]
+    summary = stats.summary()["jitter_ms"]
+    assert summary is not None and summary["max"] >= 0.0

@@ -52,17 +52,23 @@ def test_ctrl_c_leaves_an_interrupted_folder_with_every_step_so_far(tmp_path):
     assert (q == q_ref[:25]).all()  # nothing computed is lost or changed
 
 
-def test_solver_failure_leaves_a_failed_folder(tmp_path, monkeypatch):
+def _failing_after(monkeypatch, solves: int):
+    """HierarchicalSolver.solve raises LevelSolveError after ``solves`` calls; returns the original."""
     calls = {"n": 0}
     original = HierarchicalSolver.solve
 
     def failing(self, levels, n=None):
         calls["n"] += 1
-        if calls["n"] > 10:
+        if calls["n"] > solves:
             raise LevelSolveError(1, "reaching", "infeasible", "daqp")
         return original(self, levels, n)
 
     monkeypatch.setattr(HierarchicalSolver, "solve", failing)
+    return original
+
+
+def test_solver_failure_leaves_a_failed_folder(tmp_path, monkeypatch):
+    _failing_after(monkeypatch, 10)
     result = run_experiment(_short(), out_dir=tmp_path)
     assert result.status == "failed" and result.steps == 10
     manifest = json.loads((result.path / "manifest.json").read_text())
@@ -82,16 +88,7 @@ def test_the_failed_step_is_saved_as_a_stack_that_solve_replays(tmp_path, monkey
     from hqpbench.benchmark.sets import recorded
     from hqpbench.stackfile import load_stack
 
-    original = HierarchicalSolver.solve
-    calls = {"n": 0}
-
-    def failing(self, levels, n=None):
-        calls["n"] += 1
-        if calls["n"] > 10:
-            raise LevelSolveError(1, "reaching", "infeasible", "daqp")
-        return original(self, levels, n)
-
-    monkeypatch.setattr(HierarchicalSolver, "solve", failing)
+    original = _failing_after(monkeypatch, 10)
     result = run_experiment(_short(), out_dir=tmp_path / "failed")
     monkeypatch.setattr(HierarchicalSolver, "solve", original)
     saved = result.path / "failed_step.json"

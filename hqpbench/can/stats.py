@@ -25,7 +25,8 @@ class StreamStats:
     unmatched: int = 0  # state frames no outstanding cycle expects (a repeated or stray answer)
 
     def summary(self) -> dict:
-        jitter = np.abs(np.array(self.jitter)) * 1e3
+        # an unpaced cycle (stream --fast) has no lateness: Pacer.wait returned None for it
+        jitter = np.abs(np.array([j for j in self.jitter if j is not None], dtype=float)) * 1e3
         latency = np.array(self.latency) * 1e3
         expected = range(0, self.cycles, self.reply_every) if self.expected_replies else []
         complete = [s for s, n in self.replies.items() if n >= self.expected_replies]

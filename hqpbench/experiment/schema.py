@@ -44,6 +44,16 @@ SUBKEYS = {  # key -> {sub key: meaning}
 REQUIRED_TOP = ("robot", "dt", "levels")
 
 
+def _default_name(kind: str, info) -> str:
+    """A task type's default name, shown with a placeholder for each of its keys (``<frame>``): a
+    plugin's ``default_name`` may read any of them (docs/plugins.md); one that fails with them
+    is shown as ``<kind>``, not a traceback for every type."""
+    try:
+        return str(info.cls.default_name({key: f"<{key}>" for key in info.keys}))
+    except Exception:  # noqa: BLE001 - a plugin's defect; the table goes on
+        return f"<{kind}>"
+
+
 def _default(value) -> str:
     if value is REQUIRED:
         return "required"
@@ -70,7 +80,7 @@ def schema_table() -> str:
     for kind, info in task_types().items():
         origin = "" if info.source == "hqpbench" else f" (plugin: {info.source} {info.version or ''})".rstrip()
         summary = info.cls.summary + origin
-        named = info.cls.default_name({"frame": "<frame>"} if "frame" in info.keys else {})
+        named = _default_name(kind, info)
         lines.append(f"| `{kind}` | `name` | text | `{named}` | {summary} |")
         for key, spec in info.keys.items():
             shown = spec.absent if spec.absent is not None else _default(spec.default)
