@@ -52,7 +52,7 @@ def test_a_level_without_rows_of_its_own_is_not_reported():
 @pytest.mark.parametrize("rho, flagged", [(0.0, True), (0.01, False)])
 def test_the_kuka_run_says_where_its_posture_level_had_no_interior(tmp_path, rho, flagged):
     """The shipped KUKA sphere at rho = 0: the reach level presses the arm on its constraints
-    and the posture level below has no interior at some steps (measured: 26 of 300); with
+    and the posture level below has no interior at some steps (measured: 27 of 300); with
     rho = 0.01 on the task levels none (measured: 0 of 300)."""
     out = hqpbench("run", ROOT / "experiments" / "corpus" / "kuka_sphere.yaml", "--quiet", "-o", "runs",
                    "--set", "steps=120", "--set", f"levels[0].rho={rho}", "--set", f"levels[1].rho={rho}", cwd=tmp_path)

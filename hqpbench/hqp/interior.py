@@ -18,34 +18,38 @@ from collections.abc import Sequence
 import numpy as np
 
 from .level import Level
-from .solver import FROZEN, implicit_equalities_eliminated, split_rank
+from .solver import ACTIVE, FROZEN, implicit_equalities_eliminated, split_rank
 
 
 def sets_without_interior(levels: Sequence[Level], optima: Sequence[np.ndarray]) -> list[int]:
     """Indices k >= 1 of the levels with rows of their own that were solved in a set without
     interior: the set Algorithm 1 builds from the optima of the levels above (their equalities,
     their frozen rows, their other rows kept at ``max(d, C x*)``) has implicit equalities at
-    level k-1's optimum."""
+    level k-1's optimum. A control step pays a matrix-vector product a level; the null space
+    and the test only where two kept rows or more are active there."""
     n = levels[0].n
-    Z = np.eye(n)
-    G, g = np.zeros((0, n)), np.zeros(0)
+    fixed: list[np.ndarray] = []  # the rows held as equalities so far (levels' own, frozen)
+    G_parts: list[np.ndarray] = []
+    g_parts: list[np.ndarray] = []
     found = []
     for k, level in enumerate(levels):
-        x = np.asarray(optima[k - 1], dtype=float) if k else np.zeros(n)
-        if k and (level.m_eq or level.m_in) and Z.shape[1] and G.shape[0] >= 2:
-            if implicit_equalities_eliminated(x, Z, G, g)[0].shape[1] < Z.shape[1]:
-                found.append(k)
+        if k and (level.m_eq or level.m_in) and G_parts:
+            x = np.asarray(optima[k - 1], dtype=float)
+            G, g = np.vstack(G_parts), np.concatenate(g_parts)
+            if np.count_nonzero(g - G @ x <= ACTIVE * np.maximum(1.0, np.abs(g))) >= 2:
+                E = np.vstack(fixed) if fixed else np.zeros((0, n))
+                Z = split_rank(E, float(np.linalg.norm(E)))[1] if E.shape[0] else np.eye(n)
+                if Z.shape[1] and implicit_equalities_eliminated(x, Z, G, g)[0].shape[1] < Z.shape[1]:
+                    found.append(k)
         x_k = np.asarray(optima[k], dtype=float)
-        fixed = [level.A] if level.m_eq else []
+        if level.m_eq:
+            fixed.append(level.A)
         if level.m_in:
             Cx = level.C @ x_k
             frozen = Cx - level.d > FROZEN * np.maximum(1.0, np.abs(level.d))
             fixed.append(level.C[frozen])
-            G = np.vstack([G, level.C[~frozen]])
-            g = np.concatenate([g, np.maximum(level.d, Cx)[~frozen]])
-        for rows in fixed:
-            if rows.shape[0] and Z.shape[1]:
-                Z = Z @ split_rank(rows @ Z, float(np.linalg.norm(rows)))[1]
+            G_parts.append(level.C[~frozen])
+            g_parts.append(np.maximum(level.d, Cx)[~frozen])
     return found
 
 
