@@ -242,11 +242,11 @@ def _loop(exp: Experiment, hqp: HierarchicalSolver, config: ExperimentConfig, re
         except LevelSolveError:
             rec.failed = levels  # saved in the run folder, for `hqpbench solve` to replay
             raise
-        t2 = time.perf_counter()
         reports = sol.levels[: len(levels)]
+        flat = _no_interior(levels, reports, k, flagged)  # timed with the solve: the cascade's own check
+        t2 = time.perf_counter()
         q_next = model.q + dt * sol.x
         info = StepInfo(k, config.steps, residuals, sol.x, q_next, tuple(levels), margins)
-        flat = _no_interior(levels, reports, k, flagged)
         # the values of the command sent (not of each level's own optimum: a lower level may move it)
         row = (sol.x, levels, [lv.value(sol.x) for lv in levels], [float(r.fallback) for r in reports],
                (t_kin, t1 - t0, t2 - t1))

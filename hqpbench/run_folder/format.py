@@ -49,9 +49,10 @@ rows once the run completed), step streams one row per solved step 0 .. N-1:
 |         |       |         | fallback:<level> (1 when a fallback solver answered the level),    |
 |         |       |         | no_interior:<level> (1 when the level was solved in a set without  |
 |         |       |         | interior: its value moves with round-off; docs/cascade.md)         |
-| timing  | step  | float64 | kinematics, build, solve, residuals (every task's residual, with   |
-|         |       |         | the step's closest-point query), record (margins, poses, appending |
-|         |       |         | to the streams), total [s] (not deterministic)                     |
+| timing  | step  | float64 | kinematics, build, solve (with the check for sets without          |
+|         |       |         | interior), residuals (every task's residual, with the step's       |
+|         |       |         | closest-point query), record (margins, poses, appending to the     |
+|         |       |         | streams), total [s] (not deterministic)                            |
 | commanded | step | float64 | closed-loop runs only: q_k+1 the controller commanded, per        |
 |         |       |         | actuated joint [rad or m] (the free-flyer is the controller's own) |
 | measured | step | float64 | closed-loop runs only: q_k+1 as the joints answered it (nan at the |
