@@ -1,5 +1,6 @@
 """Users' robots: every pybullet_data URDF with six movable joints or more, each with the stack a
-new user writes first (the ``users`` set of the HQP benchmark, and tests/test_users_corpus.py).
+new user writes first (tests/test_users_corpus.py runs them all; the HQP benchmark has no
+``users`` set of them yet: most of their hard steps cannot be certified at its 1e-12).
 
 The stack, generated from the robot alone (``write_experiment``):
 
