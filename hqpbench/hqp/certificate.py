@@ -40,6 +40,13 @@ class Certificate(NamedTuple):
                f"(<= {FEASIBLE:g})"
 
 
+def outside(qp: LevelQP, z: np.ndarray) -> float:
+    """How far z leaves the set handed down, G z <= g, relative to max(1, |g|); 0 inside it."""
+    if not qp.G.shape[0]:
+        return 0.0
+    return float(max(0.0, np.max((qp.G @ z - qp.g) / np.maximum(1.0, np.abs(qp.g)))))
+
+
 def certify(qp: LevelQP, z: np.ndarray, data: float | None = None) -> Certificate:
     """The KKT residuals of z for the level QP. ``data``: the level's size in x, before the
     reduction to z (the cascade's ``||A|| ||b|| + ||C|| ||d|| + ||q||`` with the full A and C):
@@ -60,12 +67,10 @@ def certify(qp: LevelQP, z: np.ndarray, data: float | None = None) -> Certificat
     own = float(np.linalg.norm(qp.A) * np.linalg.norm(qp.b) + np.linalg.norm(qp.C) * np.linalg.norm(qp.d)
                 + np.linalg.norm(qp.q))
     scale = max(scale, FLOOR * own, FLOOR * (data or 0.0))
-    infeasible = 0.0
+    infeasible = outside(qp, z)
     G_active = np.zeros((0, z.size))
     if qp.G.shape[0]:
-        bound = np.maximum(1.0, np.abs(qp.g))
-        room = (qp.g - qp.G @ z) / bound
-        infeasible = float(max(0.0, -room.min()))
+        room = (qp.g - qp.G @ z) / np.maximum(1.0, np.abs(qp.g))
         G_active = qp.G[room <= ACTIVE]
     if scale == 0.0:
         return Certificate(0.0, infeasible)

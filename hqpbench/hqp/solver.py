@@ -20,7 +20,7 @@ from ..thresholds import VIOLATION_TOL
 from . import active_set
 from .backends import get_backend_class
 from .backends.base import CascadeBackend, LevelOutcome, LevelQP
-from .certificate import certify
+from .certificate import certify, outside
 from .level import Level
 from .solution import LevelReport, Solution
 from .stack import StackShape, stack_shape, validate_stack
@@ -372,15 +372,9 @@ class HierarchicalSolver:
         qp, x0, Z_next, reduce_time = self._reduced(x_last, Z, prior, level)
         if qp is None:
             return self._nothing_left(level, x0, t0), x0, Z_next, prior
-        try:
-            out = backend.solve_qp(key, name, qp, "primary")
-            outside = _outside(qp, out.z)
-            if outside <= HELD:
-                return _timed(out, reduce_time), _moved(x0, Z, out.z), Z_next, prior
-            first = LevelSolveError(key, name, f"{out.solver}: answered {outside:.2g} outside the set handed down",
-                                    backend.solver)
-        except LevelSolveError as exc:
-            first = exc
+        out, first, _ = self._primary(backend, key, name, qp)
+        if out is not None:
+            return _timed(out, reduce_time), _moved(x0, Z, out.z), Z_next, prior
         tried = [first.status]
         Z2, *rows = implicit_equalities_eliminated(x_last, Z, prior.G, prior.g, prior.norm)
         if Z2.shape[1] < Z.shape[1]:
@@ -390,17 +384,12 @@ class HierarchicalSolver:
             qp, x0, Z_next, _ = self._reduced(x_last, Z, prior, level)
             if qp is None:
                 return self._nothing_left(level, x0, t0), x0, Z_next, prior
-            try:
-                out = backend.solve_qp(key, name, qp, "primary")
-                outside = _outside(qp, out.z)
-                if outside <= HELD:
-                    return (_timed(out, time.perf_counter() - t0 - out.solve_time), _moved(x0, Z, out.z), Z_next,
-                            prior)
-                tried.append(f"{out.solver}: answered {outside:.2g} outside the set handed down (implicit "
-                             "equalities eliminated)")
-            except LevelSolveError as exc:
-                first = exc
-                tried.append(f"{exc.status} (implicit equalities eliminated)")
+            out, failed, raised = self._primary(backend, key, name, qp)
+            if out is not None:
+                return _timed(out, time.perf_counter() - t0 - out.solve_time), _moved(x0, Z, out.z), Z_next, prior
+            tried.append(f"{failed.status} (implicit equalities eliminated)")
+            if raised:  # the error the solver raised is the one reported, not an answer refused
+                first = failed
         if not backend.fallbacks:
             raise first
         # the level's size in x, where round-off is made (certificate.certify)
@@ -429,6 +418,20 @@ class HierarchicalSolver:
             return out, _moved(x0, Z, out.z), Z_next, prior
         names = [backend.solver, active_set.NAME, *backend.fallbacks]
         raise LevelSolveError(key, name, "; ".join(tried), " then ".join(dict.fromkeys(names)), first.data)
+
+    @staticmethod
+    def _primary(backend, key: int, name: str, qp):
+        """(outcome, None, False) when the primary solver answers inside the set handed down (to
+        HELD); else (None, the LevelSolveError saying why, whether the solver raised it)."""
+        try:
+            out = backend.solve_qp(key, name, qp, "primary")
+        except LevelSolveError as exc:
+            return None, exc, True
+        gap = outside(qp, out.z)
+        if gap <= HELD:
+            return out, None, False
+        return None, LevelSolveError(key, name, f"{out.solver}: answered {gap:.2g} outside the set handed down",
+                                     backend.solver), False
 
     @staticmethod
     def _fallback_calls(backend) -> tuple[str, ...]:
@@ -506,13 +509,6 @@ class HierarchicalSolver:
     def _report(self, level: Level, out: LevelOutcome, x_k: np.ndarray, x: np.ndarray) -> LevelReport:
         return LevelReport(level, x_k, x, self.violation_tol, out.status, out.build_time, out.solve_time,
                            out.solver, out.fallback)
-
-
-def _outside(qp: LevelQP, z: np.ndarray) -> float:
-    """How far z leaves the set handed down, G z <= g, relative to max(1, |g|); 0 inside it."""
-    if not qp.G.shape[0]:
-        return 0.0
-    return float(max(0.0, np.max((qp.G @ z - qp.g) / np.maximum(1.0, np.abs(qp.g)))))
 
 
 def kept_rows_hold(levels: Sequence[Level], optima: Sequence[np.ndarray], x: np.ndarray, tol: float = HELD) -> bool:
